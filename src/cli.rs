@@ -1,0 +1,305 @@
+//! Command-line interface: `run`, `presets`, `validate`, `bench`.
+//!
+//! Exit codes: 0 success; 1 a run blew up or a validation case failed;
+//! 2 bad input (scenario, arguments, output directory).
+
+use anyhow::Context;
+use biofilm_ib::scenario::{Scenario, ScenarioError, PRESETS};
+use biofilm_ib::simulation::{RunError, Simulation};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "biofilm-ib",
+    version,
+    about = "Immersed-boundary simulator of biofilm formation (Dillon, Fauci, Fogelson & Gaver 1996)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a preset or a scenario file, writing outputs into --out.
+    Run {
+        /// A preset name (see `presets`) or a path to a scenario TOML file.
+        scenario: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a scenario key: `section.key=value` (value parsed as TOML).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// End time (s), instead of the scenario's `time.end_s`.
+        #[arg(long, conflicts_with = "steps")]
+        end_s: Option<f64>,
+        /// Number of steps, instead of the scenario's `time.end_s`.
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Seed of the run's random streams.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// No progress bar, only warnings and errors.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// List the built-in presets.
+    Presets,
+    /// Run the fast validation cases, print expected beside measured and
+    /// regenerate docs/VALIDATION.md.
+    Validate {
+        /// Where to write the report.
+        #[arg(long, default_value = "docs/VALIDATION.md")]
+        doc: PathBuf,
+        /// Do not write the report.
+        #[arg(long)]
+        no_doc: bool,
+    },
+    /// Time the step at several grids and regenerate docs/PERFORMANCE.md.
+    Bench {
+        /// Where to write the report.
+        #[arg(long, default_value = "docs/PERFORMANCE.md")]
+        doc: PathBuf,
+        /// Do not write the report.
+        #[arg(long)]
+        no_doc: bool,
+        /// Steps timed at 128×64 (scaled down on larger grids).
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+    },
+}
+
+/// Bad input: reported with exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct InputError(String);
+
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let quiet = matches!(cli.command, Command::Run { quiet: true, .. });
+    let filter = if quiet { "warn" } else { "info" };
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("BIOFILM_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(filter)),
+        )
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
+    match dispatch(cli.command) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<InputError>().is_some()
+                || e.downcast_ref::<ScenarioError>().is_some()
+            {
+                2
+            } else {
+                1
+            }
+        }
+    }
+}
+
+fn dispatch(cmd: Command) -> anyhow::Result<i32> {
+    match cmd {
+        Command::Run {
+            scenario,
+            out,
+            sets,
+            end_s,
+            steps,
+            seed,
+            quiet,
+        } => run(&scenario, out, &sets, end_s, steps, seed, quiet),
+        Command::Presets => {
+            for p in PRESETS {
+                let sc = Scenario::from_toml(p.toml, p.name, &[])?;
+                println!("{:<22} {}", p.name, sc.description);
+            }
+            Ok(0)
+        }
+        Command::Validate { doc, no_doc } => validate(doc, no_doc),
+        Command::Bench { doc, no_doc, steps } => bench(doc, no_doc, steps),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run(
+    name: &str,
+    out: PathBuf,
+    sets: &[String],
+    end_s: Option<f64>,
+    steps: Option<u64>,
+    seed: Option<u64>,
+    quiet: bool,
+) -> anyhow::Result<i32> {
+    let mut sets = sets.to_vec();
+    if let Some(t) = end_s {
+        sets.push(format!("time.end_s={t:e}"));
+    }
+    if let Some(s) = seed {
+        sets.push(format!("seed={s}"));
+    }
+    let scenario = Scenario::load(name, &sets)?;
+    let end_step = steps.unwrap_or_else(|| scenario.end_step());
+    if out.exists() && !out.is_dir() {
+        return Err(InputError(format!(
+            "--out {}: exists and is not a directory",
+            out.display()
+        ))
+        .into());
+    }
+    let mut sim = match Simulation::new(scenario, Some(&out)) {
+        Ok(s) => s,
+        Err(RunError::Scenario(e)) => return Err(e.into()),
+        Err(RunError::Output(e)) => {
+            return Err(InputError(format!("cannot write the output directory: {e}")).into())
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let g = sim.model.params.grid;
+    tracing::info!(
+        "{}: {}×{} grid, Δt = {:e} s, {} steps to t = {:e} s, {} cells, {} walls → {}",
+        name,
+        g.nx,
+        g.ny,
+        sim.model.params.dt,
+        end_step,
+        end_step as f64 * sim.model.params.dt,
+        sim.model.state.cells.len(),
+        sim.model.state.walls.len(),
+        out.display()
+    );
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(end_step);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{bar:40.cyan/blue} {msg} [{elapsed_precise} < {eta_precise}] {per_sec}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        b
+    };
+    let dt = sim.model.params.dt;
+    let every = (end_step / 500).max(1);
+    let result = sim.run_until(end_step, &mut |m| {
+        if m.state.step % every == 0 {
+            bar.set_position(m.state.step);
+            bar.set_message(format!("t = {:.4e} s", m.state.step as f64 * dt));
+        }
+    });
+    bar.finish_and_clear();
+    match result {
+        Ok(s) => {
+            tracing::info!(
+                "done: {} steps in {:.2} s ({:.1} µs/step), {} cells, max speed {:.1} µm/s, flux {:.4e} µm²/s",
+                s.steps,
+                s.wall_s,
+                s.us_per_step,
+                s.last.n_cells,
+                s.last.max_speed_um_s,
+                s.last.flow_rate_um2_s
+            );
+            Ok(0)
+        }
+        Err(RunError::BlowUp(b)) => {
+            eprintln!("error: {b}");
+            eprintln!("outputs written so far are kept in {}", out.display());
+            Ok(1)
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    format!("{cpu}, {cores} cores available, one thread used")
+}
+
+fn write_doc(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+    }
+    biofilm_ib::output::write_atomic(path, text.as_bytes())?;
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
+fn validate(doc: PathBuf, no_doc: bool) -> anyhow::Result<i32> {
+    let start = std::time::Instant::now();
+    let rows = biofilm_ib::validation::run_all(&mut |name| eprintln!("… {name}"));
+    let mut failed = 0;
+    for r in &rows {
+        println!(
+            "{} {} [{}]\n    expected: {}\n    measured: {}",
+            if r.pass { "PASS" } else { "FAIL" },
+            r.case,
+            r.grid,
+            r.expected,
+            r.measured
+        );
+        failed += usize::from(!r.pass);
+    }
+    let secs = start.elapsed().as_secs_f64();
+    println!("{} passed, {} failed", rows.len() - failed, failed);
+    if !no_doc {
+        let header = format!(
+            "{} cases, {} failed, in {:.1} s on {} ({}).",
+            rows.len(),
+            failed,
+            secs,
+            machine(),
+            env!("CARGO_PKG_VERSION")
+        );
+        write_doc(&doc, &biofilm_ib::validation::markdown(&rows, &header))?;
+    }
+    Ok(if failed == 0 { 0 } else { 1 })
+}
+
+fn bench(doc: PathBuf, no_doc: bool, steps: u64) -> anyhow::Result<i32> {
+    let grids = [(64, 32), (128, 64), (256, 128), (512, 256)];
+    let mut rows = Vec::new();
+    for (nx, ny) in grids {
+        let n = (steps * 8192 / (nx * ny) as u64).clamp(50, steps * 4);
+        eprintln!("… {nx}×{ny}, {n} steps");
+        let r = biofilm_ib::bench::run_bench(nx, ny, 64, 12, 20, n);
+        println!(
+            "{nx}×{ny}: {:.1} µs/step ({} points), FFT pair {:.1} µs, step/FFT pair {:.2}",
+            r.us_per_step,
+            r.n_points,
+            r.fft_pair_us,
+            r.us_per_step / r.fft_pair_us
+        );
+        rows.push(r);
+    }
+    if !no_doc {
+        write_doc(&doc, &biofilm_ib::bench::markdown(&rows, &machine()))?;
+    }
+    Ok(0)
+}

@@ -1,0 +1,257 @@
+//! Discrete delta functions, spreading and interpolation (paper Eqs. 3–5, 12, 14).
+//!
+//! `δ_h(x) = d(x)·d(y)` with `d(r) = φ(r/h)/h`. Two kernels, both of support
+//! four mesh widths:
+//!
+//! * [`DeltaKernel::Cosine`] — the paper's Eq. 14: `φ(r) = ¼(1 + cos(πr/2))`
+//!   for `|r| < 2`. Its four weights sum to one exactly for every offset.
+//! * [`DeltaKernel::Peskin4`] — Peskin's standard four-point kernel,
+//!   `φ(r) = (3 − 2|r| + √(1 + 4|r| − 4r²))/8` for `|r| ≤ 1` and
+//!   `(5 − 2|r| − √(−7 + 12|r| − 4r²))/8` for `1 ≤ |r| ≤ 2`.
+//!
+//! For each Lagrangian point the weights are computed **once per step**
+//! ([`KernelWeights::compute`]) and used both to spread forces
+//! (`F(xᵢⱼ) = Σₗ fₗ δ_h(xᵢⱼ − Xₗ)`, dyn/cm³ from point forces in dyn/cm) and to
+//! interpolate velocities (`U(Xₗ) = Σᵢⱼ u(xᵢⱼ) δ_h(xᵢⱼ − Xₗ) hx hy`). With the
+//! same weights the two are adjoint: `Σᵢⱼ (S f)·u hx hy = Σₗ f·(J u)`.
+//! Indices wrap periodically, so a point may sit anywhere (also outside
+//! `[0, L)`).
+
+use crate::grid::Grid;
+use serde::{Deserialize, Serialize};
+
+/// Choice of discrete delta function (scenario key `fluid.delta_kernel`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DeltaKernel {
+    /// The paper's cosine kernel, Eq. 14 (default).
+    #[default]
+    Cosine,
+    /// Peskin's standard four-point kernel.
+    Peskin4,
+}
+
+impl DeltaKernel {
+    /// The one-dimensional kernel `φ(r)` in mesh units.
+    #[inline]
+    pub fn phi(self, r: f64) -> f64 {
+        let a = r.abs();
+        match self {
+            DeltaKernel::Cosine => {
+                if a < 2.0 {
+                    0.25 * (1.0 + (std::f64::consts::FRAC_PI_2 * a).cos())
+                } else {
+                    0.0
+                }
+            }
+            DeltaKernel::Peskin4 => {
+                if a <= 1.0 {
+                    (3.0 - 2.0 * a + (1.0 + 4.0 * a - 4.0 * a * a).sqrt()) * 0.125
+                } else if a < 2.0 {
+                    (5.0 - 2.0 * a - (-7.0 + 12.0 * a - 4.0 * a * a).max(0.0).sqrt()) * 0.125
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// The four weights `φ(r − k)` for nodes `k = −1, 0, 1, 2` about the node
+    /// at or below the point, `r ∈ [0, 1)` its offset in mesh units.
+    #[inline]
+    fn weights4(self, r: f64) -> [f64; 4] {
+        match self {
+            DeltaKernel::Cosine => {
+                // cos(π(r+1)/2) = −sin(πr/2), cos(πr/2), cos(π(1−r)/2) = sin(πr/2),
+                // cos(π(2−r)/2) = −cos(πr/2): one sin/cos pair per point.
+                let (s, c) = sin_cos_quarter(r);
+                [
+                    0.25 * (1.0 - s),
+                    0.25 * (1.0 + c),
+                    0.25 * (1.0 + s),
+                    0.25 * (1.0 - c),
+                ]
+            }
+            DeltaKernel::Peskin4 => {
+                // Closed form in terms of r ∈ [0,1) (Peskin 2002, Eq. 6.27).
+                let q = (1.0 + 4.0 * r - 4.0 * r * r).sqrt();
+                let w1 = (3.0 - 2.0 * r + q) * 0.125;
+                let w2 = (1.0 + 2.0 * r + q) * 0.125;
+                let w0 = 0.5 - w2;
+                let w3 = 0.5 - w1;
+                [w0, w1, w2, w3]
+            }
+        }
+    }
+}
+
+/// The kernel weights of one Lagrangian point: the four wrapped node indices
+/// along each axis and their weights `φ` (dimensionless, each set sums to 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct KernelWeights {
+    /// Node indices `i` along x (already wrapped into `[0, nx)`).
+    pub ix: [u32; 4],
+    /// Node indices `j` along y (already wrapped into `[0, ny)`).
+    pub jy: [u32; 4],
+    /// Weights along x.
+    pub wx: [f64; 4],
+    /// Weights along y.
+    pub wy: [f64; 4],
+}
+
+/// `(sin(πr/2), cos(πr/2))` for `r ∈ [0, 1]`, by Taylor series about
+/// `π/4` (|d| ≤ π/4, truncation below 5e-17): about four times cheaper than
+/// the library's `sin_cos` and the same on every platform.
+#[inline]
+pub fn sin_cos_quarter(r: f64) -> (f64, f64) {
+    let d = (r - 0.5) * std::f64::consts::FRAC_PI_2;
+    let d2 = d * d;
+    let sd = d
+        * (1.0
+            + d2 * (-1.0 / 6.0
+                + d2 * (1.0 / 120.0
+                    + d2 * (-1.0 / 5040.0
+                        + d2 * (1.0 / 362_880.0
+                            + d2 * (-1.0 / 39_916_800.0
+                                + d2 * (1.0 / 6_227_020_800.0
+                                    + d2 * (-1.0 / 1_307_674_368_000.0))))))));
+    let cd = 1.0
+        + d2 * (-0.5
+            + d2 * (1.0 / 24.0
+                + d2 * (-1.0 / 720.0
+                    + d2 * (1.0 / 40_320.0
+                        + d2 * (-1.0 / 3_628_800.0
+                            + d2 * (1.0 / 479_001_600.0
+                                + d2 * (-1.0 / 87_178_291_200.0
+                                    + d2 * (1.0 / 20_922_789_888_000.0))))))));
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    ((cd + sd) * h, (cd - sd) * h)
+}
+
+#[inline]
+fn axis(kernel: DeltaKernel, x: f64, h: f64, n: usize) -> ([u32; 4], [f64; 4]) {
+    let s = x / h;
+    let f = s.floor();
+    let r = s - f;
+    let mut base = f as i64 - 1;
+    if base < 0 || base >= n as i64 {
+        base = base.rem_euclid(n as i64);
+    }
+    let base = base as usize;
+    let mut idx = [0u32; 4];
+    for (k, slot) in idx.iter_mut().enumerate() {
+        let mut i = base + k;
+        if i >= n {
+            i -= n;
+        }
+        *slot = i as u32;
+    }
+    (idx, kernel.weights4(r))
+}
+
+impl KernelWeights {
+    /// Weights of the point `p` (cm) on `grid`.
+    #[inline]
+    pub fn compute(kernel: DeltaKernel, grid: &Grid, p: [f64; 2]) -> Self {
+        let (ix, wx) = axis(kernel, p[0], grid.hx, grid.nx);
+        let (jy, wy) = axis(kernel, p[1], grid.hy, grid.ny);
+        KernelWeights { ix, jy, wx, wy }
+    }
+}
+
+/// Fills `weights[l]` for every point `points[l]`.
+pub fn compute_weights(
+    kernel: DeltaKernel,
+    grid: &Grid,
+    points: &[[f64; 2]],
+    weights: &mut [KernelWeights],
+) {
+    for (w, p) in weights.iter_mut().zip(points) {
+        *w = KernelWeights::compute(kernel, grid, *p);
+    }
+}
+
+/// Spreads point forces `forces[l]` (dyn/cm) onto the force density
+/// `(fx, fy)` (dyn/cm³), **adding** to what is there.
+pub fn spread(
+    grid: &Grid,
+    weights: &[KernelWeights],
+    forces: &[[f64; 2]],
+    fx: &mut [f64],
+    fy: &mut [f64],
+) {
+    let nx = grid.nx;
+    let inv_area = 1.0 / grid.cell_area();
+    for (w, f) in weights.iter().zip(forces) {
+        let (gx, gy) = (f[0] * inv_area, f[1] * inv_area);
+        for b in 0..4 {
+            let row = w.jy[b] as usize * nx;
+            let (ax, ay) = (gx * w.wy[b], gy * w.wy[b]);
+            for a in 0..4 {
+                let k = row + w.ix[a] as usize;
+                fx[k] += ax * w.wx[a];
+                fy[k] += ay * w.wx[a];
+            }
+        }
+    }
+}
+
+/// Spreads a scalar point source `q[l]` onto the field `c`, adding
+/// `q δ_h` (units of `q` per cm²).
+pub fn spread_scalar(grid: &Grid, weights: &[KernelWeights], q: &[f64], c: &mut [f64]) {
+    let nx = grid.nx;
+    let inv_area = 1.0 / grid.cell_area();
+    for (w, &s) in weights.iter().zip(q) {
+        let g = s * inv_area;
+        for b in 0..4 {
+            let row = w.jy[b] as usize * nx;
+            let a_b = g * w.wy[b];
+            for a in 0..4 {
+                c[row + w.ix[a] as usize] += a_b * w.wx[a];
+            }
+        }
+    }
+}
+
+/// Interpolates the grid velocity `(u, v)` to every point:
+/// `vel[l] = Σᵢⱼ u(xᵢⱼ) φφ` (cm/s).
+pub fn interpolate(
+    grid: &Grid,
+    weights: &[KernelWeights],
+    u: &[f64],
+    v: &[f64],
+    vel: &mut [[f64; 2]],
+) {
+    let nx = grid.nx;
+    for (w, out) in weights.iter().zip(vel.iter_mut()) {
+        let (mut su, mut sv) = (0.0, 0.0);
+        for b in 0..4 {
+            let row = w.jy[b] as usize * nx;
+            let (mut ru, mut rv) = (0.0, 0.0);
+            for a in 0..4 {
+                let k = row + w.ix[a] as usize;
+                ru += u[k] * w.wx[a];
+                rv += v[k] * w.wx[a];
+            }
+            su += ru * w.wy[b];
+            sv += rv * w.wy[b];
+        }
+        *out = [su, sv];
+    }
+}
+
+/// Interpolates a scalar field to one point with the weights `w`.
+#[inline]
+pub fn interpolate_scalar(grid: &Grid, w: &KernelWeights, c: &[f64]) -> f64 {
+    let nx = grid.nx;
+    let mut s = 0.0;
+    for b in 0..4 {
+        let row = w.jy[b] as usize * nx;
+        let mut r = 0.0;
+        for a in 0..4 {
+            r += c[row + w.ix[a] as usize] * w.wx[a];
+        }
+        s += r * w.wy[b];
+    }
+    s
+}

@@ -1,0 +1,24 @@
+//! # biofilm-ib
+//!
+//! An immersed-boundary simulator of biofilm formation after Dillon, Fauci,
+//! Fogelson & Gaver (1996), *Modeling Biofilm Processes Using the Immersed
+//! Boundary Method*, J. Comput. Phys. 129:57–73.
+//!
+//! Layers, from the bottom: [`grid`] and [`fft`]; the fluid solver
+//! [`fluid`]; the immersed-boundary coupling [`ib`]; the Lagrangian
+//! structures [`structure`]; the scenario file [`scenario`]; the model, its
+//! step and run loop [`simulation`]; files [`output`]; and the validation
+//! cases and benchmark ([`validation`], [`bench`]).
+//!
+//! Units are CGS inside the library; scenario files carry units in key names.
+
+pub mod bench;
+pub mod fft;
+pub mod fluid;
+pub mod grid;
+pub mod ib;
+pub mod output;
+pub mod scenario;
+pub mod simulation;
+pub mod structure;
+pub mod validation;

@@ -1,0 +1,7 @@
+//! The `biofilm-ib` command line: a thin layer over the library.
+
+mod cli;
+
+fn main() {
+    std::process::exit(cli::main());
+}

@@ -1,0 +1,207 @@
+//! Files a run writes (SPEC §9): the resolved scenario, `diagnostics.csv`,
+//! `cells.csv`, `summary.json`.
+//!
+//! CSV rows are appended and flushed as soon as they are complete, so an
+//! interrupted run keeps every row it reported. Whole files (`scenario.toml`,
+//! `summary.json`) are written to a temporary name and renamed into place.
+
+use crate::scenario::UM;
+use crate::simulation::Model;
+use serde::Serialize;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// An output file problem, with the path.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {source}")]
+pub struct OutputError {
+    /// The file or directory.
+    pub path: PathBuf,
+    /// What went wrong.
+    #[source]
+    pub source: std::io::Error,
+}
+
+fn err(path: &Path, source: std::io::Error) -> OutputError {
+    OutputError {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Writes `bytes` to `path` atomically (temporary file + rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    {
+        let mut f = File::create(&tmp).map_err(|e| err(&tmp, e))?;
+        f.write_all(bytes).map_err(|e| err(&tmp, e))?;
+        f.sync_all().map_err(|e| err(&tmp, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| err(path, e))
+}
+
+/// A CSV file written row by row.
+pub struct CsvWriter {
+    path: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl CsvWriter {
+    /// Creates `path` and writes the header.
+    pub fn create(path: &Path, header: &str) -> Result<Self, OutputError> {
+        let f = File::create(path).map_err(|e| err(path, e))?;
+        let mut w = CsvWriter {
+            path: path.to_path_buf(),
+            out: BufWriter::new(f),
+        };
+        w.line(header)?;
+        w.flush()?;
+        Ok(w)
+    }
+
+    /// Appends one line (a newline is added).
+    pub fn line(&mut self, text: &str) -> Result<(), OutputError> {
+        writeln!(self.out, "{text}").map_err(|e| err(&self.path, e))
+    }
+
+    /// Flushes complete rows to the file.
+    pub fn flush(&mut self) -> Result<(), OutputError> {
+        self.out.flush().map_err(|e| err(&self.path, e))
+    }
+}
+
+/// Header of `diagnostics.csv` (SPEC §9).
+pub const DIAGNOSTICS_HEADER: &str = "step,time_s,n_cells,n_motile,n_wall_linked,n_cc_links,n_cw_links,links_formed,links_broken,cells_inserted,cells_removed,max_speed_um_s,flow_rate_um2_s,mean_substrate,min_substrate";
+
+/// Header of `cells.csv` (SPEC §9).
+pub const CELLS_HEADER: &str = "step,time_s,id,x_um,y_um,motile,n_links,wall_links";
+
+/// One row of `diagnostics.csv`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Diagnostics {
+    /// Step.
+    pub step: u64,
+    /// Time (s).
+    pub time_s: f64,
+    /// Cells in the box.
+    pub n_cells: usize,
+    /// Motile cells.
+    pub n_motile: usize,
+    /// Cells with at least one wall link.
+    pub n_wall_linked: usize,
+    /// Cell–cell links.
+    pub n_cc_links: usize,
+    /// Cell–wall links.
+    pub n_cw_links: usize,
+    /// Links formed since the start.
+    pub links_formed: u64,
+    /// Links broken since the start.
+    pub links_broken: u64,
+    /// Cells inserted since the start.
+    pub cells_inserted: u64,
+    /// Cells removed since the start.
+    pub cells_removed: u64,
+    /// Largest fluid speed on the grid (µm/s).
+    pub max_speed_um_s: f64,
+    /// Volume flux through the channel (µm²/s).
+    pub flow_rate_um2_s: f64,
+    /// Mean substrate over the channel region (0 without substrate).
+    pub mean_substrate: f64,
+    /// Minimum substrate over the channel region (0 without substrate).
+    pub min_substrate: f64,
+}
+
+impl Diagnostics {
+    /// The diagnostics of the model now; `max_speed` (cm/s) is passed in
+    /// because the run loop has just computed it for the blow-up check.
+    pub fn of(model: &Model, max_speed: f64) -> Self {
+        Diagnostics {
+            step: model.state.step,
+            time_s: model.time(),
+            n_cells: model.state.cells.len(),
+            max_speed_um_s: max_speed / UM,
+            flow_rate_um2_s: model.flow_rate() / (UM * UM),
+            ..Default::default()
+        }
+    }
+
+    /// The CSV row.
+    pub fn csv(&self) -> String {
+        format!(
+            "{},{:.9e},{},{},{},{},{},{},{},{},{},{:.9e},{:.9e},{:.9e},{:.9e}",
+            self.step,
+            self.time_s,
+            self.n_cells,
+            self.n_motile,
+            self.n_wall_linked,
+            self.n_cc_links,
+            self.n_cw_links,
+            self.links_formed,
+            self.links_broken,
+            self.cells_inserted,
+            self.cells_removed,
+            self.max_speed_um_s,
+            self.flow_rate_um2_s,
+            self.mean_substrate,
+            self.min_substrate
+        )
+    }
+}
+
+/// The open output files of a run.
+pub struct Outputs {
+    dir: PathBuf,
+    diagnostics: CsvWriter,
+    cells: CsvWriter,
+}
+
+impl Outputs {
+    /// Creates `dir` (if needed) and the CSV files, and writes the resolved
+    /// scenario.
+    pub fn create(dir: &Path, scenario_toml: &str) -> Result<Self, OutputError> {
+        std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
+        write_atomic(&dir.join("scenario.toml"), scenario_toml.as_bytes())?;
+        Ok(Outputs {
+            dir: dir.to_path_buf(),
+            diagnostics: CsvWriter::create(&dir.join("diagnostics.csv"), DIAGNOSTICS_HEADER)?,
+            cells: CsvWriter::create(&dir.join("cells.csv"), CELLS_HEADER)?,
+        })
+    }
+
+    /// The output directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Writes one output interval: a diagnostics row and a row per cell.
+    pub fn record(&mut self, model: &Model, diag: &Diagnostics) -> Result<(), OutputError> {
+        self.diagnostics.line(&diag.csv())?;
+        let g = &model.params.grid;
+        for cell in &model.state.cells {
+            let c = g.wrap(cell.ring.centroid());
+            self.cells.line(&format!(
+                "{},{:.9e},{},{:.9e},{:.9e},{},{},{}",
+                model.state.step,
+                model.time(),
+                cell.id,
+                c[0] / UM,
+                c[1] / UM,
+                0,
+                0,
+                0
+            ))?;
+        }
+        self.cells.flush()?;
+        self.diagnostics.flush()
+    }
+
+    /// Writes `summary.json` atomically.
+    pub fn summary(&self, summary: &impl Serialize) -> Result<(), OutputError> {
+        let text = serde_json::to_string_pretty(summary).expect("summary serialises");
+        write_atomic(&self.dir.join("summary.json"), text.as_bytes())
+    }
+}

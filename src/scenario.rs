@@ -1,0 +1,530 @@
+//! The scenario file (TOML) and the built-in presets.
+//!
+//! Every dimensional key carries its unit in its name (`dt_s`, `length_x_um`,
+//! `viscosity_g_cm_s`, ...). Values are converted to CGS once, in
+//! [`Scenario::resolve`], and nowhere else. Unknown keys are rejected.
+//! See `docs/SCENARIO.md` for every key, its unit, default and meaning.
+
+use crate::ib::DeltaKernel;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One micrometre in cm.
+pub const UM: f64 = 1e-4;
+
+/// Problems with a scenario: each names the key, the value and why.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file is not valid TOML or does not match the schema.
+    #[error("{origin}: {message}")]
+    Parse {
+        /// File name or preset name.
+        origin: String,
+        /// The parser's message (with line and column, or the unknown key).
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("invalid value for `{key}` = {value}: {reason}")]
+    Invalid {
+        /// Dotted key, e.g. `time.dt_s`.
+        key: String,
+        /// The offending value as written.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// No such preset.
+    #[error("unknown preset `{0}` (run `biofilm-ib presets` for the list)")]
+    UnknownPreset(String),
+    /// A `--set` override is malformed.
+    #[error("bad override `{0}`: {1}")]
+    Override(String, String),
+    /// The scenario file cannot be read.
+    #[error("cannot read {0}: {1}")]
+    Io(String, std::io::Error),
+}
+
+fn invalid(key: &str, value: impl std::fmt::Display, reason: &str) -> ScenarioError {
+    ScenarioError::Invalid {
+        key: key.to_string(),
+        value: value.to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+/// The periodic box and its grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DomainSection {
+    /// Box length along x (µm).
+    pub length_x_um: f64,
+    /// Box length along y (µm).
+    pub length_y_um: f64,
+    /// Grid nodes along x.
+    pub nx: usize,
+    /// Grid nodes along y.
+    pub ny: usize,
+}
+
+impl Default for DomainSection {
+    fn default() -> Self {
+        DomainSection {
+            length_x_um: 80.0,
+            length_y_um: 40.0,
+            nx: 128,
+            ny: 64,
+        }
+    }
+}
+
+/// Time stepping and the run's length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeSection {
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Simulated time at which the run ends (s).
+    pub end_s: f64,
+    /// Blow-up bound: the run stops when a speed exceeds `max_cfl · h/Δt`.
+    pub max_cfl: f64,
+}
+
+impl Default for TimeSection {
+    fn default() -> Self {
+        TimeSection {
+            dt_s: 1.25e-6,
+            end_s: 0.01,
+            max_cfl: 0.5,
+        }
+    }
+}
+
+/// The fluid and the background flow.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FluidSection {
+    /// Density ρ (g/cm³).
+    pub density_g_cm3: f64,
+    /// Viscosity μ (g/(cm·s)).
+    pub viscosity_g_cm_s: f64,
+    /// Background body force G along x on the channel's fluid region (dyn/cm³).
+    pub body_force_dyn_per_cm3: f64,
+    /// A point inside the channel from which its fluid region is flood-filled
+    /// (µm). Default: the centre of the box.
+    pub channel_point_um: Option<[f64; 2]>,
+    /// Discrete delta function: `"cosine"` (paper Eq. 14) or `"peskin4"`.
+    pub delta_kernel: DeltaKernel,
+    /// Explicit advection on (Navier–Stokes) or off (unsteady Stokes).
+    pub advection: bool,
+    /// Uniform initial velocity (µm/s).
+    pub initial_velocity_um_s: [f64; 2],
+}
+
+impl Default for FluidSection {
+    fn default() -> Self {
+        FluidSection {
+            density_g_cm3: 1.0,
+            viscosity_g_cm_s: 0.01,
+            body_force_dyn_per_cm3: 0.0,
+            channel_point_um: None,
+            delta_kernel: DeltaKernel::Cosine,
+            advection: true,
+            initial_velocity_um_s: [0.0, 0.0],
+        }
+    }
+}
+
+/// Default stretching modulus of a cell ring (dyn/cm): `S_t = 1e5` dyn/cm²
+/// at the paper's 12-point ring of radius 0.5 µm (Δs = 2R sin(π/12)).
+pub const CELL_STRETCH_MODULUS: f64 = 2.588_190_451_025_207;
+/// Default bending modulus of a cell ring (dyn·cm): `S_b = 1e14` dyn/cm⁴ at
+/// the paper's 12-point ring (κ_b = S_b Δs⁵).
+pub const CELL_BENDING_MODULUS: f64 = 1.161_398_211_346_143e-9;
+/// Default wall tether stiffness per length (dyn/cm³): `K = 1e4` dyn/cm² per
+/// point at the paper's spacing of 80 µm / 256.
+pub const WALL_TETHER_MODULUS: f64 = 3.2e8;
+/// Default wall stretching modulus (dyn/cm): `S = 1e5` dyn/cm² per segment
+/// at the paper's spacing of 80 µm / 256.
+pub const WALL_STRETCH_MODULUS: f64 = 3.125;
+
+/// Mechanics of every cell ring.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CellsSection {
+    /// Ring radius R (µm).
+    pub radius_um: f64,
+    /// Points per ring; 0 chooses the spacing ≈ h/2 of the grid
+    /// (12 at 128×64 with R = 0.5 µm).
+    pub points: usize,
+    /// Stretching modulus k_s, tension per unit strain (dyn/cm).
+    pub stretch_modulus_dyn_per_cm: f64,
+    /// Bending modulus κ_b (dyn·cm).
+    pub bending_modulus_dyn_cm: f64,
+    /// Rest length of a segment as a fraction of its reference length
+    /// (1 = the circle is stress-free, 0 = zero-rest-length springs).
+    pub rest_length_ratio: f64,
+}
+
+impl Default for CellsSection {
+    fn default() -> Self {
+        CellsSection {
+            radius_um: 0.5,
+            points: 0,
+            stretch_modulus_dyn_per_cm: CELL_STRETCH_MODULUS,
+            bending_modulus_dyn_cm: CELL_BENDING_MODULUS,
+            rest_length_ratio: 1.0,
+        }
+    }
+}
+
+/// A cell placed at the start of the run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialCell {
+    /// Centre (µm).
+    pub center_um: [f64; 2],
+    /// Initial shape: an ellipse of this axis ratio with the ring's area
+    /// (1 = the stress-free circle). The reference shape stays the circle.
+    #[serde(default = "one")]
+    pub aspect: f64,
+    /// Direction of the ellipse's long axis (degrees from +x).
+    #[serde(default)]
+    pub angle_deg: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A wall: a polyline tethered to its initial position.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// Polyline vertices (µm). A polyline whose last vertex is its first
+    /// shifted by a box period is closed across the periodic seam.
+    pub vertices_um: Vec<[f64; 2]>,
+    /// Number of points; 0 chooses the spacing ≈ h/2 of the grid.
+    #[serde(default)]
+    pub points: usize,
+    /// Tether stiffness per unit length κ_w (dyn/cm³).
+    #[serde(default = "wall_tether")]
+    pub tether_modulus_dyn_per_cm3: f64,
+    /// Stretching modulus along the wall (dyn/cm).
+    #[serde(default = "wall_stretch")]
+    pub stretch_modulus_dyn_per_cm: f64,
+}
+
+fn wall_tether() -> f64 {
+    WALL_TETHER_MODULUS
+}
+fn wall_stretch() -> f64 {
+    WALL_STRETCH_MODULUS
+}
+
+/// What is written, and how often.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSection {
+    /// Interval between rows of `diagnostics.csv` and `cells.csv` (s).
+    pub interval_s: f64,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection { interval_s: 1e-3 }
+    }
+}
+
+/// A whole scenario, as read from TOML.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// One line saying what the scenario is.
+    pub description: String,
+    /// Seed of every random stream of the run.
+    pub seed: u64,
+    /// The box and grid.
+    pub domain: DomainSection,
+    /// Time stepping.
+    pub time: TimeSection,
+    /// Fluid and background flow.
+    pub fluid: FluidSection,
+    /// Cell mechanics.
+    pub cells: CellsSection,
+    /// Cells present at t = 0.
+    pub initial_cells: Vec<InitialCell>,
+    /// Walls.
+    pub walls: Vec<WallSpec>,
+    /// Output schedule.
+    pub output: OutputSection,
+}
+
+/// A built-in preset: its name and its commented TOML file.
+pub struct Preset {
+    /// Name used on the command line.
+    pub name: &'static str,
+    /// The TOML text (also in `presets/NAME.toml`).
+    pub toml: &'static str,
+}
+
+/// The built-in presets, in the order `biofilm-ib presets` lists them.
+pub const PRESETS: &[Preset] = &[
+    Preset {
+        name: "channel-flow",
+        toml: include_str!("../presets/channel-flow.toml"),
+    },
+    Preset {
+        name: "ellipse-relaxation",
+        toml: include_str!("../presets/ellipse-relaxation.toml"),
+    },
+];
+
+/// The preset called `name`.
+pub fn preset(name: &str) -> Result<&'static Preset, ScenarioError> {
+    PRESETS
+        .iter()
+        .find(|p| p.name == name)
+        .ok_or_else(|| ScenarioError::UnknownPreset(name.to_string()))
+}
+
+/// Parses a `--set` value as TOML, falling back to a bare string.
+fn parse_override_value(text: &str) -> toml::Value {
+    match toml::from_str::<toml::Table>(&format!("v = {text}")) {
+        Ok(mut t) => t.remove("v").expect("key v was just written"),
+        Err(_) => toml::Value::String(text.to_string()),
+    }
+}
+
+/// Applies `section.key=value` overrides to a parsed TOML table.
+pub fn apply_overrides(table: &mut toml::Table, sets: &[String]) -> Result<(), ScenarioError> {
+    for s in sets {
+        let (path, value) = s
+            .split_once('=')
+            .ok_or_else(|| ScenarioError::Override(s.clone(), "expected KEY=VALUE".into()))?;
+        let parts: Vec<&str> = path.trim().split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(ScenarioError::Override(
+                s.clone(),
+                "empty key component".into(),
+            ));
+        }
+        let mut t = &mut *table;
+        for p in &parts[..parts.len() - 1] {
+            let entry = t
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            t = entry.as_table_mut().ok_or_else(|| {
+                ScenarioError::Override(s.clone(), format!("`{p}` is not a section"))
+            })?;
+        }
+        t.insert(
+            parts[parts.len() - 1].to_string(),
+            parse_override_value(value.trim()),
+        );
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// Parses TOML text, applying `--set` overrides first; `origin` names the
+    /// source in messages.
+    pub fn from_toml(text: &str, origin: &str, sets: &[String]) -> Result<Self, ScenarioError> {
+        let parse_err = |origin: String| {
+            move |e: toml::de::Error| ScenarioError::Parse {
+                origin,
+                message: e.to_string().trim_end().to_string(),
+            }
+        };
+        let sc: Scenario = if sets.is_empty() {
+            // Straight from the text, so messages carry line and column.
+            toml::from_str(text).map_err(parse_err(origin.to_string()))?
+        } else {
+            let mut table: toml::Table = text.parse().map_err(parse_err(origin.to_string()))?;
+            apply_overrides(&mut table, sets)?;
+            table.try_into().map_err(parse_err(format!(
+                "{origin} (with --set {})",
+                sets.join(" ")
+            )))?
+        };
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// Loads a preset by name or, if the argument names a `.toml` file or an
+    /// existing path, the file.
+    pub fn load(name_or_path: &str, sets: &[String]) -> Result<Self, ScenarioError> {
+        let path = Path::new(name_or_path);
+        if name_or_path.ends_with(".toml") || path.exists() {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| ScenarioError::Io(name_or_path.to_string(), e))?;
+            Scenario::from_toml(&text, name_or_path, sets)
+        } else {
+            let p = preset(name_or_path)?;
+            Scenario::from_toml(p.toml, &format!("preset {}", p.name), sets)
+        }
+    }
+
+    /// The scenario as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("scenario serialises")
+    }
+
+    /// Checks every value's range; the first problem is returned.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let pos = |key: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be a positive finite number"))
+            }
+        };
+        let nonneg = |key: &str, v: f64| -> Result<(), ScenarioError> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be a finite number ≥ 0"))
+            }
+        };
+        let d = &self.domain;
+        pos("domain.length_x_um", d.length_x_um)?;
+        pos("domain.length_y_um", d.length_y_um)?;
+        for (key, n) in [("domain.nx", d.nx), ("domain.ny", d.ny)] {
+            if n < 4 {
+                return Err(invalid(
+                    key,
+                    n,
+                    "the grid needs at least 4 nodes (the kernel's support)",
+                ));
+            }
+            if n > 1 << 14 {
+                return Err(invalid(key, n, "more than 16384 nodes along one axis"));
+            }
+        }
+        let t = &self.time;
+        pos("time.dt_s", t.dt_s)?;
+        pos("time.end_s", t.end_s)?;
+        pos("time.max_cfl", t.max_cfl)?;
+        let f = &self.fluid;
+        pos("fluid.density_g_cm3", f.density_g_cm3)?;
+        pos("fluid.viscosity_g_cm_s", f.viscosity_g_cm_s)?;
+        if !f.body_force_dyn_per_cm3.is_finite() {
+            return Err(invalid(
+                "fluid.body_force_dyn_per_cm3",
+                f.body_force_dyn_per_cm3,
+                "must be finite",
+            ));
+        }
+        if f.initial_velocity_um_s.iter().any(|v| !v.is_finite()) {
+            return Err(invalid(
+                "fluid.initial_velocity_um_s",
+                format!("{:?}", f.initial_velocity_um_s),
+                "must be finite",
+            ));
+        }
+        if let Some(p) = f.channel_point_um {
+            self.inside_box("fluid.channel_point_um", p)?;
+        }
+        let c = &self.cells;
+        pos("cells.radius_um", c.radius_um)?;
+        nonneg(
+            "cells.stretch_modulus_dyn_per_cm",
+            c.stretch_modulus_dyn_per_cm,
+        )?;
+        nonneg("cells.bending_modulus_dyn_cm", c.bending_modulus_dyn_cm)?;
+        nonneg("cells.rest_length_ratio", c.rest_length_ratio)?;
+        if c.points != 0 && c.points < 3 {
+            return Err(invalid(
+                "cells.points",
+                c.points,
+                "a ring needs at least 3 points (or 0 for automatic)",
+            ));
+        }
+        if 2.0 * c.radius_um >= d.length_x_um.min(d.length_y_um) {
+            return Err(invalid(
+                "cells.radius_um",
+                c.radius_um,
+                "the cell does not fit in the box",
+            ));
+        }
+        for (k, cell) in self.initial_cells.iter().enumerate() {
+            let key = format!("initial_cells[{k}].center_um");
+            self.inside_box(&key, cell.center_um)?;
+            pos(&format!("initial_cells[{k}].aspect"), cell.aspect)?;
+            if !cell.angle_deg.is_finite() {
+                return Err(invalid(
+                    &format!("initial_cells[{k}].angle_deg"),
+                    cell.angle_deg,
+                    "must be finite",
+                ));
+            }
+        }
+        for (k, w) in self.walls.iter().enumerate() {
+            let key = format!("walls[{k}].vertices_um");
+            if w.vertices_um.len() < 2 {
+                return Err(invalid(
+                    &key,
+                    format!("{:?}", w.vertices_um),
+                    "a wall needs at least 2 vertices",
+                ));
+            }
+            for v in &w.vertices_um {
+                let inside =
+                    v[0] >= 0.0 && v[0] <= d.length_x_um && v[1] >= 0.0 && v[1] <= d.length_y_um;
+                if !inside || !v[0].is_finite() || !v[1].is_finite() {
+                    return Err(invalid(
+                        &key,
+                        format!("[{}, {}]", v[0], v[1]),
+                        &format!(
+                            "vertex outside the box [0, {}] × [0, {}] µm",
+                            d.length_x_um, d.length_y_um
+                        ),
+                    ));
+                }
+            }
+            nonneg(
+                &format!("walls[{k}].tether_modulus_dyn_per_cm3"),
+                w.tether_modulus_dyn_per_cm3,
+            )?;
+            nonneg(
+                &format!("walls[{k}].stretch_modulus_dyn_per_cm"),
+                w.stretch_modulus_dyn_per_cm,
+            )?;
+            if w.points == 1 {
+                return Err(invalid(
+                    &format!("walls[{k}].points"),
+                    1,
+                    "a wall needs at least 2 points (or 0 for automatic)",
+                ));
+            }
+        }
+        pos("output.interval_s", self.output.interval_s)?;
+        Ok(())
+    }
+
+    fn inside_box(&self, key: &str, p: [f64; 2]) -> Result<(), ScenarioError> {
+        let d = &self.domain;
+        if p[0].is_finite()
+            && p[1].is_finite()
+            && p[0] >= 0.0
+            && p[0] < d.length_x_um
+            && p[1] >= 0.0
+            && p[1] < d.length_y_um
+        {
+            Ok(())
+        } else {
+            Err(invalid(
+                key,
+                format!("[{}, {}]", p[0], p[1]),
+                &format!(
+                    "outside the box [0, {}) × [0, {}) µm",
+                    d.length_x_um, d.length_y_um
+                ),
+            ))
+        }
+    }
+
+    /// Number of time steps to reach `time.end_s`.
+    pub fn end_step(&self) -> u64 {
+        (self.time.end_s / self.time.dt_s).round().max(0.0) as u64
+    }
+}

@@ -1,0 +1,737 @@
+//! The model (state + workspace) and its time step, the paper's §3 algorithm.
+//!
+//! [`Model::step`] is the paper's seven-step list (SPEC §2); the stages that
+//! belong to later capabilities (swimming, links, substrate) join it there.
+//! [`State`] holds everything a checkpoint needs (fields, points, cells,
+//! clock); [`Workspace`] holds what can be rebuilt (FFT plans, force
+//! buffers, kernel weights, timers).
+
+use crate::fluid::FluidSolver;
+use crate::grid::Grid;
+use crate::ib::{self, DeltaKernel, KernelWeights};
+use crate::scenario::{Scenario, ScenarioError, UM};
+use crate::structure::{self, polyline_points, Ring, RingConstants, Wall};
+use serde::{Deserialize, Serialize};
+use std::time::{Duration, Instant};
+
+/// Points per ring for the automatic choice: `N = round(15 R / h)`, the
+/// paper's 12 points for R = 0.5 µm at h = 0.625 µm (spacing ≈ 0.42 h ≈ h/2),
+/// giving 6, 12, 24, 48 points on the 64×32 … 512×256 grids.
+pub fn auto_ring_points(radius: f64, h: f64) -> usize {
+    ((15.0 * radius / h).round() as usize).max(3)
+}
+
+/// Physical and numerical parameters of a run, in CGS.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    /// The grid.
+    pub grid: Grid,
+    /// Time step (s).
+    pub dt: f64,
+    /// Density (g/cm³).
+    pub rho: f64,
+    /// Viscosity (g/(cm·s)).
+    pub mu: f64,
+    /// Background body force along x on the channel region (dyn/cm³).
+    pub body_force: f64,
+    /// Discrete delta function.
+    pub kernel: DeltaKernel,
+    /// Advection on or off.
+    pub advection: bool,
+    /// Speed (cm/s) above which the run is declared blown up.
+    pub speed_limit: f64,
+    /// Cell radius (cm).
+    pub cell_radius: f64,
+    /// Points per cell ring.
+    pub ring_points: usize,
+    /// Ring point constants.
+    pub ring_constants: RingConstants,
+    /// Ring rest-length ratio.
+    pub rest_length_ratio: f64,
+}
+
+/// A cell: an elastic ring with an identity (motility joins it later).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    /// Unique, never reused identity.
+    pub id: u64,
+    /// The cell body.
+    pub ring: Ring,
+}
+
+/// Everything that evolves: what a checkpoint stores.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// Steps taken; the time is `step · Δt`.
+    pub step: u64,
+    /// Fluid velocity x component (cm/s), grid order `j·nx + i`.
+    pub u: Vec<f64>,
+    /// Fluid velocity y component (cm/s).
+    pub v: Vec<f64>,
+    /// Walls.
+    pub walls: Vec<Wall>,
+    /// Cells.
+    pub cells: Vec<Cell>,
+    /// The identity the next new cell gets.
+    pub next_cell_id: u64,
+}
+
+impl State {
+    /// All Lagrangian points in the flat order used by the workspace:
+    /// walls first, then cells.
+    pub fn points(&self) -> impl Iterator<Item = &[f64; 2]> {
+        self.walls
+            .iter()
+            .flat_map(|w| w.points.iter())
+            .chain(self.cells.iter().flat_map(|c| c.ring.points.iter()))
+    }
+
+    /// Number of Lagrangian points.
+    pub fn n_points(&self) -> usize {
+        self.walls.iter().map(Wall::len).sum::<usize>()
+            + self.cells.iter().map(|c| c.ring.len()).sum::<usize>()
+    }
+}
+
+/// Stages of a step, for the per-stage timers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Ring and wall elastic forces (step 1).
+    Elastic,
+    /// Spreading forces to the grid, body force (step 4).
+    Spread,
+    /// Navier–Stokes solve (step 5).
+    Fluid,
+    /// Interpolation to the points (step 6).
+    Interpolate,
+    /// Moving the points (step 6).
+    Move,
+    /// Writing outputs (in the run loop).
+    Output,
+}
+
+impl Stage {
+    /// Every stage, in step order.
+    pub const ALL: [Stage; 6] = [
+        Stage::Elastic,
+        Stage::Spread,
+        Stage::Fluid,
+        Stage::Interpolate,
+        Stage::Move,
+        Stage::Output,
+    ];
+
+    /// Name used in `summary.json` and the benchmark tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Elastic => "elastic",
+            Stage::Spread => "spread",
+            Stage::Fluid => "fluid",
+            Stage::Interpolate => "interpolate",
+            Stage::Move => "move",
+            Stage::Output => "output",
+        }
+    }
+}
+
+/// Accumulated wall time per stage.
+#[derive(Clone, Debug, Default)]
+pub struct StageTimers {
+    /// Time per stage, indexed like [`Stage::ALL`].
+    pub total: [Duration; 6],
+}
+
+impl StageTimers {
+    /// Adds the time since `since` to `stage` and returns now.
+    #[inline]
+    pub fn lap(&mut self, stage: Stage, since: Instant) -> Instant {
+        let now = Instant::now();
+        self.total[stage as usize] += now - since;
+        now
+    }
+
+    /// Microseconds per step of each stage over `steps` steps.
+    pub fn per_step_us(&self, steps: u64) -> Vec<(&'static str, f64)> {
+        let n = steps.max(1) as f64;
+        Stage::ALL
+            .iter()
+            .map(|s| (s.name(), self.total[*s as usize].as_secs_f64() * 1e6 / n))
+            .collect()
+    }
+}
+
+/// Rebuildable scratch of the step: FFT plans, buffers, kernel weights.
+#[derive(Debug)]
+pub struct Workspace {
+    fluid: FluidSolver,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    /// Background body force on each node (dyn/cm³): G on the channel region.
+    body: Vec<f64>,
+    force: Vec<[f64; 2]>,
+    weights: Vec<KernelWeights>,
+    vel: Vec<[f64; 2]>,
+    /// Per-stage wall time.
+    pub timers: StageTimers,
+}
+
+/// A run stopped because the solution blew up.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("the run blew up at step {step} (t = {time_s:.6e} s): {what}")]
+pub struct BlowUp {
+    /// Step at which it was detected.
+    pub step: u64,
+    /// Time (s).
+    pub time_s: f64,
+    /// What and where.
+    pub what: String,
+}
+
+/// The model: parameters, state, channel region and workspace.
+#[derive(Debug)]
+pub struct Model {
+    /// Parameters (CGS).
+    pub params: Params,
+    /// The evolving state.
+    pub state: State,
+    /// The channel's fluid region, one flag per node.
+    pub region: Vec<bool>,
+    /// Workspace (public for the benchmark's timers).
+    pub work: Workspace,
+}
+
+fn invalid(key: String, value: String, reason: String) -> ScenarioError {
+    ScenarioError::Invalid { key, value, reason }
+}
+
+impl Model {
+    /// Builds the model of a (validated) scenario.
+    pub fn from_scenario(sc: &Scenario) -> Result<Model, ScenarioError> {
+        sc.validate()?;
+        let d = &sc.domain;
+        let grid = Grid::new(d.nx, d.ny, d.length_x_um * UM, d.length_y_um * UM);
+        let h = grid.h();
+        let dt = sc.time.dt_s;
+        let radius = sc.cells.radius_um * UM;
+        let ring_points = if sc.cells.points == 0 {
+            auto_ring_points(radius, h)
+        } else {
+            sc.cells.points
+        };
+        let ds = structure::polygon_spacing(radius, ring_points);
+        let ring_constants = RingConstants::from_moduli(
+            sc.cells.stretch_modulus_dyn_per_cm,
+            sc.cells.bending_modulus_dyn_cm,
+            ds,
+        );
+        let params = Params {
+            grid,
+            dt,
+            rho: sc.fluid.density_g_cm3,
+            mu: sc.fluid.viscosity_g_cm_s,
+            body_force: sc.fluid.body_force_dyn_per_cm3,
+            kernel: sc.fluid.delta_kernel,
+            advection: sc.fluid.advection,
+            speed_limit: sc.time.max_cfl * h / dt,
+            cell_radius: radius,
+            ring_points,
+            ring_constants,
+            rest_length_ratio: sc.cells.rest_length_ratio,
+        };
+
+        let mut walls = Vec::new();
+        for (k, w) in sc.walls.iter().enumerate() {
+            let verts: Vec<[f64; 2]> = w
+                .vertices_um
+                .iter()
+                .map(|v| [v[0] * UM, v[1] * UM])
+                .collect();
+            let count = (w.points != 0).then_some(w.points);
+            let (pts, closing) = polyline_points(&verts, 0.5 * h, count, [grid.lx, grid.ly]);
+            if pts.len() < 2 {
+                return Err(invalid(
+                    format!("walls[{k}].vertices_um"),
+                    format!("{:?}", w.vertices_um),
+                    "the polyline has zero length".into(),
+                ));
+            }
+            walls.push(Wall::new(
+                pts,
+                closing,
+                w.tether_modulus_dyn_per_cm3,
+                w.stretch_modulus_dyn_per_cm,
+            ));
+        }
+
+        let seed = sc
+            .fluid
+            .channel_point_um
+            .map(|p| [p[0] * UM, p[1] * UM])
+            .unwrap_or([0.5 * grid.lx, 0.5 * grid.ly]);
+        let region = structure::channel_region(&grid, &walls, seed).ok_or_else(|| {
+            invalid(
+                "fluid.channel_point_um".into(),
+                format!("[{}, {}]", seed[0] / UM, seed[1] / UM),
+                "the point lies on a wall; choose one inside the channel".into(),
+            )
+        })?;
+
+        let mut cells = Vec::new();
+        for (k, ic) in sc.initial_cells.iter().enumerate() {
+            let c = [ic.center_um[0] * UM, ic.center_um[1] * UM];
+            for (wk, w) in walls.iter().enumerate() {
+                let dist = structure::distance_to_wall(&grid, w, c);
+                if dist <= radius {
+                    return Err(invalid(
+                        format!("initial_cells[{k}].center_um"),
+                        format!("[{}, {}]", ic.center_um[0], ic.center_um[1]),
+                        format!(
+                            "the cell overlaps walls[{wk}] (centre {:.3} µm from it, radius {} µm)",
+                            dist / UM,
+                            radius / UM
+                        ),
+                    ));
+                }
+            }
+            cells.push(Cell {
+                id: k as u64,
+                ring: make_ring(&params, c, ic.aspect, ic.angle_deg.to_radians()),
+            });
+        }
+
+        let n = grid.len();
+        let u0 = sc.fluid.initial_velocity_um_s;
+        let state = State {
+            step: 0,
+            u: vec![u0[0] * UM; n],
+            v: vec![u0[1] * UM; n],
+            walls,
+            next_cell_id: cells.len() as u64,
+            cells,
+        };
+        Ok(Model::new(params, state, region))
+    }
+
+    /// Assembles a model from parameters, a state and the channel region,
+    /// building the workspace.
+    pub fn new(params: Params, state: State, region: Vec<bool>) -> Model {
+        let grid = params.grid;
+        let mut fluid = FluidSolver::new(grid, params.rho, params.mu, params.dt);
+        fluid.set_advection(params.advection);
+        let body = region
+            .iter()
+            .map(|&r| if r { params.body_force } else { 0.0 })
+            .collect();
+        let np = state.n_points();
+        let work = Workspace {
+            fluid,
+            fx: vec![0.0; grid.len()],
+            fy: vec![0.0; grid.len()],
+            body,
+            force: vec![[0.0; 2]; np],
+            weights: vec![KernelWeights::default(); np],
+            vel: vec![[0.0; 2]; np],
+            timers: StageTimers::default(),
+        };
+        Model {
+            params,
+            state,
+            region,
+            work,
+        }
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.state.step as f64 * self.params.dt
+    }
+
+    /// Makes the point buffers fit the current number of points (allocates
+    /// only when cells were added beyond the capacity, never in a step).
+    fn fit_buffers(&mut self) {
+        let np = self.state.n_points();
+        if self.work.force.len() != np {
+            self.work.force.resize(np, [0.0; 2]);
+            self.work.weights.resize(np, KernelWeights::default());
+            self.work.vel.resize(np, [0.0; 2]);
+        }
+    }
+
+    /// Advances the model by one time step Δt (paper §3, SPEC §2).
+    pub fn step(&mut self) -> Result<(), BlowUp> {
+        self.fit_buffers();
+        let t0 = Instant::now();
+        // 1. Elastic forces of every ring and wall.
+        self.elastic_forces();
+        let t1 = self.work.timers.lap(Stage::Elastic, t0);
+        // 4. Spread all forces to the grid, add the background body force.
+        self.spread_forces();
+        let t2 = self.work.timers.lap(Stage::Spread, t1);
+        // 5. Solve Navier–Stokes for uⁿ⁺¹.
+        let w = &mut self.work;
+        w.fluid
+            .step(&mut self.state.u, &mut self.state.v, &w.fx, &w.fy);
+        let t3 = w.timers.lap(Stage::Fluid, t2);
+        // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
+        ib::interpolate(
+            &self.params.grid,
+            &w.weights,
+            &self.state.u,
+            &self.state.v,
+            &mut w.vel,
+        );
+        let t4 = w.timers.lap(Stage::Interpolate, t3);
+        let moved = self.move_points();
+        self.work.timers.lap(Stage::Move, t4);
+        self.state.step += 1;
+        moved
+    }
+
+    /// Step 1: ring stretching + bending, wall tethers + stretching.
+    fn elastic_forces(&mut self) {
+        let mut o = 0;
+        for wall in &self.state.walls {
+            let n = wall.len();
+            wall.elastic_forces(&mut self.work.force[o..o + n]);
+            o += n;
+        }
+        for cell in &self.state.cells {
+            let n = cell.ring.len();
+            cell.ring.elastic_forces(&mut self.work.force[o..o + n]);
+            o += n;
+        }
+    }
+
+    /// Step 4: kernel weights of every point (once per step), spreading, and
+    /// the body force G on the channel region.
+    fn spread_forces(&mut self) {
+        let grid = &self.params.grid;
+        let w = &mut self.work;
+        for (kw, p) in w.weights.iter_mut().zip(self.state.points()) {
+            *kw = KernelWeights::compute(self.params.kernel, grid, *p);
+        }
+        w.fx.copy_from_slice(&w.body);
+        w.fy.fill(0.0);
+        ib::spread(grid, &w.weights, &w.force, &mut w.fx, &mut w.fy);
+    }
+
+    /// Step 6: `Xⁿ⁺¹ = Xⁿ + Δt U`, with the blow-up check on `U`.
+    fn move_points(&mut self) -> Result<(), BlowUp> {
+        let dt = self.params.dt;
+        let limit2 = self.params.speed_limit * self.params.speed_limit;
+        let vel = &self.work.vel;
+        let mut worst = (0.0f64, 0usize);
+        for (k, v) in vel.iter().enumerate() {
+            let s2 = v[0] * v[0] + v[1] * v[1];
+            if s2.is_nan() || s2 > limit2 {
+                worst = (f64::NAN, k);
+                break;
+            }
+            worst.0 = worst.0.max(s2);
+        }
+        let mut o = 0;
+        let structures = self
+            .state
+            .walls
+            .iter_mut()
+            .map(|w| &mut w.points)
+            .chain(self.state.cells.iter_mut().map(|c| &mut c.ring.points));
+        for pts in structures {
+            for (p, v) in pts.iter_mut().zip(&vel[o..]) {
+                p[0] += dt * v[0];
+                p[1] += dt * v[1];
+            }
+            o += pts.len();
+        }
+        if worst.0.is_nan() {
+            let k = worst.1;
+            let v = vel[k];
+            let p = self.state.points().nth(k).copied().unwrap_or([f64::NAN; 2]);
+            return Err(BlowUp {
+                step: self.state.step + 1,
+                time_s: (self.state.step + 1) as f64 * dt,
+                what: format!(
+                    "Lagrangian point {k} ({}) at ({:.3}, {:.3}) µm moves at {:.4e} µm/s, beyond the bound {:.4e} µm/s (time.max_cfl · h/Δt)",
+                    self.describe_point(k),
+                    p[0] / UM,
+                    p[1] / UM,
+                    (v[0] * v[0] + v[1] * v[1]).sqrt() / UM,
+                    self.params.speed_limit / UM
+                ),
+            });
+        }
+        // Keep each cell's centroid in the box (shift whole rings by a period).
+        let grid = self.params.grid;
+        for cell in &mut self.state.cells {
+            let c = cell.ring.centroid();
+            let w = grid.wrap(c);
+            if w != c {
+                cell.ring.translate([w[0] - c[0], w[1] - c[1]]);
+            }
+        }
+        Ok(())
+    }
+
+    /// Which structure the flat point index `k` belongs to.
+    pub fn describe_point(&self, mut k: usize) -> String {
+        for (i, w) in self.state.walls.iter().enumerate() {
+            if k < w.len() {
+                return format!("wall {i}, point {k}");
+            }
+            k -= w.len();
+        }
+        for c in &self.state.cells {
+            if k < c.ring.len() {
+                return format!("cell {}, point {k}", c.id);
+            }
+            k -= c.ring.len();
+        }
+        "unknown".into()
+    }
+
+    /// Largest fluid speed on the grid (cm/s) and its node; NaN if any value
+    /// is not finite.
+    pub fn max_fluid_speed(&self) -> (f64, usize) {
+        let mut best = (0.0f64, 0usize);
+        for (k, (u, v)) in self.state.u.iter().zip(&self.state.v).enumerate() {
+            let s2 = u * u + v * v;
+            if !s2.is_finite() {
+                return (f64::NAN, k);
+            }
+            if s2 > best.0 {
+                best = (s2, k);
+            }
+        }
+        (best.0.sqrt(), best.1)
+    }
+
+    /// Checks the whole fluid field against the speed bound.
+    pub fn check_fluid(&self) -> Result<f64, BlowUp> {
+        let (s, k) = self.max_fluid_speed();
+        if s.is_nan() || s > self.params.speed_limit {
+            let g = &self.params.grid;
+            let (i, j) = (k % g.nx, k / g.nx);
+            let p = g.node(i, j);
+            return Err(BlowUp {
+                step: self.state.step,
+                time_s: self.time(),
+                what: format!(
+                    "fluid speed {:.4e} µm/s at node ({i}, {j}) = ({:.3}, {:.3}) µm, beyond the bound {:.4e} µm/s",
+                    s / UM,
+                    p[0] / UM,
+                    p[1] / UM,
+                    self.params.speed_limit / UM
+                ),
+            });
+        }
+        Ok(s)
+    }
+
+    /// Volume flux through the channel (cm²/s): `∫u dy` over the fluid region,
+    /// averaged over x.
+    pub fn flow_rate(&self) -> f64 {
+        let g = &self.params.grid;
+        let s: f64 = self
+            .state
+            .u
+            .iter()
+            .zip(&self.region)
+            .filter(|(_, &r)| r)
+            .map(|(u, _)| *u)
+            .sum();
+        s * g.hy / g.nx as f64
+    }
+}
+
+/// A ring of the model's mechanics centred at `c` (cm), initially an
+/// area-preserving ellipse of axis ratio `aspect` whose long axis points
+/// along `angle` (rad); its stress-free reference is the circle.
+pub fn make_ring(params: &Params, c: [f64; 2], aspect: f64, angle: f64) -> Ring {
+    let r = params.cell_radius;
+    let n = params.ring_points;
+    let reference = structure::circle_points(c, r, n, angle);
+    let (a, b) = (r * aspect.sqrt(), r / aspect.sqrt());
+    let (sa, ca) = angle.sin_cos();
+    let current = (0..n)
+        .map(|m| {
+            let t = 2.0 * std::f64::consts::PI * m as f64 / n as f64;
+            let (x, y) = (a * t.cos(), b * t.sin());
+            [c[0] + ca * x - sa * y, c[1] + sa * x + ca * y]
+        })
+        .collect();
+    Ring::new(
+        &reference,
+        current,
+        params.rest_length_ratio,
+        params.ring_constants,
+    )
+}
+
+/// Why a run stopped early, or could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Bad input.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The solution blew up; outputs written so far are kept.
+    #[error(transparent)]
+    BlowUp(#[from] BlowUp),
+    /// Writing an output failed.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+}
+
+/// Final figures of a run, written as `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// `completed` or `blew_up`.
+    pub status: String,
+    /// The blow-up message, if any.
+    pub message: Option<String>,
+    /// Grid size `[nx, ny]`.
+    pub grid: [usize; 2],
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub simulated_time_s: f64,
+    /// Wall-clock time of the stepping loop, outputs included (s).
+    pub wall_s: f64,
+    /// Wall-clock microseconds per step.
+    pub us_per_step: f64,
+    /// Lagrangian points at the end.
+    pub n_points: usize,
+    /// The last diagnostics row.
+    pub last: crate::output::Diagnostics,
+    /// Microseconds per step of each stage.
+    pub stage_us_per_step: std::collections::BTreeMap<String, f64>,
+}
+
+/// A model with its output schedule and files: the run loop.
+pub struct Simulation {
+    /// The model.
+    pub model: Model,
+    /// The resolved scenario.
+    pub scenario: Scenario,
+    outputs: Option<crate::output::Outputs>,
+    output_every: u64,
+    last: crate::output::Diagnostics,
+}
+
+impl Simulation {
+    /// Builds the model and, if `out_dir` is given, creates the output files.
+    pub fn new(scenario: Scenario, out_dir: Option<&std::path::Path>) -> Result<Self, RunError> {
+        let model = Model::from_scenario(&scenario)?;
+        let output_every =
+            ((scenario.output.interval_s / scenario.time.dt_s).round() as u64).max(1);
+        let mut resolved = scenario.clone();
+        resolved.cells.points = model.params.ring_points;
+        if resolved.fluid.channel_point_um.is_none() {
+            resolved.fluid.channel_point_um = Some([
+                0.5 * resolved.domain.length_x_um,
+                0.5 * resolved.domain.length_y_um,
+            ]);
+        }
+        for (spec, wall) in resolved.walls.iter_mut().zip(&model.state.walls) {
+            spec.points = wall.len();
+        }
+        let outputs = match out_dir {
+            Some(d) => Some(crate::output::Outputs::create(d, &resolved.to_toml())?),
+            None => None,
+        };
+        Ok(Simulation {
+            model,
+            scenario: resolved,
+            outputs,
+            output_every,
+            last: Default::default(),
+        })
+    }
+
+    /// Steps between output rows.
+    pub fn output_every(&self) -> u64 {
+        self.output_every
+    }
+
+    fn record(&mut self) -> Result<(), RunError> {
+        let t = Instant::now();
+        let speed = self.model.check_fluid()?;
+        self.last = crate::output::Diagnostics::of(&self.model, speed);
+        if let Some(o) = &mut self.outputs {
+            o.record(&self.model, &self.last)?;
+        }
+        self.model.work.timers.lap(Stage::Output, t);
+        Ok(())
+    }
+
+    /// Runs until `end_step`, calling `progress` after every step. Writes
+    /// an output row every `output.interval_s` and `summary.json` at the end,
+    /// also when the run blows up (then the error is returned).
+    pub fn run_until(
+        &mut self,
+        end_step: u64,
+        progress: &mut dyn FnMut(&Model),
+    ) -> Result<Summary, RunError> {
+        let start = Instant::now();
+        let first = self.model.state.step;
+        if first == 0 {
+            self.record()?;
+        }
+        let mut failure = None;
+        while self.model.state.step < end_step {
+            if let Err(e) = self.model.step() {
+                failure = Some(e);
+                break;
+            }
+            if self.model.state.step.is_multiple_of(self.output_every)
+                || self.model.state.step == end_step
+            {
+                if let Err(e) = self.record() {
+                    match e {
+                        RunError::BlowUp(b) => {
+                            failure = Some(b);
+                            break;
+                        }
+                        other => return Err(other),
+                    }
+                }
+            }
+            progress(&self.model);
+        }
+        let steps = self.model.state.step - first;
+        let wall = start.elapsed().as_secs_f64();
+        let summary = Summary {
+            status: if failure.is_some() {
+                "blew_up"
+            } else {
+                "completed"
+            }
+            .into(),
+            message: failure.as_ref().map(|f| f.to_string()),
+            grid: [self.model.params.grid.nx, self.model.params.grid.ny],
+            dt_s: self.model.params.dt,
+            steps,
+            simulated_time_s: self.model.time(),
+            wall_s: wall,
+            us_per_step: wall * 1e6 / steps.max(1) as f64,
+            n_points: self.model.state.n_points(),
+            last: self.last.clone(),
+            stage_us_per_step: self
+                .model
+                .work
+                .timers
+                .per_step_us(steps)
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect(),
+        };
+        if let Some(o) = &self.outputs {
+            o.summary(&summary)?;
+        }
+        match failure {
+            Some(f) => Err(RunError::BlowUp(f)),
+            None => Ok(summary),
+        }
+    }
+}

@@ -1,0 +1,589 @@
+//! The validation cases of SPEC §10 as functions that measure and return
+//! numbers; `biofilm-ib validate` runs them and writes `docs/VALIDATION.md`,
+//! the tests in `tests/` call the same functions and assert on them.
+
+use crate::fluid::{self, FluidSolver};
+use crate::grid::Grid;
+use crate::ib::{self, DeltaKernel, KernelWeights};
+use crate::scenario::{InitialCell, Scenario, WallSpec, UM};
+use crate::simulation::Model;
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+/// A small deterministic random stream for validation inputs.
+pub fn test_rng(seed: u64) -> Pcg64 {
+    Pcg64::seed_from_u64(seed)
+}
+
+/// Taylor–Green vortex on `[0, 2π)²`, `n × n` nodes: the relative max-norm
+/// error of the velocity at `t = 1` against
+/// `u = −cos x sin y e^{−2νt}`, `v = sin x cos y e^{−2νt}`, with ν = 0.1,
+/// ρ = 1 and Δt = 0.1 h² (so the first-order time error is O(h²) too).
+pub fn taylor_green_error(n: usize) -> f64 {
+    let l = 2.0 * std::f64::consts::PI;
+    let grid = Grid::new(n, n, l, l);
+    let (rho, mu) = (1.0, 0.1);
+    let h = grid.hx;
+    let t_end = 1.0;
+    let steps = (t_end / (0.1 * h * h)).ceil() as usize;
+    let dt = t_end / steps as f64;
+    let mut solver = FluidSolver::new(grid, rho, mu, dt);
+    let mut u = vec![0.0; grid.len()];
+    let mut v = vec![0.0; grid.len()];
+    let exact = |t: f64, u: &mut [f64], v: &mut [f64]| {
+        let d = (-2.0 * mu / rho * t).exp();
+        for j in 0..n {
+            for i in 0..n {
+                let [x, y] = grid.node(i, j);
+                u[grid.idx(i, j)] = -x.cos() * y.sin() * d;
+                v[grid.idx(i, j)] = x.sin() * y.cos() * d;
+            }
+        }
+    };
+    exact(0.0, &mut u, &mut v);
+    let zero = vec![0.0; grid.len()];
+    for _ in 0..steps {
+        solver.step(&mut u, &mut v, &zero, &zero);
+    }
+    let mut ue = vec![0.0; grid.len()];
+    let mut ve = vec![0.0; grid.len()];
+    exact(t_end, &mut ue, &mut ve);
+    let mut err: f64 = 0.0;
+    let mut mag: f64 = 0.0;
+    for k in 0..grid.len() {
+        err = err.max((u[k] - ue[k]).abs()).max((v[k] - ve[k]).abs());
+        mag = mag.max(ue[k].abs()).max(ve[k].abs());
+    }
+    err / mag
+}
+
+/// Projects a random field on an `nx × ny` grid and returns
+/// `max|D₀·u| · h / max|u|`, the divergence left relative to the field's
+/// own difference scale.
+pub fn projection_divergence(nx: usize, ny: usize, seed: u64) -> f64 {
+    let grid = Grid::new(nx, ny, 1.0, ny as f64 / nx as f64 * 1.3);
+    let mut rng = test_rng(seed);
+    let mut u: Vec<f64> = (0..grid.len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut v: Vec<f64> = (0..grid.len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut solver = FluidSolver::new(grid, 1.0, 1.0, 1.0);
+    solver.project(&mut u, &mut v);
+    let mut div = vec![0.0; grid.len()];
+    fluid::divergence(&grid, &u, &v, &mut div);
+    let umax = u.iter().chain(&v).fold(0.0f64, |a, b| a.max(b.abs()));
+    let dmax = div.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    dmax * grid.h() / umax
+}
+
+/// Spreading and interpolation of random forces at random points (some
+/// outside the box, to exercise the wrap): returns the relative error of
+/// total-force conservation and of the adjoint identity
+/// `Σ (S f)·u hx hy = Σ f·(J u)`.
+pub fn spread_interpolate_identities(kernel: DeltaKernel, seed: u64) -> (f64, f64) {
+    let grid = Grid::new(24, 18, 3.0, 2.0);
+    let mut rng = test_rng(seed);
+    let np = 200;
+    let pts: Vec<[f64; 2]> = (0..np)
+        .map(|_| [rng.gen_range(-3.0..6.0), rng.gen_range(-2.0..4.0)])
+        .collect();
+    let f: Vec<[f64; 2]> = (0..np)
+        .map(|_| [rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)])
+        .collect();
+    let mut w = vec![KernelWeights::default(); np];
+    ib::compute_weights(kernel, &grid, &pts, &mut w);
+    let mut fx = vec![0.0; grid.len()];
+    let mut fy = vec![0.0; grid.len()];
+    ib::spread(&grid, &w, &f, &mut fx, &mut fy);
+    let a = grid.cell_area();
+    let total = [fx.iter().sum::<f64>() * a, fy.iter().sum::<f64>() * a];
+    let want = f.iter().fold([0.0, 0.0], |s, g| [s[0] + g[0], s[1] + g[1]]);
+    let scale = f.iter().map(|g| g[0].abs() + g[1].abs()).sum::<f64>();
+    let cons = ((total[0] - want[0]).abs() + (total[1] - want[1]).abs()) / scale;
+    let u: Vec<f64> = (0..grid.len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let v: Vec<f64> = (0..grid.len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut vel = vec![[0.0; 2]; np];
+    ib::interpolate(&grid, &w, &u, &v, &mut vel);
+    let lhs: f64 = (0..grid.len())
+        .map(|k| fx[k] * u[k] + fy[k] * v[k])
+        .sum::<f64>()
+        * a;
+    let rhs: f64 = f
+        .iter()
+        .zip(&vel)
+        .map(|(g, q)| g[0] * q[0] + g[1] * q[1])
+        .sum();
+    let mag: f64 = f
+        .iter()
+        .zip(&vel)
+        .map(|(g, q)| (g[0] * q[0]).abs() + (g[1] * q[1]).abs())
+        .sum();
+    (cons, (lhs - rhs).abs() / mag)
+}
+
+/// The paper's straight channel: walls at y = 10 and 30 µm in an
+/// 80 × 40 µm box, body force `g` (dyn/cm³), no cells.
+pub fn channel_scenario(nx: usize, ny: usize, g: f64, end_s: f64) -> Scenario {
+    let mut sc = Scenario::default();
+    sc.domain.nx = nx;
+    sc.domain.ny = ny;
+    sc.time.end_s = end_s;
+    sc.fluid.body_force_dyn_per_cm3 = g;
+    sc.fluid.channel_point_um = Some([40.0, 20.0]);
+    sc.output.interval_s = end_s;
+    sc.walls = [10.0, 30.0]
+        .iter()
+        .map(|&y| WallSpec {
+            vertices_um: vec![[0.0, y], [80.0, y]],
+            points: 0,
+            tether_modulus_dyn_per_cm3: crate::scenario::WALL_TETHER_MODULUS,
+            stretch_modulus_dyn_per_cm: crate::scenario::WALL_STRETCH_MODULUS,
+        })
+        .collect();
+    sc
+}
+
+/// Result of a Poiseuille run.
+#[derive(Clone, Debug)]
+pub struct Poiseuille {
+    /// Grid.
+    pub nx: usize,
+    /// Grid.
+    pub ny: usize,
+    /// Largest x velocity in the channel (µm/s).
+    pub u_max_um_s: f64,
+    /// `G H²/(8μ)` (µm/s).
+    pub expected_um_s: f64,
+    /// Relative L2 difference of the x-averaged profile inside the channel
+    /// from the analytic parabola.
+    pub profile_error: f64,
+    /// Largest wall-point displacement from its anchor (µm).
+    pub wall_displacement_um: f64,
+    /// Relative change of u_max over the last 10 % of the run (steadiness).
+    pub unsteadiness: f64,
+}
+
+/// Runs the empty channel to steady state and compares with plane Poiseuille
+/// flow `u = G/(2μ) (y − 10 µm)(30 µm − y)`.
+pub fn poiseuille(nx: usize, ny: usize, g: f64, end_s: f64) -> Poiseuille {
+    let sc = channel_scenario(nx, ny, g, end_s);
+    let mut model = Model::from_scenario(&sc).expect("valid channel scenario");
+    let end = sc.end_step();
+    let probe = end - end / 10;
+    let mut u_probe = 0.0;
+    for _ in 0..end {
+        model.step().expect("Poiseuille run is stable");
+        if model.state.step == probe {
+            u_probe = channel_profile(&model).1;
+        }
+    }
+    let (profile, u_max) = channel_profile(&model);
+    let mu = sc.fluid.viscosity_g_cm_s;
+    let (y0, y1) = (10.0 * UM, 30.0 * UM);
+    let grid = model.params.grid;
+    let (mut num, mut den) = (0.0, 0.0);
+    for (j, &u) in profile.iter().enumerate() {
+        let y = j as f64 * grid.hy;
+        if y > y0 && y < y1 {
+            let ue = g / (2.0 * mu) * (y - y0) * (y1 - y);
+            num += (u - ue) * (u - ue);
+            den += ue * ue;
+        }
+    }
+    Poiseuille {
+        nx,
+        ny,
+        u_max_um_s: u_max / UM,
+        expected_um_s: g * (y1 - y0).powi(2) / (8.0 * mu) / UM,
+        profile_error: (num / den).sqrt(),
+        wall_displacement_um: model
+            .state
+            .walls
+            .iter()
+            .map(|w| w.max_displacement())
+            .fold(0.0, f64::max)
+            / UM,
+        unsteadiness: ((u_max - u_probe) / u_max).abs(),
+    }
+}
+
+/// The x-averaged u profile (cm/s, one value per row) and its maximum.
+pub fn channel_profile(model: &Model) -> (Vec<f64>, f64) {
+    let g = model.params.grid;
+    let prof: Vec<f64> = (0..g.ny)
+        .map(|j| model.state.u[j * g.nx..(j + 1) * g.nx].iter().sum::<f64>() / g.nx as f64)
+        .collect();
+    let m = prof.iter().cloned().fold(f64::MIN, f64::max);
+    (prof, m)
+}
+
+/// A single cell of radius 0.5 µm placed in a scenario.
+pub fn cell_at(x_um: f64, y_um: f64) -> InitialCell {
+    InitialCell {
+        center_um: [x_um, y_um],
+        aspect: 1.0,
+        angle_deg: 0.0,
+    }
+}
+
+/// Result of the ring-at-rest case.
+#[derive(Clone, Debug)]
+pub struct AtRest {
+    /// Largest displacement of a ring point (cm).
+    pub max_displacement: f64,
+    /// Largest fluid speed at the end (cm/s).
+    pub max_speed: f64,
+    /// Ring radius (cm).
+    pub radius: f64,
+}
+
+/// A ring in its stress-free shape between the paper's walls, no body
+/// force: nothing should move. Steps 400 times.
+pub fn ring_at_rest(nx: usize, ny: usize) -> AtRest {
+    let mut sc = channel_scenario(nx, ny, 0.0, 400.0 * 1.25e-6);
+    sc.initial_cells.push(cell_at(40.3, 20.2));
+    sc.initial_cells.push(InitialCell {
+        center_um: [20.0, 15.0],
+        aspect: 1.0,
+        angle_deg: 37.0,
+    });
+    let mut m = Model::from_scenario(&sc).expect("valid");
+    let start: Vec<[f64; 2]> = m
+        .state
+        .cells
+        .iter()
+        .flat_map(|c| c.ring.points.clone())
+        .collect();
+    for _ in 0..sc.end_step() {
+        m.step().expect("stable");
+    }
+    let end: Vec<[f64; 2]> = m
+        .state
+        .cells
+        .iter()
+        .flat_map(|c| c.ring.points.clone())
+        .collect();
+    let max_displacement = start
+        .iter()
+        .zip(&end)
+        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    AtRest {
+        max_displacement,
+        max_speed: m.max_fluid_speed().0,
+        radius: m.params.cell_radius,
+    }
+}
+
+/// Result of the uniform-flow case.
+#[derive(Clone, Debug)]
+pub struct Carried {
+    /// |centroid displacement − U t| / |U t|.
+    pub displacement_error: f64,
+    /// Largest change of a point's position relative to the centroid (cm).
+    pub shape_change: f64,
+    /// Ring radius (cm).
+    pub radius: f64,
+}
+
+/// A ring in a uniform flow U = (200, 100) µm/s in a periodic box without
+/// walls: it must be carried at U without deforming (the mean mode is exact
+/// and the kernel weights sum to one). 400 steps of 1.25 µs.
+pub fn ring_in_uniform_flow(n: usize) -> Carried {
+    let mut sc = Scenario {
+        domain: crate::scenario::DomainSection {
+            length_x_um: 20.0,
+            length_y_um: 20.0,
+            nx: n,
+            ny: n,
+        },
+        ..Default::default()
+    };
+    sc.fluid.initial_velocity_um_s = [200.0, 100.0];
+    sc.time.end_s = 400.0 * sc.time.dt_s;
+    sc.initial_cells.push(InitialCell {
+        center_um: [9.7, 10.2],
+        aspect: 1.0,
+        angle_deg: 11.0,
+    });
+    let mut m = Model::from_scenario(&sc).expect("valid");
+    let c0 = m.state.cells[0].ring.centroid();
+    let rel0: Vec<[f64; 2]> = m.state.cells[0]
+        .ring
+        .points
+        .iter()
+        .map(|p| [p[0] - c0[0], p[1] - c0[1]])
+        .collect();
+    for _ in 0..sc.end_step() {
+        m.step().expect("stable");
+    }
+    let t = m.time();
+    let ring = &m.state.cells[0].ring;
+    let c1 = ring.centroid();
+    let want = [200.0 * UM * t, 100.0 * UM * t];
+    let got = m.params.grid.min_image(c0, c1);
+    let err =
+        ((got[0] - want[0]).powi(2) + (got[1] - want[1]).powi(2)).sqrt() / (want[0].hypot(want[1]));
+    let shape_change = ring
+        .points
+        .iter()
+        .zip(&rel0)
+        .map(|(p, r)| ((p[0] - c1[0] - r[0]).powi(2) + (p[1] - c1[1] - r[1]).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    Carried {
+        displacement_error: err,
+        shape_change,
+        radius: m.params.cell_radius,
+    }
+}
+
+/// Result of the ellipse relaxation at one grid.
+#[derive(Clone, Debug)]
+pub struct Relaxation {
+    /// Grid nodes per side.
+    pub n: usize,
+    /// Points on the ring.
+    pub points: usize,
+    /// Relative enclosed-area change over the run, (A_end − A₀)/A₀.
+    pub area_change: f64,
+    /// Largest over smallest distance of a point from the centroid, at the end.
+    pub final_aspect: f64,
+    /// The same at the start.
+    pub initial_aspect: f64,
+}
+
+/// The `ellipse-relaxation` preset on an `n × n` grid.
+pub fn ellipse_relaxation(n: usize) -> Relaxation {
+    let sc = Scenario::load(
+        "ellipse-relaxation",
+        &[format!("domain.nx={n}"), format!("domain.ny={n}")],
+    )
+    .expect("preset is valid");
+    let mut m = Model::from_scenario(&sc).expect("valid");
+    let aspect = |r: &crate::structure::Ring| {
+        let c = r.centroid();
+        let d: Vec<f64> = r
+            .points
+            .iter()
+            .map(|p| (p[0] - c[0]).hypot(p[1] - c[1]))
+            .collect();
+        d.iter().cloned().fold(f64::MIN, f64::max) / d.iter().cloned().fold(f64::MAX, f64::min)
+    };
+    let a0 = m.state.cells[0].ring.area();
+    let initial_aspect = aspect(&m.state.cells[0].ring);
+    for _ in 0..sc.end_step() {
+        m.step().expect("stable");
+    }
+    let ring = &m.state.cells[0].ring;
+    Relaxation {
+        n,
+        points: ring.len(),
+        area_change: (ring.area() - a0) / a0,
+        final_aspect: aspect(ring),
+        initial_aspect,
+    }
+}
+
+/// One row of `docs/VALIDATION.md`.
+#[derive(Clone, Debug)]
+pub struct CaseRow {
+    /// Case name.
+    pub case: String,
+    /// Grid (and any other size).
+    pub grid: String,
+    /// What is expected, with the tolerance.
+    pub expected: String,
+    /// What was measured.
+    pub measured: String,
+    /// Within tolerance.
+    pub pass: bool,
+}
+
+fn row(case: &str, grid: String, expected: String, measured: String, pass: bool) -> CaseRow {
+    CaseRow {
+        case: case.into(),
+        grid,
+        expected,
+        measured,
+        pass,
+    }
+}
+
+/// The body force of the `channel-flow` preset (dyn/cm³).
+pub fn preset_body_force() -> f64 {
+    Scenario::load("channel-flow", &[])
+        .expect("preset is valid")
+        .fluid
+        .body_force_dyn_per_cm3
+}
+
+/// Runs every fast validation case, calling `progress` with each case's
+/// name before it starts.
+pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
+    let mut rows = Vec::new();
+
+    progress("Taylor–Green decay");
+    let ns = [16, 32, 64, 128];
+    let errs: Vec<f64> = ns.iter().map(|&n| taylor_green_error(n)).collect();
+    for k in 1..ns.len() {
+        let ratio = errs[k - 1] / errs[k];
+        rows.push(row(
+            "Taylor–Green decay, error ratio per halving of h (Δt ∝ h²)",
+            format!("{0}² → {1}²", ns[k - 1], ns[k]),
+            "≥ 3.5 (second order: 4)".into(),
+            format!(
+                "{ratio:.3} (max-norm errors {:.3e} → {:.3e})",
+                errs[k - 1],
+                errs[k]
+            ),
+            ratio >= 3.5,
+        ));
+    }
+
+    progress("projection");
+    for (nx, ny) in [(32, 16), (33, 17), (128, 64)] {
+        let d = projection_divergence(nx, ny, 7);
+        rows.push(row(
+            "Projected random field: max|D₀·u|·h / max|u|",
+            format!("{nx}×{ny}"),
+            "≤ 1e-10".into(),
+            format!("{d:.2e}"),
+            d <= 1e-10,
+        ));
+    }
+
+    progress("spreading and interpolation");
+    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+        let (cons, adj) = spread_interpolate_identities(kernel, 3);
+        rows.push(row(
+            &format!("Spreading conserves total force ({kernel:?} kernel), relative error"),
+            "24×18, 200 points".into(),
+            "≤ 1e-12".into(),
+            format!("{cons:.2e}"),
+            cons <= 1e-12,
+        ));
+        rows.push(row(
+            &format!(
+                "Spreading is the adjoint of interpolation ({kernel:?} kernel), relative error"
+            ),
+            "24×18, 200 points".into(),
+            "≤ 1e-12".into(),
+            format!("{adj:.2e}"),
+            adj <= 1e-12,
+        ));
+    }
+
+    progress("Poiseuille");
+    let grids = [(64, 32), (128, 64), (256, 128)];
+    let pois: Vec<Poiseuille> = grids
+        .iter()
+        .map(|&(nx, ny)| poiseuille(nx, ny, 2000.0, 1.5e-3))
+        .collect();
+    for (k, p) in pois.iter().enumerate() {
+        let e = (p.u_max_um_s - p.expected_um_s).abs() / p.expected_um_s;
+        let falling = k == 0 || {
+            let q = &pois[k - 1];
+            e < (q.u_max_um_s - q.expected_um_s).abs() / q.expected_um_s
+                && p.profile_error < q.profile_error
+        };
+        let within = if p.nx == 128 { e <= 0.05 } else { true };
+        rows.push(row(
+            "Poiseuille between tethered walls, G = 2000 dyn/cm³: u_max vs GH²/(8μ); profile L2 error",
+            format!("{}×{}", p.nx, p.ny),
+            format!(
+                "{:.1} µm/s{}; errors falling with refinement",
+                p.expected_um_s,
+                if p.nx == 128 { ", within 5 %" } else { "" }
+            ),
+            format!(
+                "{:.2} µm/s ({:+.2} %); profile error {:.2} %; steady to {:.1e}",
+                p.u_max_um_s,
+                100.0 * (p.u_max_um_s - p.expected_um_s) / p.expected_um_s,
+                100.0 * p.profile_error,
+                p.unsteadiness
+            ),
+            within && falling && p.unsteadiness < 1e-6,
+        ));
+    }
+
+    progress("channel-flow calibration");
+    let g = preset_body_force();
+    let cal = poiseuille(128, 64, g, 1.5e-3);
+    let e = (cal.u_max_um_s - 1000.0).abs() / 1000.0;
+    rows.push(row(
+        &format!("channel-flow preset, G = {g} dyn/cm³: u_max (paper §4.1.1: ≈ 1000 µm/s)"),
+        "128×64".into(),
+        "1000 µm/s within 1 %".into(),
+        format!("{:.2} µm/s", cal.u_max_um_s),
+        e <= 0.01,
+    ));
+
+    progress("ring at rest");
+    let r = ring_at_rest(128, 64);
+    rows.push(row(
+        "Ring at rest between walls stays at rest (400 steps): max point displacement / R",
+        "128×64".into(),
+        "≤ 1e-9".into(),
+        format!(
+            "{:.2e} (max fluid speed {:.2e} µm/s)",
+            r.max_displacement / r.radius,
+            r.max_speed / UM
+        ),
+        r.max_displacement / r.radius <= 1e-9,
+    ));
+
+    progress("ring in uniform flow");
+    let c = ring_in_uniform_flow(64);
+    rows.push(row(
+        "Ring carried by a uniform flow (400 steps): centroid error / (U t); shape change / R",
+        "64×64".into(),
+        "both ≤ 1e-9".into(),
+        format!(
+            "{:.2e}; {:.2e}",
+            c.displacement_error,
+            c.shape_change / c.radius
+        ),
+        c.displacement_error <= 1e-9 && c.shape_change / c.radius <= 1e-9,
+    ));
+
+    progress("ellipse relaxation");
+    let rel: Vec<Relaxation> = [32, 64, 128]
+        .iter()
+        .map(|&n| ellipse_relaxation(n))
+        .collect();
+    for (k, r) in rel.iter().enumerate() {
+        let falling = k == 0 || r.area_change.abs() < rel[k - 1].area_change.abs();
+        rows.push(row(
+            "Ellipse relaxation (aspect 1.5 → circle, 0.5 ms): |ΔA/A| and final aspect",
+            format!("{0}×{0}, {1} ring points", r.n, r.points),
+            "aspect ≤ 1.02; |ΔA/A| ≤ 1 % and falling with refinement (a Python IB peer: 11–25 %)"
+                .into(),
+            format!(
+                "|ΔA/A| = {:.3} %; aspect {:.3} → {:.4}",
+                100.0 * r.area_change.abs(),
+                r.initial_aspect,
+                r.final_aspect
+            ),
+            r.final_aspect <= 1.02 && r.area_change.abs() <= 0.01 && falling,
+        ));
+    }
+    rows
+}
+
+/// `docs/VALIDATION.md` from the rows.
+pub fn markdown(rows: &[CaseRow], header: &str) -> String {
+    let mut s = String::new();
+    s.push_str("# Validation\n\n");
+    s.push_str("Generated by `biofilm-ib validate`; do not edit by hand.\n\n");
+    s.push_str(header);
+    s.push_str("\n\n| case | grid | expected | measured | pass |\n|---|---|---|---|---|\n");
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} |\n",
+            r.case,
+            r.grid,
+            r.expected,
+            r.measured,
+            if r.pass { "yes" } else { "**NO**" }
+        ));
+    }
+    s
+}

@@ -1,0 +1,204 @@
+//! Bad input stops with exit code 2 and a message naming the key and value;
+//! a blow-up stops with a message saying when and where and keeps the
+//! outputs written so far (DEVELOPERS.md, issue 2).
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
+}
+
+fn run_expect(args: &[&str], code: i32, needles: &[&str]) {
+    let out = bin().args(args).output().expect("binary runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "args {args:?}: stderr {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    for n in needles {
+        assert!(err.contains(n), "args {args:?}: `{n}` not in {err}");
+    }
+}
+
+#[test]
+fn bad_values_name_key_and_value() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let o = out.to_str().unwrap();
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--set",
+            "time.dt_s=-1e-6",
+        ],
+        2,
+        &["time.dt_s", "-0.000001", "positive"],
+    );
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--set",
+            "fluid.viscosity_g_cm_s=0",
+        ],
+        2,
+        &["fluid.viscosity_g_cm_s", "0"],
+    );
+    run_expect(
+        &["run", "channel-flow", "--out", o, "--set", "domain.nx=0"],
+        2,
+        &["domain.nx", "0"],
+    );
+    run_expect(
+        &["run", "channel-flow", "--out", o, "--set", "domain.ny=-4"],
+        2,
+        &["ny"],
+    );
+    run_expect(
+        &["run", "channel-flow", "--out", o, "--set", "domain.nxx=64"],
+        2,
+        &["unknown field `nxx`"],
+    );
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--set",
+            "initial_cells=[{center_um=[90.0, 20.0]}]",
+        ],
+        2,
+        &["initial_cells[0].center_um", "[90, 20]", "outside the box"],
+    );
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--set",
+            "walls=[{vertices_um=[[0.0, 10.0], [85.0, 10.0]]}]",
+        ],
+        2,
+        &["walls[0].vertices_um", "[85, 10]", "outside the box"],
+    );
+    run_expect(
+        &["run", "no-such-preset", "--out", o],
+        2,
+        &["unknown preset `no-such-preset`"],
+    );
+}
+
+#[test]
+fn malformed_and_unknown_keys_in_files_give_line_and_column() {
+    let d = tempfile::tempdir().unwrap();
+    let f = d.path().join("bad.toml");
+    std::fs::write(&f, "[domain]\nnx = 64\nbogus_key = 1\n").unwrap();
+    let o = d.path().join("o");
+    run_expect(
+        &["run", f.to_str().unwrap(), "--out", o.to_str().unwrap()],
+        2,
+        &["line 3", "unknown field `bogus_key`"],
+    );
+    std::fs::write(&f, "[domain\nnx = 64\n").unwrap();
+    run_expect(
+        &["run", f.to_str().unwrap(), "--out", o.to_str().unwrap()],
+        2,
+        &["line 1"],
+    );
+    std::fs::write(&f, "[time]\ndt_s = \"fast\"\n").unwrap();
+    run_expect(
+        &["run", f.to_str().unwrap(), "--out", o.to_str().unwrap()],
+        2,
+        &["line 2", "invalid type"],
+    );
+}
+
+#[test]
+fn a_blow_up_says_when_and_where_and_keeps_outputs() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    // Wall tethers 1000× too stiff for Δt: the explicit coupling is unstable.
+    let args = [
+        "run",
+        "channel-flow",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        "walls=[{vertices_um=[[0.0, 10.0], [80.0, 10.0]], tether_modulus_dyn_per_cm3=3.2e12}]",
+        "--set",
+        "output.interval_s=1.25e-6",
+        "--end-s",
+        "0.001",
+    ];
+    run_expect(&args, 1, &["blew up at step", "t = ", "µm"]);
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    let lines: Vec<&str> = diag.lines().collect();
+    assert!(lines.len() >= 2, "rows written before the blow-up are kept");
+    for l in &lines[1..] {
+        assert_eq!(l.split(',').count(), 15, "complete row: {l}");
+        assert!(
+            !l.contains("NaN") && !l.contains("inf"),
+            "only valid rows: {l}"
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "blew_up");
+    assert!(summary["message"].as_str().unwrap().contains("step"));
+}
+
+#[test]
+fn a_run_writes_the_outputs_of_spec_9() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let o = out.to_str().unwrap();
+    let st = bin()
+        .args([
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--quiet",
+            "--steps",
+            "40",
+            "--set",
+            "output.interval_s=1.25e-5",
+        ])
+        .set_set_initial_cell()
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    assert!(diag.starts_with("step,time_s,n_cells,n_motile,n_wall_linked,n_cc_links,n_cw_links,links_formed,links_broken,cells_inserted,cells_removed,max_speed_um_s,flow_rate_um2_s,mean_substrate,min_substrate\n"));
+    assert_eq!(
+        diag.lines().count(),
+        1 + 5,
+        "rows at steps 0, 10, 20, 30, 40"
+    );
+    let cells = std::fs::read_to_string(out.join("cells.csv")).unwrap();
+    assert!(cells.starts_with("step,time_s,id,x_um,y_um,motile,n_links,wall_links\n"));
+    assert_eq!(cells.lines().count(), 1 + 5, "one cell, five rows");
+    let resolved = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    let sc = biofilm_ib::scenario::Scenario::from_toml(&resolved, "resolved", &[])
+        .expect("resolved scenario re-reads");
+    assert_eq!(sc.cells.points, 12, "resolved point count written");
+    assert_eq!(sc.walls[0].points, 256);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["steps"], 40);
+}
+
+trait SetCell {
+    fn set_set_initial_cell(&mut self) -> &mut Self;
+}
+impl SetCell for Command {
+    fn set_set_initial_cell(&mut self) -> &mut Self {
+        self.args(["--set", "initial_cells=[{center_um=[40.0, 20.0]}]"])
+    }
+}

@@ -1,0 +1,81 @@
+//! The 2D real FFT wrapper: round trip, agreement of the packed pair
+//! transform with two single ones, and a known spectrum.
+use biofilm_ib::fft::Fft2;
+use num_complex::Complex64;
+
+fn field(nx: usize, ny: usize, seed: f64) -> Vec<f64> {
+    (0..nx * ny)
+        .map(|k| ((k as f64) * 0.731 + seed).sin() + 0.3 * ((k as f64) * 0.117).cos())
+        .collect()
+}
+
+#[test]
+fn forward_then_inverse_is_identity_times_n() {
+    for (nx, ny) in [(8, 4), (9, 5), (128, 64), (30, 18)] {
+        let mut f = Fft2::new(nx, ny);
+        let a = field(nx, ny, 0.1);
+        let mut s = f.make_spectrum();
+        let mut b = vec![0.0; nx * ny];
+        f.forward(&a, &mut s);
+        f.inverse(&mut s, &mut b);
+        let n = (nx * ny) as f64;
+        for k in 0..a.len() {
+            assert!((b[k] / n - a[k]).abs() < 1e-13, "{nx}×{ny} at {k}");
+        }
+    }
+}
+
+#[test]
+fn pair_transform_equals_two_single_transforms() {
+    for (nx, ny) in [(8, 4), (9, 5), (64, 32), (30, 18)] {
+        let mut f = Fft2::new(nx, ny);
+        let (a, b) = (field(nx, ny, 0.3), field(nx, ny, 1.7));
+        let (mut sa, mut sb) = (f.make_spectrum(), f.make_spectrum());
+        let (mut pa, mut pb) = (f.make_spectrum(), f.make_spectrum());
+        f.forward(&a, &mut sa);
+        f.forward(&b, &mut sb);
+        f.forward_pair(&a, &b, &mut pa, &mut pb);
+        let scale = (nx * ny) as f64;
+        for k in 0..sa.len() {
+            assert!((sa[k] - pa[k]).norm() < 1e-12 * scale, "{nx}×{ny} mode {k}");
+            assert!((sb[k] - pb[k]).norm() < 1e-12 * scale, "{nx}×{ny} mode {k}");
+        }
+        let (mut ra, mut rb) = (vec![0.0; nx * ny], vec![0.0; nx * ny]);
+        f.inverse_pair(&mut pa, &mut pb, &mut ra, &mut rb);
+        for k in 0..a.len() {
+            assert!((ra[k] / scale - a[k]).abs() < 1e-13);
+            assert!((rb[k] / scale - b[k]).abs() < 1e-13);
+        }
+    }
+}
+
+#[test]
+fn a_single_mode_lands_in_its_bin() {
+    // cos(2π·3x/L)·cos(2π·2y/L) has |F| = nx·ny/4 at (kx, ky) = (3, ±2).
+    let (nx, ny) = (16, 8);
+    let a: Vec<f64> = (0..nx * ny)
+        .map(|k| {
+            let (i, j) = ((k % nx) as f64, (k / nx) as f64);
+            (2.0 * std::f64::consts::PI * 3.0 * i / nx as f64).cos()
+                * (2.0 * std::f64::consts::PI * 2.0 * j / ny as f64).cos()
+        })
+        .collect();
+    let mut f = Fft2::new(nx, ny);
+    let mut s = f.make_spectrum();
+    f.forward(&a, &mut s);
+    let want = (nx * ny) as f64 / 4.0;
+    for kx in 0..f.nkx() {
+        for ky in 0..ny {
+            let z: Complex64 = s[kx * ny + ky];
+            let expect = if kx == 3 && (ky == 2 || ky == ny - 2) {
+                want
+            } else {
+                0.0
+            };
+            assert!(
+                (z.re - expect).abs() < 1e-10 && z.im.abs() < 1e-10,
+                "({kx},{ky}) = {z}"
+            );
+        }
+    }
+}

@@ -1,0 +1,106 @@
+//! The exact projection: D₀·u = 0 to round-off on any grid, and the modes
+//! where the centred-difference symbol vanishes (k = 0, Nyquist) handled
+//! explicitly (SPEC §3).
+use biofilm_ib::fluid::FluidSolver;
+use biofilm_ib::grid::Grid;
+use biofilm_ib::validation::projection_divergence;
+
+#[test]
+fn projected_random_fields_are_divergence_free() {
+    // Even and odd sizes (odd ones have no Nyquist mode), non-square.
+    for (nx, ny) in [(32, 16), (33, 17), (16, 48), (128, 64)] {
+        let d = projection_divergence(nx, ny, 11);
+        assert!(d <= 1e-10, "{nx}×{ny}: relative divergence {d:.3e}");
+    }
+}
+
+#[test]
+fn mean_mode_is_moved_by_the_net_force_alone() {
+    let g = Grid::new(16, 8, 2.0, 1.0);
+    let (rho, dt) = (2.0, 0.01);
+    let mut s = FluidSolver::new(g, rho, 0.3, dt);
+    let mut u = vec![0.5; g.len()];
+    let mut v = vec![-0.25; g.len()];
+    let fx = vec![3.0; g.len()];
+    let fy = vec![1.0; g.len()];
+    s.step(&mut u, &mut v, &fx, &fy);
+    for k in 0..g.len() {
+        assert!((u[k] - (0.5 + dt * 3.0 / rho)).abs() < 1e-14);
+        assert!((v[k] - (-0.25 + dt * 1.0 / rho)).abs() < 1e-14);
+    }
+}
+
+#[test]
+fn nyquist_modes_are_not_projected_but_are_diffused() {
+    // u = (−1)^i along x: D₀ does not see it (sin(π) = 0), so no pressure acts;
+    // the five-point Laplacian damps it by 1/(1 + νΔt·4/hx²) per step.
+    let g = Grid::new(16, 8, 1.0, 0.5);
+    let (rho, mu, dt) = (1.0, 0.01, 0.01);
+    let mut s = FluidSolver::new(g, rho, mu, dt);
+    s.set_advection(false);
+    let mut u: Vec<f64> = (0..g.len())
+        .map(|k| {
+            if (k % g.nx).is_multiple_of(2) {
+                1.0
+            } else {
+                -1.0
+            }
+        })
+        .collect();
+    let mut v = vec![0.0; g.len()];
+    // and a y-Nyquist component in v: (−1)^j
+    for (k, vv) in v.iter_mut().enumerate() {
+        *vv = if (k / g.nx).is_multiple_of(2) {
+            0.5
+        } else {
+            -0.5
+        };
+    }
+    let zero = vec![0.0; g.len()];
+    s.step(&mut u, &mut v, &zero, &zero);
+    let damp_x = 1.0 / (1.0 + mu / rho * dt * 4.0 / (g.hx * g.hx));
+    let damp_y = 1.0 / (1.0 + mu / rho * dt * 4.0 / (g.hy * g.hy));
+    for k in 0..g.len() {
+        let ue = if (k % g.nx).is_multiple_of(2) {
+            damp_x
+        } else {
+            -damp_x
+        };
+        let ve = if (k / g.nx).is_multiple_of(2) {
+            0.5 * damp_y
+        } else {
+            -0.5 * damp_y
+        };
+        assert!((u[k] - ue).abs() < 1e-13, "u[{k}] = {} vs {ue}", u[k]);
+        assert!((v[k] - ve).abs() < 1e-13, "v[{k}] = {} vs {ve}", v[k]);
+    }
+}
+
+#[test]
+fn a_gradient_is_removed_entirely() {
+    // u = ∇φ (discretely, D₀φ) projects to zero.
+    let g = Grid::new(24, 20, 1.0, 1.0);
+    let phi: Vec<f64> = (0..g.len())
+        .map(|k| {
+            let [x, y] = g.node(k % g.nx, k / g.nx);
+            (2.0 * std::f64::consts::PI * x).sin() * (4.0 * std::f64::consts::PI * y).cos()
+                + (2.0 * std::f64::consts::PI * y).sin()
+        })
+        .collect();
+    let mut u = vec![0.0; g.len()];
+    let mut v = vec![0.0; g.len()];
+    for j in 0..g.ny {
+        for i in 0..g.nx {
+            let k = g.idx(i, j);
+            u[k] = (phi[g.idx((i + 1) % g.nx, j)] - phi[g.idx((i + g.nx - 1) % g.nx, j)])
+                / (2.0 * g.hx);
+            v[k] = (phi[g.idx(i, (j + 1) % g.ny)] - phi[g.idx(i, (j + g.ny - 1) % g.ny)])
+                / (2.0 * g.hy);
+        }
+    }
+    let scale = u.iter().chain(&v).fold(0.0f64, |a, b| a.max(b.abs()));
+    let mut s = FluidSolver::new(g, 1.0, 1.0, 1.0);
+    s.project(&mut u, &mut v);
+    let left = u.iter().chain(&v).fold(0.0f64, |a, b| a.max(b.abs()));
+    assert!(left <= 1e-12 * scale, "left {left:.3e} of {scale:.3e}");
+}

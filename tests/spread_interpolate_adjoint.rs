@@ -1,0 +1,84 @@
+//! Discrete delta functions: spreading conserves total force, spreading and
+//! interpolation are adjoint, for both kernels (SPEC §3, §10); the kernels
+//! match their formulas and their moment conditions.
+use biofilm_ib::grid::Grid;
+use biofilm_ib::ib::{sin_cos_quarter, DeltaKernel, KernelWeights};
+use biofilm_ib::validation::spread_interpolate_identities;
+
+#[test]
+fn spreading_conserves_force_and_is_adjoint_to_interpolation() {
+    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+        for seed in [1, 2, 3] {
+            let (cons, adj) = spread_interpolate_identities(kernel, seed);
+            // Sums of ~3000 terms of size ~1: round-off is ~1e-15 relative.
+            assert!(
+                cons <= 1e-12,
+                "{kernel:?}: force conservation error {cons:.3e}"
+            );
+            assert!(adj <= 1e-12, "{kernel:?}: adjoint error {adj:.3e}");
+        }
+    }
+}
+
+#[test]
+fn weights_match_the_kernel_formulas_and_sum_to_one() {
+    let g = Grid::new(16, 16, 1.0, 1.0);
+    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+        for k in 0..200 {
+            let x = -0.3 + 1.7 * k as f64 / 199.0; // includes points outside [0, 1)
+            let w = KernelWeights::compute(kernel, &g, [x, 0.5]);
+            let sum: f64 = w.wx.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-14, "{kernel:?} at {x}: sum {sum}");
+            // first moment: Σ (x_i − X) φ = 0 (both kernels)
+            let s = x / g.hx;
+            let mut m1 = 0.0;
+            for a in 0..4 {
+                let i = w.ix[a] as f64;
+                // unwrap the node index to the image nearest the point
+                let xi = i - (g.nx as f64) * ((i - s) / g.nx as f64).round();
+                let r = xi - s;
+                assert!(
+                    (w.wx[a] - kernel.phi(r)).abs() < 1e-14,
+                    "{kernel:?} weight at r = {r}"
+                );
+                m1 += r * w.wx[a];
+            }
+            // Peskin's kernel has a vanishing first moment; the paper's cosine kernel
+            // does not (|Σ r φ| ≤ 0.0215 at r ≈ 0.25), a known property of Eq. 14.
+            let bound = if kernel == DeltaKernel::Peskin4 {
+                1e-13
+            } else {
+                0.022
+            };
+            assert!(m1.abs() < bound, "{kernel:?}: first moment {m1}");
+        }
+    }
+}
+
+#[test]
+fn peskin_kernel_has_the_even_odd_condition() {
+    // Σ_even φ = Σ_odd φ = ½ and Σ φ² = 3/8 (Peskin 2002, §6).
+    for k in 0..50 {
+        let r = k as f64 / 50.0;
+        let w: Vec<f64> = [-1.0, 0.0, 1.0, 2.0]
+            .iter()
+            .map(|j| DeltaKernel::Peskin4.phi(r - j))
+            .collect();
+        assert!((w[0] + w[2] - 0.5).abs() < 1e-14 && (w[1] + w[3] - 0.5).abs() < 1e-14);
+        let sq: f64 = w.iter().map(|p| p * p).sum();
+        assert!((sq - 0.375).abs() < 1e-14, "Σφ² = {sq}");
+    }
+}
+
+#[test]
+fn fast_sin_cos_is_accurate() {
+    for k in 0..=1000 {
+        let r = k as f64 / 1000.0;
+        let (s, c) = sin_cos_quarter(r);
+        let x = std::f64::consts::FRAC_PI_2 * r;
+        assert!(
+            (s - x.sin()).abs() < 4e-16 && (c - x.cos()).abs() < 4e-16,
+            "r = {r}"
+        );
+    }
+}
