@@ -69,6 +69,9 @@ enum Command {
         /// Steps timed at 128×64 (scaled down on larger grids).
         #[arg(long, default_value_t = 2000)]
         steps: u64,
+        /// Grids to time, e.g. `128x64` (repeatable); default 64×32 … 512×256.
+        #[arg(long = "grid", value_name = "NXxNY")]
+        grids: Vec<String>,
     },
 }
 
@@ -130,7 +133,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             Ok(0)
         }
         Command::Validate { doc, no_doc } => validate(doc, no_doc),
-        Command::Bench { doc, no_doc, steps } => bench(doc, no_doc, steps),
+        Command::Bench { doc, no_doc, steps, grids } => bench(doc, no_doc, steps, &grids),
     }
 }
 
@@ -282,8 +285,18 @@ fn validate(doc: PathBuf, no_doc: bool) -> anyhow::Result<i32> {
     Ok(if failed == 0 { 0 } else { 1 })
 }
 
-fn bench(doc: PathBuf, no_doc: bool, steps: u64) -> anyhow::Result<i32> {
-    let grids = [(64, 32), (128, 64), (256, 128), (512, 256)];
+fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow::Result<i32> {
+    let mut grids = vec![(64, 32), (128, 64), (256, 128), (512, 256)];
+    if !grid_args.is_empty() {
+        grids.clear();
+        for g in grid_args {
+            let parsed = g.split_once('x').and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)));
+            match parsed {
+                Some((nx, ny)) if nx >= 8 && ny >= 8 => grids.push((nx, ny)),
+                _ => return Err(InputError(format!("--grid {g}: expected NXxNY with both at least 8, e.g. 128x64")).into()),
+            }
+        }
+    }
     let mut rows = Vec::new();
     for (nx, ny) in grids {
         let n = (steps * 8192 / (nx * ny) as u64).clamp(50, steps * 4);

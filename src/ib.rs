@@ -128,24 +128,27 @@ pub fn sin_cos_quarter(r: f64) -> (f64, f64) {
     ((cd + sd) * h, (cd - sd) * h)
 }
 
+/// Node indices and weights along one axis for the coordinate `x` (cm),
+/// mesh width `h` given as its inverse.
 #[inline]
-fn axis(kernel: DeltaKernel, x: f64, h: f64, n: usize) -> ([u32; 4], [f64; 4]) {
-    let s = x / h;
-    let f = s.floor();
-    let r = s - f;
-    let mut base = f as i64 - 1;
+fn axis(kernel: DeltaKernel, x: f64, inv_h: f64, n: usize) -> ([u32; 4], [f64; 4]) {
+    let s = x * inv_h;
+    // floor without a library call: truncate, then correct negative values
+    let t = s as i64;
+    let f = if (t as f64) > s { t - 1 } else { t };
+    let r = s - f as f64;
+    let mut base = f - 1;
     if base < 0 || base >= n as i64 {
         base = base.rem_euclid(n as i64);
     }
     let base = base as usize;
-    let mut idx = [0u32; 4];
-    for (k, slot) in idx.iter_mut().enumerate() {
-        let mut i = base + k;
-        if i >= n {
-            i -= n;
-        }
-        *slot = i as u32;
-    }
+    let idx = if base + 3 < n {
+        let b = base as u32;
+        [b, b + 1, b + 2, b + 3]
+    } else {
+        let w = |k: usize| (if base + k >= n { base + k - n } else { base + k }) as u32;
+        [w(0), w(1), w(2), w(3)]
+    };
     (idx, kernel.weights4(r))
 }
 
@@ -153,8 +156,8 @@ impl KernelWeights {
     /// Weights of the point `p` (cm) on `grid`.
     #[inline]
     pub fn compute(kernel: DeltaKernel, grid: &Grid, p: [f64; 2]) -> Self {
-        let (ix, wx) = axis(kernel, p[0], grid.hx, grid.nx);
-        let (jy, wy) = axis(kernel, p[1], grid.hy, grid.ny);
+        let (ix, wx) = axis(kernel, p[0], 1.0 / grid.hx, grid.nx);
+        let (jy, wy) = axis(kernel, p[1], 1.0 / grid.hy, grid.ny);
         KernelWeights { ix, jy, wx, wy }
     }
 }
@@ -184,13 +187,23 @@ pub fn spread(
     let inv_area = 1.0 / grid.cell_area();
     for (w, f) in weights.iter().zip(forces) {
         let (gx, gy) = (f[0] * inv_area, f[1] * inv_area);
+        let i0 = w.ix[0] as usize;
+        let contiguous = w.ix[3] as usize == i0 + 3;
         for b in 0..4 {
             let row = w.jy[b] as usize * nx;
             let (ax, ay) = (gx * w.wy[b], gy * w.wy[b]);
-            for a in 0..4 {
-                let k = row + w.ix[a] as usize;
-                fx[k] += ax * w.wx[a];
-                fy[k] += ay * w.wx[a];
+            if contiguous {
+                let (rx, ry) = (&mut fx[row + i0..row + i0 + 4], &mut fy[row + i0..row + i0 + 4]);
+                for a in 0..4 {
+                    rx[a] += ax * w.wx[a];
+                    ry[a] += ay * w.wx[a];
+                }
+            } else {
+                for a in 0..4 {
+                    let k = row + w.ix[a] as usize;
+                    fx[k] += ax * w.wx[a];
+                    fy[k] += ay * w.wx[a];
+                }
             }
         }
     }
@@ -225,13 +238,23 @@ pub fn interpolate(
     let nx = grid.nx;
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
         let (mut su, mut sv) = (0.0, 0.0);
+        let i0 = w.ix[0] as usize;
+        let contiguous = w.ix[3] as usize == i0 + 3;
         for b in 0..4 {
             let row = w.jy[b] as usize * nx;
             let (mut ru, mut rv) = (0.0, 0.0);
-            for a in 0..4 {
-                let k = row + w.ix[a] as usize;
-                ru += u[k] * w.wx[a];
-                rv += v[k] * w.wx[a];
+            if contiguous {
+                let (cu, cv) = (&u[row + i0..row + i0 + 4], &v[row + i0..row + i0 + 4]);
+                for a in 0..4 {
+                    ru += cu[a] * w.wx[a];
+                    rv += cv[a] * w.wx[a];
+                }
+            } else {
+                for a in 0..4 {
+                    let k = row + w.ix[a] as usize;
+                    ru += u[k] * w.wx[a];
+                    rv += v[k] * w.wx[a];
+                }
             }
             su += ru * w.wy[b];
             sv += rv * w.wy[b];
