@@ -133,7 +133,12 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             Ok(0)
         }
         Command::Validate { doc, no_doc } => validate(doc, no_doc),
-        Command::Bench { doc, no_doc, steps, grids } => bench(doc, no_doc, steps, &grids),
+        Command::Bench {
+            doc,
+            no_doc,
+            steps,
+            grids,
+        } => bench(doc, no_doc, steps, &grids),
     }
 }
 
@@ -290,10 +295,17 @@ fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow
     if !grid_args.is_empty() {
         grids.clear();
         for g in grid_args {
-            let parsed = g.split_once('x').and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)));
+            let parsed = g
+                .split_once('x')
+                .and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)));
             match parsed {
                 Some((nx, ny)) if nx >= 8 && ny >= 8 => grids.push((nx, ny)),
-                _ => return Err(InputError(format!("--grid {g}: expected NXxNY with both at least 8, e.g. 128x64")).into()),
+                _ => {
+                    return Err(InputError(format!(
+                        "--grid {g}: expected NXxNY with both at least 8, e.g. 128x64"
+                    ))
+                    .into())
+                }
             }
         }
     }

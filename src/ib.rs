@@ -146,7 +146,13 @@ fn axis(kernel: DeltaKernel, x: f64, inv_h: f64, n: usize) -> ([u32; 4], [f64; 4
         let b = base as u32;
         [b, b + 1, b + 2, b + 3]
     } else {
-        let w = |k: usize| (if base + k >= n { base + k - n } else { base + k }) as u32;
+        let w = |k: usize| {
+            (if base + k >= n {
+                base + k - n
+            } else {
+                base + k
+            }) as u32
+        };
         [w(0), w(1), w(2), w(3)]
     };
     (idx, kernel.weights4(r))
@@ -193,7 +199,10 @@ pub fn spread(
             let row = w.jy[b] as usize * nx;
             let (ax, ay) = (gx * w.wy[b], gy * w.wy[b]);
             if contiguous {
-                let (rx, ry) = (&mut fx[row + i0..row + i0 + 4], &mut fy[row + i0..row + i0 + 4]);
+                let (rx, ry) = (
+                    &mut fx[row + i0..row + i0 + 4],
+                    &mut fy[row + i0..row + i0 + 4],
+                );
                 for a in 0..4 {
                     rx[a] += ax * w.wx[a];
                     ry[a] += ay * w.wx[a];

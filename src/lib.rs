@@ -17,6 +17,7 @@ pub mod fft;
 pub mod fluid;
 pub mod grid;
 pub mod ib;
+pub mod microbe;
 pub mod output;
 pub mod scenario;
 pub mod simulation;

@@ -123,6 +123,14 @@ impl Diagnostics {
             step: model.state.step,
             time_s: model.time(),
             n_cells: model.state.cells.len(),
+            n_motile: model
+                .state
+                .cells
+                .iter()
+                .filter(|c| c.motility.motile)
+                .count(),
+            cells_inserted: model.state.cells_inserted,
+            cells_removed: model.state.cells_removed,
             max_speed_um_s: max_speed / UM,
             flow_rate_um2_s: model.flow_rate() / (UM * UM),
             ..Default::default()
@@ -152,11 +160,16 @@ impl Diagnostics {
     }
 }
 
+/// Header of `events.csv`: one row per event; `value` is the tumble angle
+/// (rad) or the new cell's swimming direction (rad), `x_um, y_um` the centroid.
+pub const EVENTS_HEADER: &str = "step,time_s,event,cell,value,x_um,y_um";
+
 /// The open output files of a run.
 pub struct Outputs {
     dir: PathBuf,
     diagnostics: CsvWriter,
     cells: CsvWriter,
+    events: CsvWriter,
 }
 
 impl Outputs {
@@ -169,6 +182,7 @@ impl Outputs {
             dir: dir.to_path_buf(),
             diagnostics: CsvWriter::create(&dir.join("diagnostics.csv"), DIAGNOSTICS_HEADER)?,
             cells: CsvWriter::create(&dir.join("cells.csv"), CELLS_HEADER)?,
+            events: CsvWriter::create(&dir.join("events.csv"), EVENTS_HEADER)?,
         })
     }
 
@@ -177,8 +191,30 @@ impl Outputs {
         &self.dir
     }
 
+    /// Appends events (written with the next flush).
+    pub fn events(
+        &mut self,
+        events: &[crate::simulation::Event],
+        dt: f64,
+    ) -> Result<(), OutputError> {
+        for e in events {
+            self.events.line(&format!(
+                "{},{:.9e},{},{},{:.9e},{:.9e},{:.9e}",
+                e.step,
+                e.step as f64 * dt,
+                e.kind.name(),
+                e.cell,
+                e.value,
+                e.at[0] / UM,
+                e.at[1] / UM
+            ))?;
+        }
+        Ok(())
+    }
+
     /// Writes one output interval: a diagnostics row and a row per cell.
     pub fn record(&mut self, model: &Model, diag: &Diagnostics) -> Result<(), OutputError> {
+        self.events.flush()?;
         self.diagnostics.line(&diag.csv())?;
         let g = &model.params.grid;
         for cell in &model.state.cells {
@@ -190,8 +226,8 @@ impl Outputs {
                 cell.id,
                 c[0] / UM,
                 c[1] / UM,
-                0,
-                0,
+                u8::from(cell.motility.motile),
+                cell.n_links,
                 0
             ))?;
         }

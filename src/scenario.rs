@@ -177,6 +177,106 @@ impl Default for CellsSection {
     }
 }
 
+/// Default flagellar force F_s (dyn/cm), calibrated so the lone swimmer at
+/// the channel centre swims 70 µm/s at 128×64 (docs/VALIDATION.md).
+pub const SWIM_FORCE: f64 = 2.383e-3;
+
+/// What a chemotactic cell senses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Chemotaxis {
+    /// No chemotaxis: the tumble rate is always Λ₀.
+    #[default]
+    None,
+    /// A prescribed static linear field `c = prescribed_value + g·x` (tests).
+    Prescribed,
+}
+
+/// Swimming, run-and-tumble and chemotaxis of every cell (SPEC §4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotilitySection {
+    /// Cells swim and tumble (false: nonmotile cells).
+    pub swimming: bool,
+    /// Flagellar force F_s of each of the two point forces (dyn/cm).
+    pub swim_force_dyn_per_cm: f64,
+    /// Flagellar wavelength λ (µm).
+    pub flagellum_wavelength_um: f64,
+    /// Flagellar amplitude α (µm).
+    pub flagellum_amplitude_um: f64,
+    /// Flagellar period τ (s); the forces flip every τ/2.
+    pub flagellar_period_s: f64,
+    /// Λ₀: tumble rate without a sensed increase, and always without chemotaxis (1/s).
+    pub tumble_rate_per_s: f64,
+    /// Λ₁: tumble rate after a sensed increase (1/s).
+    pub tumble_rate_increase_per_s: f64,
+    /// What cells sense: `"none"` or `"prescribed"`.
+    pub chemotaxis: Chemotaxis,
+    /// Interval between sensing times (s); default one flagellar period.
+    pub sensing_interval_s: f64,
+    /// Prescribed field: value at the origin.
+    pub prescribed_value: f64,
+    /// Prescribed field: gradient (per µm).
+    pub prescribed_gradient_per_um: [f64; 2],
+    /// A linked cell becomes motile again when its last link breaks.
+    pub remotile_after_unlink: bool,
+}
+
+impl Default for MotilitySection {
+    fn default() -> Self {
+        MotilitySection {
+            swimming: true,
+            swim_force_dyn_per_cm: SWIM_FORCE,
+            flagellum_wavelength_um: 2.0,
+            flagellum_amplitude_um: 1.0,
+            flagellar_period_s: 0.01,
+            tumble_rate_per_s: 4.0,
+            tumble_rate_increase_per_s: 4.0,
+            chemotaxis: Chemotaxis::None,
+            sensing_interval_s: 0.01,
+            prescribed_value: 0.0,
+            prescribed_gradient_per_um: [0.0, 0.0],
+            remotile_after_unlink: false,
+        }
+    }
+}
+
+/// Cells entering and leaving the channel (SPEC §7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InflowSection {
+    /// Insert cells at all.
+    pub enabled: bool,
+    /// Interval between insertion attempts Δt_C (s).
+    pub interval_s: f64,
+    /// Lower-left corner of the insertion box (µm).
+    pub box_min_um: [f64; 2],
+    /// Upper-right corner of the insertion box (µm).
+    pub box_max_um: [f64; 2],
+    /// A cell is inserted only this far from every centroid (µm).
+    pub min_spacing_um: f64,
+    /// Remove a cell whose centroid passes this x (µm); none if absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remove_downstream_x_um: Option<f64>,
+    /// Remove a cell whose centroid drifts below this x (µm); none if absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remove_upstream_x_um: Option<f64>,
+}
+
+impl Default for InflowSection {
+    fn default() -> Self {
+        InflowSection {
+            enabled: false,
+            interval_s: 0.01,
+            box_min_um: [1.25, 12.0],
+            box_max_um: [5.0, 28.0],
+            min_spacing_um: 2.5,
+            remove_downstream_x_um: None,
+            remove_upstream_x_um: None,
+        }
+    }
+}
+
 /// A cell placed at the start of the run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -187,9 +287,13 @@ pub struct InitialCell {
     /// (1 = the stress-free circle). The reference shape stays the circle.
     #[serde(default = "one")]
     pub aspect: f64,
-    /// Direction of the ellipse's long axis (degrees from +x).
+    /// Direction of the ellipse's long axis and of the ring's first point,
+    /// i.e. the ring's orientation (degrees from +x).
     #[serde(default)]
     pub angle_deg: f64,
+    /// Initial swimming direction (degrees from +x); random if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swim_direction_deg: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -251,6 +355,10 @@ pub struct Scenario {
     pub fluid: FluidSection,
     /// Cell mechanics.
     pub cells: CellsSection,
+    /// Swimming, tumbling and chemotaxis.
+    pub motility: MotilitySection,
+    /// Cells entering and leaving.
+    pub inflow: InflowSection,
     /// Cells present at t = 0.
     pub initial_cells: Vec<InitialCell>,
     /// Walls.
@@ -276,6 +384,10 @@ pub const PRESETS: &[Preset] = &[
     Preset {
         name: "ellipse-relaxation",
         toml: include_str!("../presets/ellipse-relaxation.toml"),
+    },
+    Preset {
+        name: "lone-swimmer",
+        toml: include_str!("../presets/lone-swimmer.toml"),
     },
 ];
 
@@ -495,6 +607,64 @@ impl Scenario {
                     1,
                     "a wall needs at least 2 points (or 0 for automatic)",
                 ));
+            }
+        }
+        let m = &self.motility;
+        nonneg("motility.swim_force_dyn_per_cm", m.swim_force_dyn_per_cm)?;
+        nonneg(
+            "motility.flagellum_wavelength_um",
+            m.flagellum_wavelength_um,
+        )?;
+        nonneg("motility.flagellum_amplitude_um", m.flagellum_amplitude_um)?;
+        pos("motility.flagellar_period_s", m.flagellar_period_s)?;
+        nonneg("motility.tumble_rate_per_s", m.tumble_rate_per_s)?;
+        nonneg(
+            "motility.tumble_rate_increase_per_s",
+            m.tumble_rate_increase_per_s,
+        )?;
+        pos("motility.sensing_interval_s", m.sensing_interval_s)?;
+        if !m.prescribed_value.is_finite()
+            || m.prescribed_gradient_per_um.iter().any(|g| !g.is_finite())
+        {
+            return Err(invalid(
+                "motility.prescribed_gradient_per_um",
+                format!("{:?}", m.prescribed_gradient_per_um),
+                "must be finite",
+            ));
+        }
+        let f = &self.inflow;
+        pos("inflow.interval_s", f.interval_s)?;
+        nonneg("inflow.min_spacing_um", f.min_spacing_um)?;
+        if f.enabled {
+            self.inside_box("inflow.box_min_um", f.box_min_um)?;
+            self.inside_box("inflow.box_max_um", f.box_max_um)?;
+            if f.box_max_um[0] < f.box_min_um[0] || f.box_max_um[1] < f.box_min_um[1] {
+                return Err(invalid(
+                    "inflow.box_max_um",
+                    format!("{:?}", f.box_max_um),
+                    "must not be below inflow.box_min_um",
+                ));
+            }
+        }
+        for (key, v) in [
+            ("inflow.remove_downstream_x_um", f.remove_downstream_x_um),
+            ("inflow.remove_upstream_x_um", f.remove_upstream_x_um),
+        ] {
+            if let Some(x) = v {
+                if !x.is_finite() {
+                    return Err(invalid(key, x, "must be finite"));
+                }
+            }
+        }
+        for (k, cell) in self.initial_cells.iter().enumerate() {
+            if let Some(d) = cell.swim_direction_deg {
+                if !d.is_finite() {
+                    return Err(invalid(
+                        &format!("initial_cells[{k}].swim_direction_deg"),
+                        d,
+                        "must be finite",
+                    ));
+                }
             }
         }
         pos("output.interval_s", self.output.interval_s)?;

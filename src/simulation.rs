@@ -9,8 +9,11 @@
 use crate::fluid::FluidSolver;
 use crate::grid::Grid;
 use crate::ib::{self, DeltaKernel, KernelWeights};
+use crate::microbe::{self, LinearField, Motility, Purpose, SwimParams, TumbleParams};
 use crate::scenario::{Scenario, ScenarioError, UM};
 use crate::structure::{self, polyline_points, Ring, RingConstants, Wall};
+use rand::Rng;
+use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
@@ -48,15 +51,115 @@ pub struct Params {
     pub ring_constants: RingConstants,
     /// Ring rest-length ratio.
     pub rest_length_ratio: f64,
+    /// `(cos, sin)` of the reference angle `2πm/N` of each ring point, for
+    /// the ring orientation.
+    pub ring_basis: Vec<[f64; 2]>,
+    /// Seed of the run's random streams.
+    pub seed: u64,
+    /// Swimming.
+    pub swim: SwimParams,
+    /// Run and tumble, chemotaxis.
+    pub tumble: TumbleParams,
+    /// The prescribed field sensed by chemotactic cells, if any.
+    pub signal: Option<LinearField>,
+    /// Steps between sensing times.
+    pub sensing_every: u64,
+    /// Cells entering and leaving.
+    pub inflow: Inflow,
+    /// Linked cells become motile again when their last link breaks.
+    pub remotile_after_unlink: bool,
 }
 
-/// A cell: an elastic ring with an identity (motility joins it later).
+/// Insertion and removal of cells (SPEC §7), in CGS and steps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inflow {
+    /// Insert at all.
+    pub enabled: bool,
+    /// Steps between insertion attempts and removal checks (Δt_C).
+    pub every: u64,
+    /// Insertion box, lower-left (cm).
+    pub box_min: [f64; 2],
+    /// Insertion box, upper-right (cm).
+    pub box_max: [f64; 2],
+    /// Minimum distance to every centroid (cm).
+    pub min_spacing: f64,
+    /// Removal beyond this x (cm).
+    pub remove_downstream: Option<f64>,
+    /// Removal below this x (cm).
+    pub remove_upstream: Option<f64>,
+}
+
+/// Something that happened to a cell, for `events.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    /// Step at which it happened.
+    pub step: u64,
+    /// What happened.
+    pub kind: EventKind,
+    /// The cell.
+    pub cell: u64,
+    /// A value: the tumble angle (rad), or 0.
+    pub value: f64,
+    /// Where (cm): the centroid.
+    pub at: [f64; 2],
+}
+
+/// Kinds of [`Event`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventKind {
+    /// A cell was inserted in the inflow box.
+    Inserted,
+    /// A cell left through the outflow zone.
+    RemovedDownstream,
+    /// A cell drifted upstream past the removal line.
+    RemovedUpstream,
+    /// A cell tumbled.
+    Tumble,
+}
+
+impl EventKind {
+    /// Name in `events.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::Inserted => "inserted",
+            EventKind::RemovedDownstream => "removed_downstream",
+            EventKind::RemovedUpstream => "removed_upstream",
+            EventKind::Tumble => "tumble",
+        }
+    }
+}
+
+/// A cell: an elastic ring plus its motility state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
     /// Unique, never reused identity.
     pub id: u64,
     /// The cell body.
     pub ring: Ring,
+    /// Swimming and tumbling.
+    pub motility: Motility,
+    /// Adhesion links held by this cell (0 until links exist; a linked cell
+    /// is nonmotile).
+    pub n_links: u32,
+}
+
+impl Cell {
+    /// Swimming direction (rad): the ring's orientation plus the axis angle.
+    pub fn swim_direction(&self, basis: &[[f64; 2]]) -> f64 {
+        self.ring.orientation_with(basis) + self.motility.axis
+    }
+
+    /// The linked/unlinked hook for adhesion: a cell that gains its first
+    /// link stops swimming; one that loses its last becomes motile again
+    /// only if `remotile` (and cells swim at all).
+    pub fn set_links(&mut self, n: u32, remotile: bool, swimming: bool) {
+        if n > 0 {
+            self.motility.motile = false;
+        } else if self.n_links > 0 && remotile && swimming {
+            self.motility.motile = true;
+        }
+        self.n_links = n;
+    }
 }
 
 /// Everything that evolves: what a checkpoint stores.
@@ -74,6 +177,12 @@ pub struct State {
     pub cells: Vec<Cell>,
     /// The identity the next new cell gets.
     pub next_cell_id: u64,
+    /// The insertion stream (places and directions), independent of the grid.
+    pub insertion_rng: Pcg64,
+    /// Cells inserted since the start.
+    pub cells_inserted: u64,
+    /// Cells removed since the start.
+    pub cells_removed: u64,
 }
 
 impl State {
@@ -96,8 +205,12 @@ impl State {
 /// Stages of a step, for the per-stage timers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stage {
+    /// Insertion, removal and sensing schedules.
+    Events,
     /// Ring and wall elastic forces (step 1).
     Elastic,
+    /// Swimming forces and tumbles (step 2).
+    Swim,
     /// Spreading forces to the grid, body force (step 4).
     Spread,
     /// Navier–Stokes solve (step 5).
@@ -112,8 +225,10 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 8] = [
+        Stage::Events,
         Stage::Elastic,
+        Stage::Swim,
         Stage::Spread,
         Stage::Fluid,
         Stage::Interpolate,
@@ -124,7 +239,9 @@ impl Stage {
     /// Name used in `summary.json` and the benchmark tables.
     pub fn name(self) -> &'static str {
         match self {
+            Stage::Events => "events",
             Stage::Elastic => "elastic",
+            Stage::Swim => "swim",
             Stage::Spread => "spread",
             Stage::Fluid => "fluid",
             Stage::Interpolate => "interpolate",
@@ -138,7 +255,7 @@ impl Stage {
 #[derive(Clone, Debug, Default)]
 pub struct StageTimers {
     /// Time per stage, indexed like [`Stage::ALL`].
-    pub total: [Duration; 6],
+    pub total: [Duration; 8],
 }
 
 impl StageTimers {
@@ -168,8 +285,14 @@ pub struct Workspace {
     fy: Vec<f64>,
     /// Background body force on each node (dyn/cm³): G on the channel region.
     body: Vec<f64>,
+    /// Point forces: the structures' points, then two swimming points per
+    /// motile cell (dyn/cm).
     force: Vec<[f64; 2]>,
+    /// Positions of the swimming points (cm).
+    swim_points: Vec<[f64; 2]>,
+    /// Kernel weights, same order as `force`.
     weights: Vec<KernelWeights>,
+    /// Interpolated velocity of the structures' points (cm/s).
     vel: Vec<[f64; 2]>,
     /// Per-stage wall time.
     pub timers: StageTimers,
@@ -198,6 +321,8 @@ pub struct Model {
     pub region: Vec<bool>,
     /// Workspace (public for the benchmark's timers).
     pub work: Workspace,
+    /// Events since the run loop last drained them.
+    pub events: Vec<Event>,
 }
 
 fn invalid(key: String, value: String, reason: String) -> ScenarioError {
@@ -237,6 +362,47 @@ impl Model {
             ring_points,
             ring_constants,
             rest_length_ratio: sc.cells.rest_length_ratio,
+            ring_basis: (0..ring_points)
+                .map(|m| {
+                    let t = std::f64::consts::TAU * m as f64 / ring_points as f64;
+                    [t.cos(), t.sin()]
+                })
+                .collect(),
+            seed: sc.seed,
+            swim: SwimParams {
+                enabled: sc.motility.swimming,
+                force: sc.motility.swim_force_dyn_per_cm,
+                wavelength: sc.motility.flagellum_wavelength_um * UM,
+                amplitude: sc.motility.flagellum_amplitude_um * UM,
+                period: sc.motility.flagellar_period_s,
+                radius,
+            },
+            tumble: TumbleParams {
+                rate0: sc.motility.tumble_rate_per_s,
+                rate1: sc.motility.tumble_rate_increase_per_s,
+                chemotaxis: sc.motility.chemotaxis != crate::scenario::Chemotaxis::None,
+            },
+            signal: match sc.motility.chemotaxis {
+                crate::scenario::Chemotaxis::None => None,
+                crate::scenario::Chemotaxis::Prescribed => Some(LinearField {
+                    c0: sc.motility.prescribed_value,
+                    gradient: [
+                        sc.motility.prescribed_gradient_per_um[0] / UM,
+                        sc.motility.prescribed_gradient_per_um[1] / UM,
+                    ],
+                }),
+            },
+            sensing_every: ((sc.motility.sensing_interval_s / dt).round() as u64).max(1),
+            inflow: Inflow {
+                enabled: sc.inflow.enabled,
+                every: ((sc.inflow.interval_s / dt).round() as u64).max(1),
+                box_min: [sc.inflow.box_min_um[0] * UM, sc.inflow.box_min_um[1] * UM],
+                box_max: [sc.inflow.box_max_um[0] * UM, sc.inflow.box_max_um[1] * UM],
+                min_spacing: sc.inflow.min_spacing_um * UM,
+                remove_downstream: sc.inflow.remove_downstream_x_um.map(|x| x * UM),
+                remove_upstream: sc.inflow.remove_upstream_x_um.map(|x| x * UM),
+            },
+            remotile_after_unlink: sc.motility.remotile_after_unlink,
         };
 
         let mut walls = Vec::new();
@@ -293,9 +459,18 @@ impl Model {
                     ));
                 }
             }
+            let mut rng = microbe::stream(params.seed, Purpose::Cell, k as u64);
+            let direction = match ic.swim_direction_deg {
+                Some(d) => d.to_radians(),
+                None => rng.gen::<f64>() * std::f64::consts::TAU,
+            };
+            let ring = make_ring(&params, c, ic.aspect, ic.angle_deg.to_radians());
+            let axis = direction - ring.orientation_with(&params.ring_basis);
             cells.push(Cell {
                 id: k as u64,
-                ring: make_ring(&params, c, ic.aspect, ic.angle_deg.to_radians()),
+                ring,
+                motility: Motility::new(params.swim.enabled, axis, params.tumble.rate0, rng),
+                n_links: 0,
             });
         }
 
@@ -308,6 +483,9 @@ impl Model {
             walls,
             next_cell_id: cells.len() as u64,
             cells,
+            insertion_rng: microbe::stream(sc.seed, Purpose::Insertion, 0),
+            cells_inserted: 0,
+            cells_removed: 0,
         };
         Ok(Model::new(params, state, region))
     }
@@ -329,6 +507,7 @@ impl Model {
             fy: vec![0.0; grid.len()],
             body,
             force: vec![[0.0; 2]; np],
+            swim_points: Vec::new(),
             weights: vec![KernelWeights::default(); np],
             vel: vec![[0.0; 2]; np],
             timers: StageTimers::default(),
@@ -338,6 +517,7 @@ impl Model {
             state,
             region,
             work,
+            events: Vec::with_capacity(1024),
         }
     }
 
@@ -346,45 +526,205 @@ impl Model {
         self.state.step as f64 * self.params.dt
     }
 
-    /// Makes the point buffers fit the current number of points (allocates
-    /// only when cells were added beyond the capacity, never in a step).
+    /// Makes the point buffers fit the current number of points and
+    /// swimmers (allocates only when cells were added beyond the capacity).
     fn fit_buffers(&mut self) {
         let np = self.state.n_points();
-        if self.work.force.len() != np {
-            self.work.force.resize(np, [0.0; 2]);
-            self.work.weights.resize(np, KernelWeights::default());
-            self.work.vel.resize(np, [0.0; 2]);
-        }
+        let ns = if self.params.swim.enabled {
+            2 * self
+                .state
+                .cells
+                .iter()
+                .filter(|c| c.motility.motile)
+                .count()
+        } else {
+            0
+        };
+        let w = &mut self.work;
+        w.force.resize(np + ns, [0.0; 2]);
+        w.weights.resize(np + ns, KernelWeights::default());
+        w.swim_points.resize(ns, [0.0; 2]);
+        w.vel.resize(np, [0.0; 2]);
     }
 
     /// Advances the model by one time step Δt (paper §3, SPEC §2).
     pub fn step(&mut self) -> Result<(), BlowUp> {
-        self.fit_buffers();
         let t0 = Instant::now();
+        // Schedules at t = nΔt: insertion and removal every Δt_C, sensing.
+        self.scheduled_events();
+        self.fit_buffers();
+        let t1 = self.work.timers.lap(Stage::Events, t0);
         // 1. Elastic forces of every ring and wall.
         self.elastic_forces();
-        let t1 = self.work.timers.lap(Stage::Elastic, t0);
+        let t2 = self.work.timers.lap(Stage::Elastic, t1);
+        // 2. Swimming forces of every motile cell (tumbles by their own clock).
+        self.swimming_forces();
+        let t3 = self.work.timers.lap(Stage::Swim, t2);
         // 4. Spread all forces to the grid, add the background body force.
         self.spread_forces();
-        let t2 = self.work.timers.lap(Stage::Spread, t1);
+        let t4 = self.work.timers.lap(Stage::Spread, t3);
         // 5. Solve Navier–Stokes for uⁿ⁺¹.
         let w = &mut self.work;
         w.fluid
             .step(&mut self.state.u, &mut self.state.v, &w.fx, &w.fy);
-        let t3 = w.timers.lap(Stage::Fluid, t2);
+        let t5 = w.timers.lap(Stage::Fluid, t4);
         // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
+        let np = w.vel.len();
         ib::interpolate(
             &self.params.grid,
-            &w.weights,
+            &w.weights[..np],
             &self.state.u,
             &self.state.v,
             &mut w.vel,
         );
-        let t4 = w.timers.lap(Stage::Interpolate, t3);
+        let t6 = w.timers.lap(Stage::Interpolate, t5);
         let moved = self.move_points();
-        self.work.timers.lap(Stage::Move, t4);
+        self.work.timers.lap(Stage::Move, t6);
         self.state.step += 1;
         moved
+    }
+
+    /// Insertion and removal every Δt_C (SPEC §7), sensing at each sensing
+    /// time (SPEC §4).
+    fn scheduled_events(&mut self) {
+        let step = self.state.step;
+        let inflow = &self.params.inflow;
+        if step > 0 && step.is_multiple_of(inflow.every) {
+            self.remove_cells();
+            if self.params.inflow.enabled {
+                self.try_insert_cell();
+            }
+        }
+        if step.is_multiple_of(self.params.sensing_every) {
+            let tp = self.params.tumble;
+            let signal = self.params.signal;
+            for cell in &mut self.state.cells {
+                let c = match signal {
+                    Some(f) => f.at(cell.ring.centroid()),
+                    None => 0.0,
+                };
+                if cell.motility.motile {
+                    cell.motility.sense(c, &tp);
+                }
+            }
+        }
+    }
+
+    /// Removes cells whose centroid is in the outflow zone or upstream of
+    /// the removal line; their links go with them.
+    fn remove_cells(&mut self) {
+        let (down, up) = (
+            self.params.inflow.remove_downstream,
+            self.params.inflow.remove_upstream,
+        );
+        if down.is_none() && up.is_none() {
+            return;
+        }
+        let step = self.state.step;
+        let mut k = 0;
+        while k < self.state.cells.len() {
+            let c = self.state.cells[k].ring.centroid();
+            let kind = if down.is_some_and(|x| c[0] > x) {
+                Some(EventKind::RemovedDownstream)
+            } else if up.is_some_and(|x| c[0] < x) {
+                Some(EventKind::RemovedUpstream)
+            } else {
+                None
+            };
+            match kind {
+                Some(kind) => {
+                    let cell = self.state.cells.remove(k);
+                    self.state.cells_removed += 1;
+                    self.events.push(Event {
+                        step,
+                        kind,
+                        cell: cell.id,
+                        value: 0.0,
+                        at: c,
+                    });
+                }
+                None => k += 1,
+            }
+        }
+    }
+
+    /// One insertion attempt: a point drawn uniformly in the inflow box gets
+    /// a new cell with a random swimming direction if it is at least
+    /// `min_spacing` from every centroid. Three draws per attempt, accepted or
+    /// not, so the stream is the same on every grid.
+    fn try_insert_cell(&mut self) {
+        let f = &self.params.inflow;
+        let rng = &mut self.state.insertion_rng;
+        let x = f.box_min[0] + rng.gen::<f64>() * (f.box_max[0] - f.box_min[0]);
+        let y = f.box_min[1] + rng.gen::<f64>() * (f.box_max[1] - f.box_min[1]);
+        let direction = rng.gen::<f64>() * std::f64::consts::TAU;
+        let p = [x, y];
+        let grid = self.params.grid;
+        let clear = self.state.cells.iter().all(|c| {
+            let d = grid.min_image(c.ring.centroid(), p);
+            d[0].hypot(d[1]) >= f.min_spacing
+        });
+        if !clear {
+            return;
+        }
+        let id = self.state.next_cell_id;
+        self.state.next_cell_id += 1;
+        let ring = make_ring(&self.params, p, 1.0, direction);
+        let axis = direction - ring.orientation_with(&self.params.ring_basis);
+        let rng = microbe::stream(self.params.seed, Purpose::Cell, id);
+        self.state.cells.push(Cell {
+            id,
+            ring,
+            motility: Motility::new(
+                self.params.swim.enabled,
+                axis,
+                self.params.tumble.rate0,
+                rng,
+            ),
+            n_links: 0,
+        });
+        self.state.cells_inserted += 1;
+        self.events.push(Event {
+            step: self.state.step,
+            kind: EventKind::Inserted,
+            cell: id,
+            value: direction,
+            at: p,
+        });
+    }
+
+    /// Step 2: the two flagellar point forces of every motile cell, after
+    /// advancing its run-and-tumble clock.
+    fn swimming_forces(&mut self) {
+        if !self.params.swim.enabled {
+            return;
+        }
+        let t = self.time();
+        let dt = self.params.dt;
+        let np = self.work.vel.len();
+        let mut s = 0;
+        for cell in &mut self.state.cells {
+            if !cell.motility.motile {
+                continue;
+            }
+            if let Some(angle) = cell.motility.advance(dt) {
+                self.events.push(Event {
+                    step: self.state.step,
+                    kind: EventKind::Tumble,
+                    cell: cell.id,
+                    value: angle,
+                    at: cell.ring.centroid(),
+                });
+            }
+            let c = cell.ring.centroid();
+            let theta = cell.swim_direction(&self.params.ring_basis);
+            for (x, f) in microbe::swim_forces(&self.params.swim, c, theta, t, cell.motility.phase)
+            {
+                self.work.swim_points[s] = x;
+                self.work.force[np + s] = f;
+                s += 1;
+            }
+        }
     }
 
     /// Step 1: ring stretching + bending, wall tethers + stretching.
@@ -407,7 +747,11 @@ impl Model {
     fn spread_forces(&mut self) {
         let grid = &self.params.grid;
         let w = &mut self.work;
-        for (kw, p) in w.weights.iter_mut().zip(self.state.points()) {
+        for (kw, p) in w
+            .weights
+            .iter_mut()
+            .zip(self.state.points().chain(w.swim_points.iter()))
+        {
             *kw = KernelWeights::compute(self.params.kernel, grid, *p);
         }
         w.fx.copy_from_slice(&w.body);
@@ -659,8 +1003,10 @@ impl Simulation {
         let speed = self.model.check_fluid()?;
         self.last = crate::output::Diagnostics::of(&self.model, speed);
         if let Some(o) = &mut self.outputs {
+            o.events(&self.model.events, self.model.params.dt)?;
             o.record(&self.model, &self.last)?;
         }
+        self.model.events.clear();
         self.model.work.timers.lap(Stage::Output, t);
         Ok(())
     }

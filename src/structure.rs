@@ -139,19 +139,32 @@ impl Ring {
             .sum::<f64>()
     }
 
-    /// Mean angle (rad) of the points about the centroid relative to their
-    /// reference angles `2πm/N`: the ring's own orientation.
-    pub fn orientation(&self) -> f64 {
+    /// The ring's own orientation (rad): the phase of the first Fourier mode
+    /// of the points about the centroid, `arg Σₘ (Xₘ − X̄) e^{−2πim/N}`.
+    /// A rigid rotation by β of the reference circle gives β. `basis[m]`
+    /// holds `(cos, sin)` of `2πm/N`.
+    pub fn orientation_with(&self, basis: &[[f64; 2]]) -> f64 {
         let c = self.centroid();
-        let n = self.points.len();
-        let (mut s, mut co) = (0.0, 0.0);
-        for (m, p) in self.points.iter().enumerate() {
-            let t =
-                (p[1] - c[1]).atan2(p[0] - c[0]) - 2.0 * std::f64::consts::PI * m as f64 / n as f64;
-            s += t.sin();
-            co += t.cos();
+        let (mut re, mut im) = (0.0, 0.0);
+        for (p, b) in self.points.iter().zip(basis) {
+            let (x, y) = (p[0] - c[0], p[1] - c[1]);
+            // (x + iy)(cos − i sin)
+            re += x * b[0] + y * b[1];
+            im += y * b[0] - x * b[1];
         }
-        s.atan2(co)
+        im.atan2(re)
+    }
+
+    /// [`Ring::orientation_with`], computing the basis.
+    pub fn orientation(&self) -> f64 {
+        let n = self.points.len();
+        let basis: Vec<[f64; 2]> = (0..n)
+            .map(|m| {
+                let t = std::f64::consts::TAU * m as f64 / n as f64;
+                [t.cos(), t.sin()]
+            })
+            .collect();
+        self.orientation_with(&basis)
     }
 
     /// Elastic point forces (dyn/cm) of stretching and bending, written into

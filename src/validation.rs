@@ -129,6 +129,7 @@ pub fn channel_scenario(nx: usize, ny: usize, g: f64, end_s: f64) -> Scenario {
     sc.fluid.body_force_dyn_per_cm3 = g;
     sc.fluid.channel_point_um = Some([40.0, 20.0]);
     sc.output.interval_s = end_s;
+    sc.motility.swimming = false;
     sc.walls = [10.0, 30.0]
         .iter()
         .map(|&y| WallSpec {
@@ -221,6 +222,7 @@ pub fn cell_at(x_um: f64, y_um: f64) -> InitialCell {
         center_um: [x_um, y_um],
         aspect: 1.0,
         angle_deg: 0.0,
+        swim_direction_deg: None,
     }
 }
 
@@ -244,6 +246,7 @@ pub fn ring_at_rest(nx: usize, ny: usize) -> AtRest {
         center_um: [20.0, 15.0],
         aspect: 1.0,
         angle_deg: 37.0,
+        swim_direction_deg: None,
     });
     let mut m = Model::from_scenario(&sc).expect("valid");
     let start: Vec<[f64; 2]> = m
@@ -298,11 +301,13 @@ pub fn ring_in_uniform_flow(n: usize) -> Carried {
         ..Default::default()
     };
     sc.fluid.initial_velocity_um_s = [200.0, 100.0];
+    sc.motility.swimming = false;
     sc.time.end_s = 400.0 * sc.time.dt_s;
     sc.initial_cells.push(InitialCell {
         center_um: [9.7, 10.2],
         aspect: 1.0,
         angle_deg: 11.0,
+        swim_direction_deg: None,
     });
     let mut m = Model::from_scenario(&sc).expect("valid");
     let c0 = m.state.cells[0].ring.centroid();
@@ -565,6 +570,82 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
             r.final_aspect <= 1.02 && r.area_change.abs() <= 0.01 && falling,
         ));
     }
+    progress("lone swimmer");
+    let ls = lone_swimmer(128, 64, 2);
+    rows.push(row(
+        &format!("Lone swimmer at the channel centre, no flow, no tumbling, F_s = {:.4e} dyn/cm: net speed along its axis over 2 whole periods", ls.swim_force),
+        "128×64".into(),
+        "70 µm/s ± 10 %; lateral < 10 % of it".into(),
+        format!("{:.2} µm/s along, {:+.2} µm/s across", ls.speed_um_s, ls.lateral_um_s),
+        (ls.speed_um_s - 70.0).abs() <= 7.0 && ls.lateral_um_s.abs() < 0.1 * ls.speed_um_s,
+    ));
+
+    progress("swimming forces");
+    let sp = crate::microbe::SwimParams {
+        enabled: true,
+        force: 2.4e-3,
+        wavelength: 2e-4,
+        amplitude: 1e-4,
+        period: 0.01,
+        radius: 0.5e-4,
+    };
+    let mut worst: f64 = 0.0;
+    let mut rng = test_rng(5);
+    for _ in 0..1000 {
+        let f = crate::microbe::swim_forces(
+            &sp,
+            [rng.gen(), rng.gen()],
+            rng.gen_range(0.0..7.0),
+            rng.gen_range(0.0..1.0),
+            rng.gen(),
+        );
+        worst = worst
+            .max((f[0].1[0] + f[1].1[0]).abs())
+            .max((f[0].1[1] + f[1].1[1]).abs());
+    }
+    rows.push(row(
+        "Swimming forces of a cell sum to zero (1000 random poses and times)",
+        "–".into(),
+        "exactly 0".into(),
+        format!("max |f₁ + f₂| = {worst:e} dyn/cm"),
+        worst == 0.0,
+    ));
+
+    progress("run-and-tumble statistics");
+    let n_runs = 20_000;
+    let mrt = mean_run_time(4.0, n_runs, 1e-4, 9);
+    let se = 0.25 / (n_runs as f64).sqrt();
+    rows.push(row(
+        "Mean run time at λ = 4/s (20 000 runs, Δt = 1e-4 s)",
+        "–".into(),
+        format!("1/λ = 0.25 s ± 4 s.e. ({:.4} s)", 4.0 * se),
+        format!("{mrt:.4} s"),
+        (mrt - 0.25).abs() <= 4.0 * se + 1e-4,
+    ));
+    let (ma, se_a) = mean_tumble_angle(400_000, 0);
+    rows.push(row(
+        "Mean tumble angle, density ½(1 + cos θ) sin θ (400 000 draws)",
+        "–".into(),
+        format!("67.5° ± 4 s.e. ({:.2}°)", 4.0 * se_a),
+        format!("{ma:.2}°"),
+        (ma - 67.5).abs() <= 4.0 * se_a,
+    ));
+    let (up, se_up) = chemotactic_drift(400, 70.0, 4.0, 0.1, 0.01, 5.0, 1e-3, 21);
+    rows.push(row(
+        "Chemotaxis in c = y, Λ₀ = 4, Λ₁ = 0.1 (400 kinematic swimmers at 70 µm/s, 5 s): mean displacement up the gradient",
+        "–".into(),
+        "> 4 s.e. above 0".into(),
+        format!("{up:.1} µm (s.e. {se_up:.1} µm)"),
+        up > 4.0 * se_up,
+    ));
+    let (flat, se_flat) = chemotactic_drift(400, 70.0, 4.0, 4.0, 0.01, 5.0, 1e-3, 21);
+    rows.push(row(
+        "Chemotaxis in c = y, Λ₀ = Λ₁ = 4 (control): mean displacement",
+        "–".into(),
+        "within 4 s.e. of 0".into(),
+        format!("{flat:.1} µm (s.e. {se_flat:.1} µm)"),
+        flat.abs() <= 4.0 * se_flat,
+    ));
     rows
 }
 
@@ -586,4 +667,122 @@ pub fn markdown(rows: &[CaseRow], header: &str) -> String {
         ));
     }
     s
+}
+
+/// Result of the lone-swimmer case.
+#[derive(Clone, Debug)]
+pub struct LoneSwimmer {
+    /// Net speed along the initial swimming axis over whole periods (µm/s).
+    pub speed_um_s: f64,
+    /// Net speed across it (µm/s).
+    pub lateral_um_s: f64,
+    /// Periods averaged over.
+    pub periods: u32,
+    /// Flagellar force used (dyn/cm).
+    pub swim_force: f64,
+}
+
+/// The `lone-swimmer` preset on an `nx × ny` grid: net velocity over
+/// `periods` whole flagellar periods from t = 0.
+pub fn lone_swimmer(nx: usize, ny: usize, periods: u32) -> LoneSwimmer {
+    let sc = Scenario::load(
+        "lone-swimmer",
+        &[format!("domain.nx={nx}"), format!("domain.ny={ny}")],
+    )
+    .expect("preset is valid");
+    let mut m = Model::from_scenario(&sc).expect("valid");
+    let steps = (periods as f64 * sc.motility.flagellar_period_s / sc.time.dt_s).round() as u64;
+    let c0 = m.state.cells[0].ring.centroid();
+    for _ in 0..steps {
+        m.step().expect("stable");
+    }
+    let c1 = m.state.cells[0].ring.centroid();
+    let d = m.params.grid.min_image(c0, c1);
+    let t = m.time();
+    // swim_direction_deg = 0 in the preset: the axis is +x
+    LoneSwimmer {
+        speed_um_s: d[0] / t / UM,
+        lateral_um_s: d[1] / t / UM,
+        periods,
+        swim_force: m.params.swim.force,
+    }
+}
+
+/// Statistics of runs: mean run length (s) of a cell tumbling at a fixed
+/// rate, from `n` runs advanced with step `dt`.
+pub fn mean_run_time(rate: f64, n: usize, dt: f64, seed: u64) -> f64 {
+    let mut m = crate::microbe::Motility::new(
+        true,
+        0.0,
+        rate,
+        crate::microbe::stream(seed, crate::microbe::Purpose::Cell, 0),
+    );
+    let (mut t, mut last, mut total, mut count) = (0.0, 0.0, 0.0, 0usize);
+    while count < n {
+        t += dt;
+        if m.advance(dt).is_some() {
+            total += t - last;
+            last = t;
+            count += 1;
+        }
+    }
+    total / n as f64
+}
+
+/// Mean |tumble angle| (degrees) and its standard error over `n` draws.
+pub fn mean_tumble_angle(n: usize, seed: u64) -> (f64, f64) {
+    let mut rng = crate::microbe::stream(seed, crate::microbe::Purpose::Cell, 1);
+    let draws: Vec<f64> = (0..n)
+        .map(|_| crate::microbe::tumble_angle(&mut rng).abs().to_degrees())
+        .collect();
+    mean_and_se(&draws)
+}
+
+fn mean_and_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// Run-and-tumble chemotaxis in a fixed linear field `c = y`, kinematically:
+/// `n` cells swim at `speed` (µm/s) along their axis, sense every
+/// `sensing` s with rates Λ₀ = `rate0`, Λ₁ = `rate1`, for `t_end` s with step
+/// `dt`. Returns the mean displacement up the gradient (µm) and its standard
+/// error. This isolates the decision rule of SPEC §4 from the fluid.
+#[allow(clippy::too_many_arguments)]
+pub fn chemotactic_drift(
+    n: usize,
+    speed: f64,
+    rate0: f64,
+    rate1: f64,
+    sensing: f64,
+    t_end: f64,
+    dt: f64,
+    seed: u64,
+) -> (f64, f64) {
+    let tp = crate::microbe::TumbleParams {
+        rate0,
+        rate1,
+        chemotaxis: true,
+    };
+    let steps = (t_end / dt).round() as u64;
+    let every = ((sensing / dt).round() as u64).max(1);
+    let disp: Vec<f64> = (0..n as u64)
+        .map(|id| {
+            let mut rng = crate::microbe::stream(seed, crate::microbe::Purpose::Cell, id);
+            let axis = rng.gen::<f64>() * std::f64::consts::TAU;
+            let mut m = crate::microbe::Motility::new(true, axis, rate0, rng);
+            let mut y = 0.0;
+            for s in 0..steps {
+                if s % every == 0 {
+                    m.sense(y, &tp);
+                }
+                m.advance(dt);
+                y += speed * m.axis.sin() * dt;
+            }
+            y
+        })
+        .collect();
+    mean_and_se(&disp)
 }
