@@ -56,3 +56,27 @@ fn a_linked_cell_exerts_no_swimming_force() {
         "no flow without swimming forces"
     );
 }
+
+#[test]
+fn a_swimmer_in_a_prescribed_gradient_senses_its_own_motion() {
+    // The lone swimmer swims along +x at ~70 µm/s; with c increasing along +x
+    // it sees an increase at every sensing time (rate Λ₁), with c decreasing
+    // along +x it never does (rate Λ₀). Coupled model, 64×32, sensing every 1 ms.
+    for (g, want) in [(1.0, 0.1), (-1.0, 4.0)] {
+        let sets = vec![
+            "domain.nx=64".to_string(),
+            "domain.ny=32".into(),
+            "motility.chemotaxis=\"prescribed\"".into(),
+            format!("motility.prescribed_gradient_per_um=[{g}, 0.0]"),
+            "motility.tumble_rate_per_s=4.0".into(),
+            "motility.tumble_rate_increase_per_s=0.1".into(),
+            "motility.sensing_interval_s=1e-3".into(),
+        ];
+        let sc = Scenario::load("lone-swimmer", &sets).unwrap();
+        let mut m = Model::from_scenario(&sc).unwrap();
+        for _ in 0..(2 * 800 + 1) {
+            m.step().unwrap();
+        }
+        assert_eq!(m.state.cells[0].motility.rate, want, "gradient {g}");
+    }
+}
