@@ -157,7 +157,19 @@ fn run(
         sets.push(format!("time.end_s={t:e}"));
     }
     if let Some(s) = seed {
+        if s > i64::MAX as u64 {
+            return Err(InputError(format!(
+                "--seed {s}: must be at most {} (a TOML integer)",
+                i64::MAX
+            ))
+            .into());
+        }
         sets.push(format!("seed={s}"));
+    }
+    if let Some(s) = steps {
+        // Written into the resolved scenario, so that it reruns this run.
+        let dt = Scenario::load(name, &sets)?.time.dt_s;
+        sets.push(format!("time.end_s={:e}", s as f64 * dt));
     }
     let scenario = Scenario::load(name, &sets)?;
     let end_step = steps.unwrap_or_else(|| scenario.end_step());
@@ -311,7 +323,8 @@ fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow
     }
     let mut rows = Vec::new();
     for (nx, ny) in grids {
-        let n = (steps * 8192 / (nx * ny) as u64).clamp(50, steps * 4);
+        let n = (steps.saturating_mul(8192) / (nx * ny) as u64)
+            .clamp(50, steps.saturating_mul(4).max(50));
         eprintln!("… {nx}×{ny}, {n} steps");
         let r = biofilm_ib::bench::run_bench(nx, ny, 64, 12, 20, n);
         println!(

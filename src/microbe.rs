@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 pub enum Purpose {
     /// A cell's initial direction, phase, run lengths and tumble angles.
     Cell = 1,
-    /// Insertion times' places and directions.
+    /// The places and swimming directions of inserted cells.
     Insertion = 2,
 }
 

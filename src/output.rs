@@ -212,6 +212,11 @@ impl Outputs {
         Ok(())
     }
 
+    /// Flushes the events written so far.
+    pub fn flush_events(&mut self) -> Result<(), OutputError> {
+        self.events.flush()
+    }
+
     /// Writes one output interval: a diagnostics row and a row per cell.
     pub fn record(&mut self, model: &Model, diag: &Diagnostics) -> Result<(), OutputError> {
         self.events.flush()?;

@@ -2,7 +2,7 @@
 //!
 //! Every dimensional key carries its unit in its name (`dt_s`, `length_x_um`,
 //! `viscosity_g_cm_s`, ...). Values are converted to CGS once, in
-//! [`Scenario::resolve`], and nowhere else. Unknown keys are rejected.
+//! `Model::from_scenario`, and nowhere else. Unknown keys are rejected.
 //! See `docs/SCENARIO.md` for every key, its unit, default and meaning.
 
 use crate::ib::DeltaKernel;
@@ -497,6 +497,13 @@ impl Scenario {
                 Err(invalid(key, v, "must be a finite number ≥ 0"))
             }
         };
+        if self.seed > i64::MAX as u64 {
+            return Err(invalid(
+                "seed",
+                self.seed,
+                "must be at most 9223372036854775807 (a TOML integer)",
+            ));
+        }
         let d = &self.domain;
         pos("domain.length_x_um", d.length_x_um)?;
         pos("domain.length_y_um", d.length_y_um)?;

@@ -1,7 +1,7 @@
 //! The model (state + workspace) and its time step, the paper's §3 algorithm.
 //!
 //! [`Model::step`] is the paper's seven-step list (SPEC §2); the stages that
-//! belong to later capabilities (swimming, links, substrate) join it there.
+//! belong to later capabilities (links, substrate) join it there.
 //! [`State`] holds everything a checkpoint needs (fields, points, cells,
 //! clock); [`Workspace`] holds what can be rebuilt (FFT plans, force
 //! buffers, kernel weights, timers).
@@ -321,7 +321,7 @@ pub struct Model {
     pub region: Vec<bool>,
     /// Workspace (public for the benchmark's timers).
     pub work: Workspace,
-    /// Events since the run loop last drained them.
+    /// Events of the last step (cleared at the start of each step).
     pub events: Vec<Event>,
 }
 
@@ -406,7 +406,7 @@ impl Model {
         };
 
         let mut walls = Vec::new();
-        for (k, w) in sc.walls.iter().enumerate() {
+        for w in &sc.walls {
             let verts: Vec<[f64; 2]> = w
                 .vertices_um
                 .iter()
@@ -414,13 +414,6 @@ impl Model {
                 .collect();
             let count = (w.points != 0).then_some(w.points);
             let (pts, closing) = polyline_points(&verts, 0.5 * h, count, [grid.lx, grid.ly]);
-            if pts.len() < 2 {
-                return Err(invalid(
-                    format!("walls[{k}].vertices_um"),
-                    format!("{:?}", w.vertices_um),
-                    "the polyline has zero length".into(),
-                ));
-            }
             walls.push(Wall::new(
                 pts,
                 closing,
@@ -521,6 +514,12 @@ impl Model {
         }
     }
 
+    /// The force density spread in the last step, background body force
+    /// included (dyn/cm³, grid order).
+    pub fn force_density(&self) -> (&[f64], &[f64]) {
+        (&self.work.fx, &self.work.fy)
+    }
+
     /// Simulated time (s).
     pub fn time(&self) -> f64 {
         self.state.step as f64 * self.params.dt
@@ -548,8 +547,11 @@ impl Model {
     }
 
     /// Advances the model by one time step Δt (paper §3, SPEC §2).
+    ///
+    /// [`Model::events`] then holds what happened during this step.
     pub fn step(&mut self) -> Result<(), BlowUp> {
         let t0 = Instant::now();
+        self.events.clear();
         // Schedules at t = nΔt: insertion and removal every Δt_C, sensing.
         self.scheduled_events();
         self.fit_buffers();
@@ -578,22 +580,22 @@ impl Model {
             &mut w.vel,
         );
         let t6 = w.timers.lap(Stage::Interpolate, t5);
-        let moved = self.move_points();
+        self.move_points()?;
         self.work.timers.lap(Stage::Move, t6);
         self.state.step += 1;
-        moved
+        Ok(())
     }
 
-    /// Insertion and removal every Δt_C (SPEC §7), sensing at each sensing
-    /// time (SPEC §4).
+    /// Removal (every step), insertion every Δt_C (SPEC §7), sensing at each
+    /// sensing time (SPEC §4).
     fn scheduled_events(&mut self) {
         let step = self.state.step;
-        let inflow = &self.params.inflow;
-        if step > 0 && step.is_multiple_of(inflow.every) {
-            self.remove_cells();
-            if self.params.inflow.enabled {
-                self.try_insert_cell();
-            }
+        // Removal is checked every step, not only every Δt_C as SPEC §2 lists
+        // it: at 1000 µm/s a cell crosses the 6.25 µm of the two removal
+        // zones and the periodic seam in well under Δt_C (8000 steps).
+        self.remove_cells();
+        if step > 0 && step.is_multiple_of(self.params.inflow.every) && self.params.inflow.enabled {
+            self.try_insert_cell();
         }
         if step.is_multiple_of(self.params.sensing_every) {
             let tp = self.params.tumble;
@@ -788,12 +790,14 @@ impl Model {
             o += pts.len();
         }
         if worst.0.is_nan() {
+            // The points have moved: the state is that of step n+1.
+            self.state.step += 1;
             let k = worst.1;
             let v = vel[k];
             let p = self.state.points().nth(k).copied().unwrap_or([f64::NAN; 2]);
             return Err(BlowUp {
-                step: self.state.step + 1,
-                time_s: (self.state.step + 1) as f64 * dt,
+                step: self.state.step,
+                time_s: self.state.step as f64 * dt,
                 what: format!(
                     "Lagrangian point {k} ({}) at ({:.3}, {:.3}) µm moves at {:.4e} µm/s, beyond the bound {:.4e} µm/s (time.max_cfl · h/Δt)",
                     self.describe_point(k),
@@ -946,6 +950,10 @@ pub struct Summary {
     pub us_per_step: f64,
     /// Lagrangian points at the end.
     pub n_points: usize,
+    /// Points per cell ring.
+    pub ring_points: usize,
+    /// Points per wall.
+    pub wall_points: Vec<usize>,
     /// The last diagnostics row.
     pub last: crate::output::Diagnostics,
     /// Microseconds per step of each stage.
@@ -1003,10 +1011,8 @@ impl Simulation {
         let speed = self.model.check_fluid()?;
         self.last = crate::output::Diagnostics::of(&self.model, speed);
         if let Some(o) = &mut self.outputs {
-            o.events(&self.model.events, self.model.params.dt)?;
             o.record(&self.model, &self.last)?;
         }
-        self.model.events.clear();
         self.model.work.timers.lap(Stage::Output, t);
         Ok(())
     }
@@ -1026,7 +1032,11 @@ impl Simulation {
         }
         let mut failure = None;
         while self.model.state.step < end_step {
-            if let Err(e) = self.model.step() {
+            let stepped = self.model.step();
+            if let (Some(o), false) = (&mut self.outputs, self.model.events.is_empty()) {
+                o.events(&self.model.events, self.model.params.dt)?;
+            }
+            if let Err(e) = stepped {
                 failure = Some(e);
                 break;
             }
@@ -1062,6 +1072,8 @@ impl Simulation {
             wall_s: wall,
             us_per_step: wall * 1e6 / steps.max(1) as f64,
             n_points: self.model.state.n_points(),
+            ring_points: self.model.params.ring_points,
+            wall_points: self.model.state.walls.iter().map(|w| w.len()).collect(),
             last: self.last.clone(),
             stage_us_per_step: self
                 .model
@@ -1072,7 +1084,8 @@ impl Simulation {
                 .map(|(k, v)| (k.to_string(), v))
                 .collect(),
         };
-        if let Some(o) = &self.outputs {
+        if let Some(o) = &mut self.outputs {
+            o.flush_events()?;
             o.summary(&summary)?;
         }
         match failure {

@@ -463,6 +463,49 @@ pub fn distance_to_wall(grid: &crate::grid::Grid, wall: &Wall, p: [f64; 2]) -> f
     best
 }
 
+/// Grid edges that touch a wall's anchor polyline: for each node `k`,
+/// `x[k]` is the edge to its +x neighbour and `y[k]` the edge to its +y
+/// neighbour; each holds the index of the (first) wall touching it, if any.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlockedEdges {
+    /// Edge `(i, j)–(i+1, j)`.
+    pub x: Vec<Option<u16>>,
+    /// Edge `(i, j)–(i, j+1)`.
+    pub y: Vec<Option<u16>>,
+}
+
+/// The edges blocked by walls: an edge is blocked if it comes within
+/// `1e-6 h` of a wall's anchor polyline (so a node on a wall is cut off).
+pub fn blocked_edges(grid: &crate::grid::Grid, walls: &[Wall]) -> BlockedEdges {
+    let (nx, ny) = (grid.nx, grid.ny);
+    let eps = 1e-6 * grid.h();
+    let mut x = vec![None; nx * ny];
+    let mut y = vec![None; nx * ny];
+    for (wi, wall) in walls.iter().enumerate() {
+        let id = Some(wi as u16);
+        for (a, b) in wall.anchor_segments() {
+            let i0 = (a[0].min(b[0]) / grid.hx).floor() as i64 - 1;
+            let i1 = (a[0].max(b[0]) / grid.hx).ceil() as i64 + 1;
+            let j0 = (a[1].min(b[1]) / grid.hy).floor() as i64 - 1;
+            let j1 = (a[1].max(b[1]) / grid.hy).ceil() as i64 + 1;
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    let p = [i as f64 * grid.hx, j as f64 * grid.hy];
+                    let k =
+                        (j.rem_euclid(ny as i64) as usize) * nx + i.rem_euclid(nx as i64) as usize;
+                    if x[k].is_none() && segment_distance(p, [p[0] + grid.hx, p[1]], a, b) < eps {
+                        x[k] = id;
+                    }
+                    if y[k].is_none() && segment_distance(p, [p[0], p[1] + grid.hy], a, b) < eps {
+                        y[k] = id;
+                    }
+                }
+            }
+        }
+    }
+    BlockedEdges { x, y }
+}
+
 /// The channel's fluid region: the grid nodes connected to `seed` (cm)
 /// through grid edges that do not touch any wall's anchor polyline
 /// (periodic in both directions). Nodes on a wall belong to no region.
@@ -475,40 +518,19 @@ pub fn channel_region(
     seed: [f64; 2],
 ) -> Option<Vec<bool>> {
     let (nx, ny) = (grid.nx, grid.ny);
-    let eps = 1e-6 * grid.h();
-    // blocked_x[k]: edge (i,j)–(i+1,j); blocked_y[k]: edge (i,j)–(i,j+1).
-    let mut blocked_x = vec![false; nx * ny];
-    let mut blocked_y = vec![false; nx * ny];
-    for wall in walls {
-        for (a, b) in wall.anchor_segments() {
-            let i0 = (a[0].min(b[0]) / grid.hx).floor() as i64 - 1;
-            let i1 = (a[0].max(b[0]) / grid.hx).ceil() as i64 + 1;
-            let j0 = (a[1].min(b[1]) / grid.hy).floor() as i64 - 1;
-            let j1 = (a[1].max(b[1]) / grid.hy).ceil() as i64 + 1;
-            for j in j0..=j1 {
-                for i in i0..=i1 {
-                    let p = [i as f64 * grid.hx, j as f64 * grid.hy];
-                    let k =
-                        (j.rem_euclid(ny as i64) as usize) * nx + i.rem_euclid(nx as i64) as usize;
-                    let px = [p[0] + grid.hx, p[1]];
-                    if segment_distance(p, px, a, b) < eps {
-                        blocked_x[k] = true;
-                    }
-                    let py = [p[0], p[1] + grid.hy];
-                    if segment_distance(p, py, a, b) < eps {
-                        blocked_y[k] = true;
-                    }
-                }
-            }
-        }
-    }
+    let edges = blocked_edges(grid, walls);
+    let (bx, by) = (&edges.x, &edges.y);
     let si = ((seed[0] / grid.hx).round() as i64).rem_euclid(nx as i64) as usize;
     let sj = ((seed[1] / grid.hy).round() as i64).rem_euclid(ny as i64) as usize;
     let s = grid.idx(si, sj);
     // A node on a wall has all its edges blocked.
     let wl = if si == 0 { nx - 1 } else { si - 1 };
     let sl = if sj == 0 { ny - 1 } else { sj - 1 };
-    if blocked_x[s] && blocked_y[s] && blocked_x[grid.idx(wl, sj)] && blocked_y[grid.idx(si, sl)] {
+    if bx[s].is_some()
+        && by[s].is_some()
+        && bx[grid.idx(wl, sj)].is_some()
+        && by[grid.idx(si, sl)].is_some()
+    {
         return None;
     }
     let mut inside = vec![false; nx * ny];
@@ -521,10 +543,10 @@ pub fn channel_region(
         let n = grid.idx(i, (j + 1) % ny);
         let so = grid.idx(i, (j + ny - 1) % ny);
         for (next, open) in [
-            (e, !blocked_x[k]),
-            (w, !blocked_x[w]),
-            (n, !blocked_y[k]),
-            (so, !blocked_y[so]),
+            (e, bx[k].is_none()),
+            (w, bx[w].is_none()),
+            (n, by[k].is_none()),
+            (so, by[so].is_none()),
         ] {
             if open && !inside[next] {
                 inside[next] = true;

@@ -104,3 +104,35 @@ fn a_gradient_is_removed_entirely() {
     let left = u.iter().chain(&v).fold(0.0f64, |a, b| a.max(b.abs()));
     assert!(left <= 1e-12 * scale, "left {left:.3e} of {scale:.3e}");
 }
+
+#[test]
+fn mixed_nyquist_modes_project_only_the_seen_direction() {
+    // Mode (kx = nx/2, ky = 1): the symbol is s = (0, s_y). A field along x
+    // there is divergence-free (D₀ₓ cannot see it) and stays; a field along y
+    // has D₀ᵧ·v ≠ 0 and no divergence-free part, so it is removed entirely.
+    let g = Grid::new(16, 12, 1.0, 0.75);
+    let mut s = FluidSolver::new(g, 1.0, 1.0, 1.0);
+    let phase = |k: usize| {
+        let (i, j) = (k % g.nx, k / g.nx);
+        let sign = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
+        (sign, 2.0 * std::f64::consts::PI * j as f64 / g.ny as f64)
+    };
+    let u0: Vec<f64> = (0..g.len())
+        .map(|k| {
+            let (s, t) = phase(k);
+            s * t.cos()
+        })
+        .collect();
+    let mut u = u0.clone();
+    let mut v: Vec<f64> = (0..g.len())
+        .map(|k| {
+            let (s, t) = phase(k);
+            s * t.sin()
+        })
+        .collect();
+    s.project(&mut u, &mut v);
+    for k in 0..g.len() {
+        assert!((u[k] - u0[k]).abs() < 1e-13, "u kept at {k}");
+        assert!(v[k].abs() < 1e-13, "v removed at {k}: {}", v[k]);
+    }
+}

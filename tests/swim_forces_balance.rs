@@ -15,15 +15,52 @@ fn params() -> SwimParams {
 }
 
 #[test]
-fn swimming_forces_sum_to_zero_exactly() {
-    let p = params();
-    for k in 0..500 {
-        let theta = k as f64 * 0.37;
-        let t = k as f64 * 1.3e-4;
-        let f = swim_forces(&p, [1e-3 * k as f64, 2e-3], theta, t, 0.3);
-        assert_eq!(f[0].1[0] + f[1].1[0], 0.0);
-        assert_eq!(f[0].1[1] + f[1].1[1], 0.0);
-    }
+fn the_model_spreads_exactly_the_swimming_forces_and_no_net_force() {
+    // A lone swimmer at rest in its reference shape: in the first step the
+    // spread force density is that of its two swimming points alone.
+    use biofilm_ib::grid::Grid;
+    use biofilm_ib::ib::{spread, KernelWeights};
+    use biofilm_ib::scenario::Scenario;
+    use biofilm_ib::simulation::Model;
+    let sc = Scenario::load(
+        "lone-swimmer",
+        &["domain.nx=64".into(), "domain.ny=32".into()],
+    )
+    .unwrap();
+    let mut m = Model::from_scenario(&sc).unwrap();
+    let cell = m.state.cells[0].clone();
+    let theta = cell.swim_direction(&m.params.ring_basis);
+    let expected = swim_forces(
+        &m.params.swim,
+        cell.ring.centroid(),
+        theta,
+        0.0,
+        cell.motility.phase,
+    );
+    m.step().unwrap();
+    let g: Grid = m.params.grid;
+    let (mut ex, mut ey) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    let w: Vec<KernelWeights> = expected
+        .iter()
+        .map(|(x, _)| KernelWeights::compute(m.params.kernel, &g, *x))
+        .collect();
+    let f: Vec<[f64; 2]> = expected.iter().map(|(_, f)| *f).collect();
+    spread(&g, &w, &f, &mut ex, &mut ey);
+    let (fx, fy) = m.force_density();
+    let scale = ex.iter().chain(&ey).fold(0.0f64, |a, b| a.max(b.abs()));
+    let diff = (0..g.len())
+        .map(|k| (fx[k] - ex[k]).abs().max((fy[k] - ey[k]).abs()))
+        .fold(0.0, f64::max);
+    // the ring and walls at rest contribute only round-off
+    assert!(diff <= 1e-9 * scale, "difference {diff:e} of {scale:e}");
+    let net = [
+        fx.iter().sum::<f64>() * g.cell_area(),
+        fy.iter().sum::<f64>() * g.cell_area(),
+    ];
+    assert!(
+        net[0].abs() < 1e-12 * m.params.swim.force && net[1].abs() < 1e-12 * m.params.swim.force,
+        "net {net:?}"
+    );
 }
 
 #[test]
