@@ -233,7 +233,12 @@ impl Outputs {
                 c[1] / UM,
                 u8::from(cell.motility.motile),
                 cell.n_links,
-                0
+                model
+                    .state
+                    .links
+                    .iter()
+                    .filter(|l| l.cell == cell.id && l.is_wall())
+                    .count()
             ))?;
         }
         self.cells.flush()?;

@@ -190,6 +190,83 @@ pub enum Chemotaxis {
     None,
     /// A prescribed static linear field `c = prescribed_value + g·x` (tests).
     Prescribed,
+    /// The substrate field (`[substrate]` must be enabled).
+    Substrate,
+}
+
+/// Default link spring constant S_L (dyn/cm²) of the paper's strong links.
+pub const LINK_STIFFNESS_STRONG: f64 = 100.0;
+
+/// Adhesion links (SPEC §5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinksSection {
+    /// Cell–cell links form.
+    pub cell_cell: bool,
+    /// Cell–wall links form.
+    pub cell_wall: bool,
+    /// Point spring constant S_L of every link (dyn/cm²), the same at every
+    /// resolution (see docs/VALIDATION.md for the reading of the paper's value).
+    pub stiffness_dyn_per_cm2: f64,
+    /// Δt_L: interval between link updates (s).
+    pub interval_s: f64,
+    /// CC_F: centroid distance below which two cells may link (µm).
+    pub cell_cell_form_um: f64,
+    /// CC_B: a cell–cell link longer than this breaks (µm).
+    pub cell_cell_break_um: f64,
+    /// CW_F: centroid–wall distance below which a cell may link to the wall (µm).
+    pub cell_wall_form_um: f64,
+    /// CW_B: a cell–wall link longer than this breaks (µm).
+    pub cell_wall_break_um: f64,
+    /// N_cc: most links between two cells.
+    pub max_cell_cell: u32,
+    /// N_cw: most links between a cell and a wall.
+    pub max_cell_wall: u32,
+}
+
+impl Default for LinksSection {
+    fn default() -> Self {
+        LinksSection {
+            cell_cell: true,
+            cell_wall: true,
+            stiffness_dyn_per_cm2: LINK_STIFFNESS_STRONG,
+            interval_s: 1.25e-4,
+            cell_cell_form_um: 3.6,
+            cell_cell_break_um: 2.6,
+            cell_wall_form_um: 3.6,
+            cell_wall_break_um: 3.1,
+            max_cell_cell: 3,
+            max_cell_wall: 3,
+        }
+    }
+}
+
+/// The substrate (SPEC §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SubstrateSection {
+    /// Solve for the substrate at all.
+    pub enabled: bool,
+    /// Diffusivity D (cm²/s).
+    pub diffusivity_cm2_s: f64,
+    /// Uptake constant a of R = a Σ δ_h(x − X̄ᵢ) (cm²/s; SPEC §6).
+    pub uptake_cm2_s: f64,
+    /// Initial concentration on the channel region.
+    pub initial: f64,
+    /// Concentration held by saturated walls.
+    pub wall_value: f64,
+}
+
+impl Default for SubstrateSection {
+    fn default() -> Self {
+        SubstrateSection {
+            enabled: false,
+            diffusivity_cm2_s: 1e-5,
+            uptake_cm2_s: 0.01,
+            initial: 1.0,
+            wall_value: 1.0,
+        }
+    }
 }
 
 /// Swimming, run-and-tumble and chemotaxis of every cell (SPEC §4).
@@ -316,6 +393,9 @@ pub struct WallSpec {
     /// Stretching modulus along the wall (dyn/cm).
     #[serde(default = "wall_stretch")]
     pub stretch_modulus_dyn_per_cm: f64,
+    /// Substrate condition: `"insulated"` (no flux) or `"saturated"` (c held at `substrate.wall_value`).
+    #[serde(default)]
+    pub substrate: crate::substrate::WallSubstrate,
 }
 
 fn wall_tether() -> f64 {
@@ -359,6 +439,10 @@ pub struct Scenario {
     pub motility: MotilitySection,
     /// Cells entering and leaving.
     pub inflow: InflowSection,
+    /// Adhesion links.
+    pub links: LinksSection,
+    /// The substrate.
+    pub substrate: SubstrateSection,
     /// Cells present at t = 0.
     pub initial_cells: Vec<InitialCell>,
     /// Walls.
@@ -673,6 +757,25 @@ impl Scenario {
                     ));
                 }
             }
+        }
+        let l = &self.links;
+        nonneg("links.stiffness_dyn_per_cm2", l.stiffness_dyn_per_cm2)?;
+        pos("links.interval_s", l.interval_s)?;
+        nonneg("links.cell_cell_form_um", l.cell_cell_form_um)?;
+        nonneg("links.cell_cell_break_um", l.cell_cell_break_um)?;
+        nonneg("links.cell_wall_form_um", l.cell_wall_form_um)?;
+        nonneg("links.cell_wall_break_um", l.cell_wall_break_um)?;
+        let sb = &self.substrate;
+        nonneg("substrate.diffusivity_cm2_s", sb.diffusivity_cm2_s)?;
+        nonneg("substrate.uptake_cm2_s", sb.uptake_cm2_s)?;
+        nonneg("substrate.initial", sb.initial)?;
+        nonneg("substrate.wall_value", sb.wall_value)?;
+        if self.motility.chemotaxis == Chemotaxis::Substrate && !sb.enabled {
+            return Err(invalid(
+                "motility.chemotaxis",
+                "\"substrate\"",
+                "needs substrate.enabled = true",
+            ));
         }
         pos("output.interval_s", self.output.interval_s)?;
         Ok(())

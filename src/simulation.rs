@@ -9,9 +9,11 @@
 use crate::fluid::FluidSolver;
 use crate::grid::Grid;
 use crate::ib::{self, DeltaKernel, KernelWeights};
+use crate::links::{self, Link, LinkParams, LinkWorkspace};
 use crate::microbe::{self, LinearField, Motility, Purpose, SwimParams, TumbleParams};
 use crate::scenario::{Scenario, ScenarioError, UM};
 use crate::structure::{self, polyline_points, Ring, RingConstants, Wall};
+use crate::substrate::{SubstrateParams, SubstrateSolver, WallSubstrate};
 use rand::Rng;
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
@@ -68,6 +70,16 @@ pub struct Params {
     pub inflow: Inflow,
     /// Linked cells become motile again when their last link breaks.
     pub remotile_after_unlink: bool,
+    /// Chemotactic cells sense the substrate.
+    pub senses_substrate: bool,
+    /// Adhesion links.
+    pub links: LinkParams,
+    /// Steps between link updates (Δt_L).
+    pub link_every: u64,
+    /// The substrate, if solved.
+    pub substrate: Option<SubstrateParams>,
+    /// Each wall's substrate condition.
+    pub wall_substrate: Vec<WallSubstrate>,
 }
 
 /// Insertion and removal of cells (SPEC §7), in CGS and steps.
@@ -115,6 +127,14 @@ pub enum EventKind {
     RemovedUpstream,
     /// A cell tumbled.
     Tumble,
+    /// A cell–cell link formed (value: the other cell).
+    CellCellLinkFormed,
+    /// A cell–cell link broke (value: the other cell).
+    CellCellLinkBroken,
+    /// A cell–wall link formed (value: the wall).
+    CellWallLinkFormed,
+    /// A cell–wall link broke (value: the wall).
+    CellWallLinkBroken,
 }
 
 impl EventKind {
@@ -125,6 +145,10 @@ impl EventKind {
             EventKind::RemovedDownstream => "removed_downstream",
             EventKind::RemovedUpstream => "removed_upstream",
             EventKind::Tumble => "tumble",
+            EventKind::CellCellLinkFormed => "cc_link_formed",
+            EventKind::CellCellLinkBroken => "cc_link_broken",
+            EventKind::CellWallLinkFormed => "cw_link_formed",
+            EventKind::CellWallLinkBroken => "cw_link_broken",
         }
     }
 }
@@ -183,6 +207,15 @@ pub struct State {
     pub cells_inserted: u64,
     /// Cells removed since the start.
     pub cells_removed: u64,
+    /// Adhesion links, sorted by (cell, point).
+    pub links: Vec<Link>,
+    /// Links formed since the start.
+    pub links_formed: u64,
+    /// Links broken since the start.
+    pub links_broken: u64,
+    /// Substrate concentration, grid order (empty without substrate; 0 off
+    /// the channel region).
+    pub c: Vec<f64>,
 }
 
 impl State {
@@ -211,6 +244,8 @@ pub enum Stage {
     Elastic,
     /// Swimming forces and tumbles (step 2).
     Swim,
+    /// Link updates and link forces (step 3).
+    Links,
     /// Spreading forces to the grid, body force (step 4).
     Spread,
     /// Navier–Stokes solve (step 5).
@@ -219,20 +254,24 @@ pub enum Stage {
     Interpolate,
     /// Moving the points (step 6).
     Move,
+    /// Substrate advection, diffusion and uptake (step 7).
+    Substrate,
     /// Writing outputs (in the run loop).
     Output,
 }
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 8] = [
+    pub const ALL: [Stage; 10] = [
         Stage::Events,
         Stage::Elastic,
         Stage::Swim,
+        Stage::Links,
         Stage::Spread,
         Stage::Fluid,
         Stage::Interpolate,
         Stage::Move,
+        Stage::Substrate,
         Stage::Output,
     ];
 
@@ -242,6 +281,8 @@ impl Stage {
             Stage::Events => "events",
             Stage::Elastic => "elastic",
             Stage::Swim => "swim",
+            Stage::Links => "links",
+            Stage::Substrate => "substrate",
             Stage::Spread => "spread",
             Stage::Fluid => "fluid",
             Stage::Interpolate => "interpolate",
@@ -255,7 +296,7 @@ impl Stage {
 #[derive(Clone, Debug, Default)]
 pub struct StageTimers {
     /// Time per stage, indexed like [`Stage::ALL`].
-    pub total: [Duration; 8],
+    pub total: [Duration; 10],
 }
 
 impl StageTimers {
@@ -294,6 +335,12 @@ pub struct Workspace {
     weights: Vec<KernelWeights>,
     /// Interpolated velocity of the structures' points (cm/s).
     vel: Vec<[f64; 2]>,
+    /// Neighbour search and point flags of the links.
+    links: LinkWorkspace,
+    /// The substrate solver, if any.
+    substrate: Option<SubstrateSolver>,
+    /// Kernel weights at the cell centroids (uptake, sensing).
+    centroid_weights: Vec<KernelWeights>,
     /// Per-stage wall time.
     pub timers: StageTimers,
 }
@@ -383,7 +430,7 @@ impl Model {
                 chemotaxis: sc.motility.chemotaxis != crate::scenario::Chemotaxis::None,
             },
             signal: match sc.motility.chemotaxis {
-                crate::scenario::Chemotaxis::None => None,
+                crate::scenario::Chemotaxis::None | crate::scenario::Chemotaxis::Substrate => None,
                 crate::scenario::Chemotaxis::Prescribed => Some(LinearField {
                     c0: sc.motility.prescribed_value,
                     gradient: [
@@ -403,6 +450,25 @@ impl Model {
                 remove_upstream: sc.inflow.remove_upstream_x_um.map(|x| x * UM),
             },
             remotile_after_unlink: sc.motility.remotile_after_unlink,
+            senses_substrate: sc.motility.chemotaxis == crate::scenario::Chemotaxis::Substrate,
+            links: LinkParams {
+                cell_cell: sc.links.cell_cell,
+                cell_wall: sc.links.cell_wall,
+                stiffness: sc.links.stiffness_dyn_per_cm2,
+                cc_form: sc.links.cell_cell_form_um * UM,
+                cc_break: sc.links.cell_cell_break_um * UM,
+                cw_form: sc.links.cell_wall_form_um * UM,
+                cw_break: sc.links.cell_wall_break_um * UM,
+                max_cc: sc.links.max_cell_cell,
+                max_cw: sc.links.max_cell_wall,
+            },
+            link_every: ((sc.links.interval_s / dt).round() as u64).max(1),
+            substrate: sc.substrate.enabled.then_some(SubstrateParams {
+                diffusivity: sc.substrate.diffusivity_cm2_s,
+                uptake: sc.substrate.uptake_cm2_s,
+                wall_value: sc.substrate.wall_value,
+            }),
+            wall_substrate: sc.walls.iter().map(|w| w.substrate).collect(),
         };
 
         let mut walls = Vec::new();
@@ -479,6 +545,17 @@ impl Model {
             insertion_rng: microbe::stream(sc.seed, Purpose::Insertion, 0),
             cells_inserted: 0,
             cells_removed: 0,
+            links: Vec::new(),
+            links_formed: 0,
+            links_broken: 0,
+            c: if sc.substrate.enabled {
+                region
+                    .iter()
+                    .map(|&r| if r { sc.substrate.initial } else { 0.0 })
+                    .collect()
+            } else {
+                Vec::new()
+            },
         };
         Ok(Model::new(params, state, region))
     }
@@ -503,6 +580,12 @@ impl Model {
             swim_points: Vec::new(),
             weights: vec![KernelWeights::default(); np],
             vel: vec![[0.0; 2]; np],
+            links: LinkWorkspace::default(),
+            substrate: params.substrate.map(|p| {
+                let edges = structure::blocked_edges(&grid, &state.walls);
+                SubstrateSolver::new(grid, p, &region, &edges, &params.wall_substrate)
+            }),
+            centroid_weights: Vec::with_capacity(256),
             timers: StageTimers::default(),
         };
         Model {
@@ -561,7 +644,19 @@ impl Model {
         let t2 = self.work.timers.lap(Stage::Elastic, t1);
         // 2. Swimming forces of every motile cell (tumbles by their own clock).
         self.swimming_forces();
-        let t3 = self.work.timers.lap(Stage::Swim, t2);
+        let t2 = self.work.timers.lap(Stage::Swim, t2);
+        // 3. Link forces (links are updated every Δt_L among the schedules).
+        let w = &mut self.work;
+        links::add_forces(
+            &self.params.links,
+            &self.params.grid,
+            &self.state.cells,
+            &self.state.walls,
+            &self.state.links,
+            &mut w.links,
+            &mut w.force,
+        );
+        let t3 = w.timers.lap(Stage::Links, t2);
         // 4. Spread all forces to the grid, add the background body force.
         self.spread_forces();
         let t4 = self.work.timers.lap(Stage::Spread, t3);
@@ -581,9 +676,59 @@ impl Model {
         );
         let t6 = w.timers.lap(Stage::Interpolate, t5);
         self.move_points()?;
-        self.work.timers.lap(Stage::Move, t6);
+        let t7 = self.work.timers.lap(Stage::Move, t6);
+        // 7. Substrate: advect–diffuse with uⁿ⁺¹, uptake at the new centroids.
+        self.update_substrate();
+        self.work.timers.lap(Stage::Substrate, t7);
         self.state.step += 1;
         Ok(())
+    }
+
+    /// Kernel weights at every cell centroid, into the workspace.
+    fn centroid_weights(&mut self) {
+        let w = &mut self.work.centroid_weights;
+        w.clear();
+        for c in &self.state.cells {
+            w.push(KernelWeights::compute(
+                self.params.kernel,
+                &self.params.grid,
+                c.ring.centroid(),
+            ));
+        }
+    }
+
+    /// Step 7 (SPEC §6).
+    fn update_substrate(&mut self) {
+        if self.work.substrate.is_none() {
+            return;
+        }
+        self.centroid_weights();
+        let w = &mut self.work;
+        if let Some(sub) = &mut w.substrate {
+            sub.step(
+                &mut self.state.c,
+                &self.state.u,
+                &self.state.v,
+                &w.centroid_weights,
+                self.params.dt,
+            );
+        }
+    }
+
+    /// Mean and minimum substrate over the channel region (0, 0 without).
+    pub fn substrate_stats(&self) -> (f64, f64) {
+        match &self.work.substrate {
+            Some(s) => s.mean_min(&self.state.c),
+            None => (0.0, 0.0),
+        }
+    }
+
+    /// Total substrate over the region (cm²); 0 without substrate.
+    pub fn substrate_total(&self) -> f64 {
+        self.work
+            .substrate
+            .as_ref()
+            .map_or(0.0, |s| s.total(&self.state.c))
     }
 
     /// Removal (every step), insertion every Δt_C (SPEC §7), sensing at each
@@ -597,13 +742,34 @@ impl Model {
         if step > 0 && step.is_multiple_of(self.params.inflow.every) && self.params.inflow.enabled {
             self.try_insert_cell();
         }
+        if step.is_multiple_of(self.params.link_every) {
+            let counts = links::update(
+                &self.params.links,
+                &self.params.grid,
+                &mut self.state.cells,
+                &self.state.walls,
+                &mut self.state.links,
+                &mut self.work.links,
+                (self.params.swim.enabled, self.params.remotile_after_unlink),
+                step,
+                &mut self.events,
+            );
+            self.state.links_formed += counts.formed as u64;
+            self.state.links_broken += counts.broken as u64;
+        }
         if step.is_multiple_of(self.params.sensing_every) {
             let tp = self.params.tumble;
             let signal = self.params.signal;
-            for cell in &mut self.state.cells {
-                let c = match signal {
-                    Some(f) => f.at(cell.ring.centroid()),
-                    None => 0.0,
+            if self.params.senses_substrate {
+                self.centroid_weights();
+            }
+            for (k, cell) in self.state.cells.iter_mut().enumerate() {
+                let c = match (signal, &self.work.substrate) {
+                    (Some(f), _) => f.at(cell.ring.centroid()),
+                    (None, Some(sub)) if self.params.senses_substrate => {
+                        sub.sense(&self.state.c, &self.region, &self.work.centroid_weights[k])
+                    }
+                    _ => 0.0,
                 };
                 if cell.motility.motile {
                     cell.motility.sense(c, &tp);
@@ -637,6 +803,22 @@ impl Model {
                 Some(kind) => {
                     let cell = self.state.cells.remove(k);
                     self.state.cells_removed += 1;
+                    // its links go with it; partners may become free
+                    let before = self.state.links.len();
+                    self.state.links.retain(|l| !l.touches_cell(cell.id));
+                    if self.state.links.len() != before {
+                        let (swim, remotile) =
+                            (self.params.swim.enabled, self.params.remotile_after_unlink);
+                        for other in &mut self.state.cells {
+                            let n = self
+                                .state
+                                .links
+                                .iter()
+                                .filter(|l| l.touches_cell(other.id))
+                                .count() as u32;
+                            other.set_links(n, remotile, swim);
+                        }
+                    }
                     self.events.push(Event {
                         step,
                         kind,

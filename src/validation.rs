@@ -137,6 +137,7 @@ pub fn channel_scenario(nx: usize, ny: usize, g: f64, end_s: f64) -> Scenario {
             points: 0,
             tether_modulus_dyn_per_cm3: crate::scenario::WALL_TETHER_MODULUS,
             stretch_modulus_dyn_per_cm: crate::scenario::WALL_STRETCH_MODULUS,
+            substrate: Default::default(),
         })
         .collect();
     sc

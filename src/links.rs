@@ -1,0 +1,435 @@
+//! Adhesion links between cells and between cells and walls (paper §2
+//! Eq. 10, §4.1; SPEC §5).
+//!
+//! A link is a zero-rest-length linear spring between two IB points,
+//! `f = S_L (X₂ − X₁)` on the first end and `−f` on the second (minimum
+//! image across the periodic seam). Every Δt_L the links are updated,
+//! **break first, then form**:
+//!
+//! * a cell–cell link longer than CC_B, a cell–wall link longer than CW_B,
+//!   breaks;
+//! * a cell pair whose centroids are closer than CC_F and that holds fewer
+//!   than N_cc links gets one new link; a cell whose centroid is closer than
+//!   CW_F to a wall (its anchor polyline) and that holds fewer than N_cw links
+//!   to it gets one new link. The new link joins the closest pair of IB points
+//!   that carry no link yet (at most one link per IB point, wall points
+//!   included); at most one new link per pair per update.
+//!
+//! Candidate cell pairs come from a uniform bin grid of centroids with bins
+//! at least CC_F wide, so an update costs O(cells). Pairs, cells and walls
+//! are visited in identity order, so the result does not depend on the
+//! storage order.
+
+use serde::{Deserialize, Serialize};
+
+/// The far end of a link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Target {
+    /// Point `point` of the cell with identity `cell`.
+    Cell {
+        /// Cell identity.
+        cell: u64,
+        /// Point index on its ring.
+        point: u32,
+    },
+    /// Point `point` of wall number `wall`.
+    Wall {
+        /// Wall index.
+        wall: u32,
+        /// Point index on the wall.
+        point: u32,
+    },
+}
+
+/// A link from point `point` of cell `cell` to `target`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Link {
+    /// Identity of the cell at the first end.
+    pub cell: u64,
+    /// Point index on that cell's ring.
+    pub point: u32,
+    /// The other end.
+    pub target: Target,
+}
+
+impl Link {
+    /// True for a cell–wall link.
+    pub fn is_wall(&self) -> bool {
+        matches!(self.target, Target::Wall { .. })
+    }
+
+    /// True if the link touches cell `id`.
+    pub fn touches_cell(&self, id: u64) -> bool {
+        self.cell == id || matches!(self.target, Target::Cell { cell, .. } if cell == id)
+    }
+}
+
+/// Link rules and stiffness (CGS).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkParams {
+    /// Cell–cell links on.
+    pub cell_cell: bool,
+    /// Cell–wall links on.
+    pub cell_wall: bool,
+    /// Point spring constant S_L (dyn/cm²), the same at every resolution.
+    pub stiffness: f64,
+    /// CC_F: centroid distance below which a cell–cell link may form (cm).
+    pub cc_form: f64,
+    /// CC_B: cell–cell link length beyond which it breaks (cm).
+    pub cc_break: f64,
+    /// CW_F: centroid–wall distance below which a cell–wall link may form (cm).
+    pub cw_form: f64,
+    /// CW_B: cell–wall link length beyond which it breaks (cm).
+    pub cw_break: f64,
+    /// N_cc: most links between two cells.
+    pub max_cc: u32,
+    /// N_cw: most links between a cell and a wall.
+    pub max_cw: u32,
+}
+
+/// What an update did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UpdateCounts {
+    /// Links broken.
+    pub broken: u32,
+    /// Links formed.
+    pub formed: u32,
+}
+
+/// Reusable buffers of the neighbour search (workspace).
+#[derive(Clone, Debug, Default)]
+pub struct LinkWorkspace {
+    /// Cell indices per bin.
+    pub bins: Vec<Vec<u32>>,
+    /// Candidate pairs (cell indices, i < j).
+    pub pairs: Vec<(u32, u32)>,
+    /// Whether each IB point (flat order: walls, then cells) carries a link.
+    used: Vec<bool>,
+    /// First flat index of each wall's points, then of each cell's.
+    wall_off: Vec<usize>,
+    cell_off: Vec<usize>,
+}
+
+impl LinkWorkspace {
+    fn index(&self, cells: &[Cell], t: Target) -> usize {
+        match t {
+            Target::Wall { wall, point } => self.wall_off[wall as usize] + point as usize,
+            Target::Cell { cell, point } => {
+                self.cell_off[cell_index(cells, cell).expect("link to a live cell")]
+                    + point as usize
+            }
+        }
+    }
+
+    /// Rebuilds the offsets and the used-point flags from the links.
+    fn mark(&mut self, cells: &[Cell], walls: &[Wall], links: &[Link]) {
+        self.wall_off.clear();
+        self.cell_off.clear();
+        let mut o = 0;
+        for w in walls {
+            self.wall_off.push(o);
+            o += w.len();
+        }
+        for c in cells {
+            self.cell_off.push(o);
+            o += c.ring.len();
+        }
+        self.used.clear();
+        self.used.resize(o, false);
+        for l in links {
+            let a = self.index(
+                cells,
+                Target::Cell {
+                    cell: l.cell,
+                    point: l.point,
+                },
+            );
+            let b = self.index(cells, l.target);
+            self.used[a] = true;
+            self.used[b] = true;
+        }
+    }
+}
+
+use crate::grid::Grid;
+use crate::simulation::{Cell, Event, EventKind};
+use crate::structure::{distance_to_wall, Wall};
+
+/// Index of the cell with identity `id` (cells are kept sorted by identity).
+pub fn cell_index(cells: &[Cell], id: u64) -> Option<usize> {
+    cells.binary_search_by_key(&id, |c| c.id).ok()
+}
+
+fn position(cells: &[Cell], walls: &[Wall], t: Target) -> [f64; 2] {
+    match t {
+        Target::Cell { cell, point } => {
+            cells[cell_index(cells, cell).expect("link to a live cell")]
+                .ring
+                .points[point as usize]
+        }
+        Target::Wall { wall, point } => walls[wall as usize].points[point as usize],
+    }
+}
+
+/// The link's vector `X₂ − X₁` (cm, minimum image).
+pub fn link_vector(grid: &Grid, cells: &[Cell], walls: &[Wall], l: &Link) -> [f64; 2] {
+    let a = position(
+        cells,
+        walls,
+        Target::Cell {
+            cell: l.cell,
+            point: l.point,
+        },
+    );
+    let b = position(cells, walls, l.target);
+    grid.min_image(a, b)
+}
+
+/// Step 3: adds the link forces `S_L (X₂ − X₁)` on the first end and the
+/// opposite on the second to the point forces `force` (flat order).
+pub fn add_forces(
+    p: &LinkParams,
+    grid: &Grid,
+    cells: &[Cell],
+    walls: &[Wall],
+    links: &[Link],
+    ws: &mut LinkWorkspace,
+    force: &mut [[f64; 2]],
+) {
+    if links.is_empty() {
+        return;
+    }
+    ws.mark(cells, walls, links);
+    for l in links {
+        let d = link_vector(grid, cells, walls, l);
+        let f = [p.stiffness * d[0], p.stiffness * d[1]];
+        let a = ws.index(
+            cells,
+            Target::Cell {
+                cell: l.cell,
+                point: l.point,
+            },
+        );
+        let b = ws.index(cells, l.target);
+        force[a][0] += f[0];
+        force[a][1] += f[1];
+        force[b][0] -= f[0];
+        force[b][1] -= f[1];
+    }
+}
+
+fn dist2(grid: &Grid, a: [f64; 2], b: [f64; 2]) -> f64 {
+    let d = grid.min_image(a, b);
+    d[0] * d[0] + d[1] * d[1]
+}
+
+/// One update at step `step`: break, then form (SPEC §5). Cell link counts
+/// and the linked ⇒ nonmotile rule are applied; events are appended.
+#[allow(clippy::too_many_arguments)]
+pub fn update(
+    p: &LinkParams,
+    grid: &Grid,
+    cells: &mut [Cell],
+    walls: &[Wall],
+    links: &mut Vec<Link>,
+    ws: &mut LinkWorkspace,
+    motility: (bool, bool),
+    step: u64,
+    events: &mut Vec<Event>,
+) -> UpdateCounts {
+    let mut counts = UpdateCounts::default();
+    // Break first.
+    let mut k = 0;
+    while k < links.len() {
+        let l = links[k];
+        let d = link_vector(grid, cells, walls, &l);
+        let len = d[0].hypot(d[1]);
+        let limit = if l.is_wall() { p.cw_break } else { p.cc_break };
+        if len > limit {
+            links.swap_remove(k);
+            counts.broken += 1;
+            let (kind, other) = match l.target {
+                Target::Cell { cell, .. } => (EventKind::CellCellLinkBroken, cell as f64),
+                Target::Wall { wall, .. } => (EventKind::CellWallLinkBroken, wall as f64),
+            };
+            let at = cells[cell_index(cells, l.cell).expect("live")]
+                .ring
+                .centroid();
+            events.push(Event {
+                step,
+                kind,
+                cell: l.cell,
+                value: other,
+                at,
+            });
+        } else {
+            k += 1;
+        }
+    }
+    // Keep the list in a canonical order (swap_remove reorders it).
+    links.sort_unstable_by_key(|l| (l.cell, l.point));
+    ws.mark(cells, walls, links);
+
+    // Form cell–cell links.
+    if p.cell_cell && p.cc_form > 0.0 && p.max_cc > 0 {
+        candidate_pairs(grid, cells, p.cc_form, ws);
+        for &(i, j) in &ws.pairs {
+            let (i, j) = (i as usize, j as usize);
+            let (a, b) = (cells[i].id, cells[j].id);
+            let n = links
+                .iter()
+                .filter(|l| l.touches_cell(a) && l.touches_cell(b) && !l.is_wall())
+                .count() as u32;
+            if n >= p.max_cc {
+                continue;
+            }
+            let mut best: Option<(f64, u32, u32)> = None;
+            let (oa, ob) = (ws.cell_off[i], ws.cell_off[j]);
+            for (pi, xa) in cells[i].ring.points.iter().enumerate() {
+                if ws.used[oa + pi] {
+                    continue;
+                }
+                for (qi, xb) in cells[j].ring.points.iter().enumerate() {
+                    let d = dist2(grid, *xa, *xb);
+                    if !ws.used[ob + qi] && best.is_none_or(|b| d < b.0) {
+                        best = Some((d, pi as u32, qi as u32));
+                    }
+                }
+            }
+            if let Some((_, pi, qi)) = best {
+                ws.used[oa + pi as usize] = true;
+                ws.used[ob + qi as usize] = true;
+                links.push(Link {
+                    cell: a,
+                    point: pi,
+                    target: Target::Cell { cell: b, point: qi },
+                });
+                counts.formed += 1;
+                events.push(Event {
+                    step,
+                    kind: EventKind::CellCellLinkFormed,
+                    cell: a,
+                    value: b as f64,
+                    at: cells[i].ring.centroid(),
+                });
+            }
+        }
+    }
+
+    // Form cell–wall links.
+    if p.cell_wall && p.cw_form > 0.0 && p.max_cw > 0 {
+        for (i, cell) in cells.iter().enumerate() {
+            let c = cell.ring.centroid();
+            let id = cell.id;
+            for (w, wall) in walls.iter().enumerate() {
+                if distance_to_wall(grid, wall, c) >= p.cw_form {
+                    continue;
+                }
+                let wt = w as u32;
+                let n = links
+                    .iter()
+                    .filter(|l| {
+                        l.cell == id && matches!(l.target, Target::Wall { wall, .. } if wall == wt)
+                    })
+                    .count() as u32;
+                if n >= p.max_cw {
+                    continue;
+                }
+                let mut best: Option<(f64, u32, u32)> = None;
+                let (oa, ow) = (ws.cell_off[i], ws.wall_off[w]);
+                for (pi, xa) in cells[i].ring.points.iter().enumerate() {
+                    if ws.used[oa + pi] {
+                        continue;
+                    }
+                    for (qi, xb) in wall.points.iter().enumerate() {
+                        let d = dist2(grid, *xa, *xb);
+                        if !ws.used[ow + qi] && best.is_none_or(|b| d < b.0) {
+                            best = Some((d, pi as u32, qi as u32));
+                        }
+                    }
+                }
+                if let Some((_, pi, qi)) = best {
+                    ws.used[oa + pi as usize] = true;
+                    ws.used[ow + qi as usize] = true;
+                    links.push(Link {
+                        cell: id,
+                        point: pi,
+                        target: Target::Wall {
+                            wall: wt,
+                            point: qi,
+                        },
+                    });
+                    counts.formed += 1;
+                    events.push(Event {
+                        step,
+                        kind: EventKind::CellWallLinkFormed,
+                        cell: id,
+                        value: w as f64,
+                        at: c,
+                    });
+                }
+            }
+        }
+    }
+    links.sort_unstable_by_key(|l| (l.cell, l.point));
+
+    // Link counts and the linked ⇒ nonmotile rule.
+    let (swimming, remotile) = motility;
+    for cell in cells.iter_mut() {
+        let n = links.iter().filter(|l| l.touches_cell(cell.id)).count() as u32;
+        cell.set_links(n, remotile, swimming);
+    }
+    counts
+}
+
+/// Cell pairs (indices, i < j, sorted) whose centroids are closer than
+/// `range`, from a uniform bin grid with bins at least `range` wide.
+pub fn candidate_pairs(grid: &Grid, cells: &[Cell], range: f64, ws: &mut LinkWorkspace) {
+    ws.pairs.clear();
+    let nbx = ((grid.lx / range).floor() as usize).max(1);
+    let nby = ((grid.ly / range).floor() as usize).max(1);
+    let nb = nbx * nby;
+    if ws.bins.len() != nb {
+        ws.bins.resize(nb, Vec::new());
+    }
+    for b in &mut ws.bins {
+        b.clear();
+    }
+    let bin_of = |c: [f64; 2]| {
+        let w = grid.wrap(c);
+        let bx = ((w[0] / grid.lx * nbx as f64) as usize).min(nbx - 1);
+        let by = ((w[1] / grid.ly * nby as f64) as usize).min(nby - 1);
+        (bx, by)
+    };
+    for (i, c) in cells.iter().enumerate() {
+        let (bx, by) = bin_of(c.ring.centroid());
+        ws.bins[by * nbx + bx].push(i as u32);
+    }
+    let r2 = range * range;
+    for (i, c) in cells.iter().enumerate() {
+        let ci = c.ring.centroid();
+        let (bx, by) = bin_of(ci);
+        // neighbouring bins, each once even on tiny bin grids
+        let (xs, nxs) = neighbours(bx, nbx);
+        let (ys, nys) = neighbours(by, nby);
+        for &y in &ys[..nys] {
+            for &x in &xs[..nxs] {
+                for &j in &ws.bins[y * nbx + x] {
+                    if (j as usize) > i && dist2(grid, ci, cells[j as usize].ring.centroid()) < r2 {
+                        ws.pairs.push((i as u32, j));
+                    }
+                }
+            }
+        }
+    }
+    ws.pairs.sort_unstable();
+}
+
+/// The bins `b − 1, b, b + 1` (periodic), each once: `(bins, count)`.
+fn neighbours(b: usize, n: usize) -> ([usize; 3], usize) {
+    match n {
+        1 => ([0, 0, 0], 1),
+        2 => ([0, 1, 0], 2),
+        _ => ([(b + n - 1) % n, b, (b + 1) % n], 3),
+    }
+}
