@@ -1,0 +1,214 @@
+//! The substrate (SPEC §6, §10): diffusion between saturated walls against
+//! the analytic solution, conservation with insulated walls, transport of a
+//! blob at the flow speed, and bounds under uptake.
+use biofilm_ib::grid::Grid;
+use biofilm_ib::ib::KernelWeights;
+use biofilm_ib::scenario::Scenario;
+use biofilm_ib::simulation::Model;
+use biofilm_ib::structure::{blocked_edges, channel_region, polyline_points, Wall};
+use biofilm_ib::substrate::{SubstrateParams, SubstrateSolver, WallSubstrate};
+
+/// The paper's channel (walls on grid rows at y = 10 and 30 µm), in cm.
+fn channel(
+    nx: usize,
+    ny: usize,
+    conditions: [WallSubstrate; 2],
+    d: f64,
+) -> (Grid, Vec<bool>, SubstrateSolver) {
+    let g = Grid::new(nx, ny, 80e-4, 40e-4);
+    let walls: Vec<Wall> = [10e-4, 30e-4]
+        .iter()
+        .map(|&y| {
+            let (p, c) = polyline_points(&[[0.0, y], [80e-4, y]], g.h() / 2.0, None, [g.lx, g.ly]);
+            Wall::new(p, c, 3.2e8, 3.125)
+        })
+        .collect();
+    let region = channel_region(&g, &walls, [40e-4, 20e-4]).unwrap();
+    let edges = blocked_edges(&g, &walls);
+    let p = SubstrateParams {
+        diffusivity: d,
+        uptake: 0.0,
+        wall_value: 1.0,
+    };
+    let s = SubstrateSolver::new(g, p, &region, &edges, &conditions);
+    (g, region, s)
+}
+
+#[test]
+fn diffusion_between_saturated_walls_follows_the_analytic_solution() {
+    // c(y, 0) = 0, c = 1 on both walls: c = 1 − Σ_odd (4/nπ) sin(nπη) e^{−n²π²Dt/H²}, η = (y − 10 µm)/H.
+    let d = 1e-5;
+    let (g, region, mut s) = channel(16, 64, [WallSubstrate::Saturated; 2], d);
+    let mut c = vec![0.0; g.len()];
+    let zero = vec![0.0; g.len()];
+    let dt = 2e-5;
+    let t: f64 = 0.01; // ≈ Dπ²t/H² = 0.25: well inside the transient
+    for _ in 0..(t / dt).round() as usize {
+        s.step(&mut c, &zero, &zero, &[], dt);
+    }
+    let h = 20e-4;
+    let mut err: f64 = 0.0;
+    for j in 0..g.ny {
+        let k = g.idx(3, j);
+        if !region[k] {
+            continue;
+        }
+        let eta = (j as f64 * g.hy - 10e-4) / h;
+        let mut exact = 1.0;
+        for n in (1..200).step_by(2) {
+            let nf = n as f64;
+            exact -= 4.0 / (nf * std::f64::consts::PI)
+                * (nf * std::f64::consts::PI * eta).sin()
+                * (-(nf * std::f64::consts::PI / h).powi(2) * d * t).exp();
+        }
+        err = err.max((c[k] - exact).abs());
+    }
+    // FTCS: O(h²) + O(Δt) ≈ 1e-3 here
+    assert!(err < 5e-3, "max error {err:.3e}");
+    // … and it reaches the uniform steady state
+    for _ in 0..60_000 {
+        s.step(&mut c, &zero, &zero, &[], dt);
+    }
+    let (mean, min) = s.mean_min(&c);
+    assert!(
+        (mean - 1.0).abs() < 1e-6 && (min - 1.0).abs() < 1e-6,
+        "steady: mean {mean}, min {min}"
+    );
+}
+
+#[test]
+fn insulated_walls_conserve_total_substrate_in_channel_flow() {
+    let (g, region, mut s) = channel(64, 32, [WallSubstrate::Insulated; 2], 1e-5);
+    // a blob in a Poiseuille flow of 1000 µm/s (v = 0: no flow through the walls)
+    let mut c = vec![0.0; g.len()];
+    let (mut u, v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    for k in 0..g.len() {
+        let [x, y] = g.node(k % g.nx, k / g.nx);
+        if region[k] {
+            c[k] = (-((x - 20e-4).powi(2) + (y - 15e-4).powi(2)) / (3e-4f64).powi(2)).exp();
+            u[k] = 0.1 * (y - 10e-4) * (30e-4 - y) / (10e-4f64).powi(2);
+        }
+    }
+    let m0 = s.total(&c);
+    for _ in 0..2000 {
+        s.step(&mut c, &u, &v, &[], 1.25e-6);
+    }
+    let m1 = s.total(&c);
+    assert!(
+        ((m1 - m0) / m0).abs() < 1e-12,
+        "relative change {:e}",
+        (m1 - m0) / m0
+    );
+}
+
+#[test]
+fn a_blob_is_carried_at_the_flow_speed() {
+    // No walls: the region is the whole periodic box. Uniform U = (500, 250) µm/s.
+    let g = Grid::new(64, 64, 40e-4, 40e-4);
+    let region = vec![true; g.len()];
+    let edges = blocked_edges(&g, &[]);
+    let p = SubstrateParams {
+        diffusivity: 1e-6,
+        uptake: 0.0,
+        wall_value: 1.0,
+    };
+    let mut s = SubstrateSolver::new(g, p, &region, &edges, &[]);
+    let (u, v) = (vec![0.05; g.len()], vec![0.025; g.len()]);
+    let blob = |k: usize| {
+        let [x, y] = g.node(k % g.nx, k / g.nx);
+        (-((x - 12e-4).powi(2) + (y - 15e-4).powi(2)) / (2e-4f64).powi(2)).exp()
+    };
+    let mut c: Vec<f64> = (0..g.len()).map(blob).collect();
+    let moment = |c: &[f64]| {
+        let (mut m, mut mx, mut my) = (0.0, 0.0, 0.0);
+        for (k, &ck) in c.iter().enumerate() {
+            let [x, y] = g.node(k % g.nx, k / g.nx);
+            m += ck;
+            mx += ck * x;
+            my += ck * y;
+        }
+        [mx / m, my / m]
+    };
+    let c0 = moment(&c);
+    let (dt, n) = (1e-4, 200); // t = 0.02 s: 10 µm along x, 5 along y, well inside the box
+    for _ in 0..n {
+        s.step(&mut c, &u, &v, &[], dt);
+    }
+    let c1 = moment(&c);
+    let t = dt * n as f64;
+    // Upwind transport moves the first moment exactly at U (its error is only diffusion).
+    assert!(
+        (c1[0] - c0[0] - 0.05 * t).abs() < 1e-3 * 0.05 * t,
+        "x moved {:e} vs {:e}",
+        c1[0] - c0[0],
+        0.05 * t
+    );
+    assert!(
+        (c1[1] - c0[1] - 0.025 * t).abs() < 1e-3 * 0.025 * t,
+        "y moved {:e} vs {:e}",
+        c1[1] - c0[1],
+        0.025 * t
+    );
+    assert!(c.iter().all(|&x| (0.0..=1.0).contains(&x)), "bounds kept");
+}
+
+#[test]
+fn uptake_keeps_substrate_within_bounds() {
+    // Swimming cells with a 100× stronger uptake than the paper's, saturated walls.
+    let sets = vec![
+        "domain.nx=64".to_string(),
+        "domain.ny=32".into(),
+        "substrate.enabled=true".into(),
+        "substrate.uptake_cm2_s=1.0".into(),
+        "walls=[{vertices_um=[[0.0, 10.0], [80.0, 10.0]], substrate=\"saturated\"}, {vertices_um=[[0.0, 30.0], [80.0, 30.0]], substrate=\"saturated\"}]".into(),
+        "initial_cells=[{center_um=[20.0, 20.0]}, {center_um=[40.0, 12.5]}, {center_um=[60.0, 27.0]}]".into(),
+    ];
+    let sc = Scenario::load("channel-flow", &sets).unwrap();
+    let mut m = Model::from_scenario(&sc).unwrap();
+    for _ in 0..2000 {
+        m.step().unwrap();
+    }
+    let (mean, min) = m.substrate_stats();
+    let max = m
+        .region
+        .iter()
+        .zip(&m.state.c)
+        .filter(|(r, _)| **r)
+        .map(|(_, c)| *c)
+        .fold(0.0, f64::max);
+    assert!(min >= 0.0, "min {min}");
+    assert!(max <= 1.0, "max {max}");
+    assert!(mean < 1.0, "cells consumed substrate: mean {mean}");
+    // Uptake is implicit: at a centroid R Δt ≈ a Δt /h² ≫ 1 here, still no undershoot.
+    let g = m.params.grid;
+    let w = KernelWeights::compute(m.params.kernel, &g, m.state.cells[0].ring.centroid());
+    assert!(1.0 * 1.25e-6 * w.wx[1] * w.wy[1] / g.cell_area() > 0.1);
+}
+
+#[test]
+fn insulated_expansion_conserves_substrate_in_the_coupled_model() {
+    // The §4.4 geometry, substrate on, no cells: the flow is tangential
+    // nowhere exactly, so conservation holds only up to the IB walls' leak.
+    let sets = vec![
+        "domain.nx=64".to_string(),
+        "domain.ny=32".into(),
+        "substrate.enabled=true".into(),
+        "walls=[{vertices_um=[[0.0, 10.0], [25.0, 10.0], [25.0, 2.5], [55.0, 2.5], [55.0, 10.0], [80.0, 10.0]]}, {vertices_um=[[0.0, 30.0], [25.0, 30.0], [25.0, 37.5], [55.0, 37.5], [55.0, 30.0], [80.0, 30.0]]}]".into(),
+    ];
+    let sc = Scenario::load("channel-flow", &sets).unwrap();
+    let mut m = Model::from_scenario(&sc).unwrap();
+    let n_region = m.region.iter().filter(|&&r| r).count();
+    // region: 15 rows of the channel plus the expansion's extra 12 rows over 24 columns (h = 1.25 µm)
+    assert_eq!(n_region, 64 * 15 + 23 * 12, "expansion region");
+    let m0 = m.substrate_total();
+    for _ in 0..400 {
+        m.step().unwrap();
+    }
+    let (mean, min) = m.substrate_stats();
+    // uniform c = 1 stays uniform (the advective form preserves constants exactly)
+    assert!(
+        (mean - 1.0).abs() < 1e-12 && (min - 1.0).abs() < 1e-12,
+        "mean {mean} min {min}"
+    );
+    assert!(((m.substrate_total() - m0) / m0).abs() < 1e-12);
+}
