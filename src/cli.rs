@@ -58,6 +58,20 @@ enum Command {
         #[arg(long)]
         no_doc: bool,
     },
+    /// The link-stiffness study (SPEC §5) and the substrate contrast of the
+    /// saturated-walls case: full paper runs, two at a time; writes
+    /// docs/LINK_STIFFNESS.md (included in docs/VALIDATION.md).
+    Study {
+        /// Where the runs go.
+        #[arg(long)]
+        out: PathBuf,
+        /// Shorten every run to this end time (s).
+        #[arg(long)]
+        end_s: Option<f64>,
+        /// Where to write the report.
+        #[arg(long, default_value = "docs/LINK_STIFFNESS.md")]
+        doc: PathBuf,
+    },
     /// Time the step at several grids and regenerate docs/PERFORMANCE.md.
     Bench {
         /// Where to write the report.
@@ -128,11 +142,20 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
         Command::Presets => {
             for p in PRESETS {
                 let sc = Scenario::from_toml(p.toml, p.name, &[])?;
-                println!("{:<22} {}", p.name, sc.description);
+                println!("{:<28} {}", p.name, sc.description);
             }
             Ok(0)
         }
         Command::Validate { doc, no_doc } => validate(doc, no_doc),
+        Command::Study { out, end_s, doc } => {
+            let start = std::time::Instant::now();
+            let runs = biofilm_ib::validation::link_stiffness_study(&out, end_s)?;
+            let text = biofilm_ib::validation::link_study_markdown(&runs);
+            println!("{text}");
+            eprintln!("study took {:.0} s", start.elapsed().as_secs_f64());
+            write_doc(&doc, &text)?;
+            Ok(0)
+        }
         Command::Bench {
             doc,
             no_doc,
@@ -297,7 +320,12 @@ fn validate(doc: PathBuf, no_doc: bool) -> anyhow::Result<i32> {
             machine(),
             env!("CARGO_PKG_VERSION")
         );
-        write_doc(&doc, &biofilm_ib::validation::markdown(&rows, &header))?;
+        let mut text = biofilm_ib::validation::markdown(&rows, &header);
+        if let Ok(study) = std::fs::read_to_string(doc.with_file_name("LINK_STIFFNESS.md")) {
+            text.push('\n');
+            text.push_str(&study);
+        }
+        write_doc(&doc, &text)?;
     }
     Ok(if failed == 0 { 0 } else { 1 })
 }

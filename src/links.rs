@@ -15,6 +15,13 @@
 //!   that carry no link yet (at most one link per IB point, wall points
 //!   included); at most one new link per pair per update.
 //!
+//! **Decision:** a link is formed only if that closest free pair is no farther
+//! apart than the breaking distance. The paper notes that "the initial length
+//! of most links is less than this breaking distance"; a link born longer
+//! would break at the next update without ever holding, and re-form and break
+//! again at every update (measured: ~30 spurious breaks per ms in the Fig. 2
+//! layout), which would hide the breaks that loads cause.
+//!
 //! Candidate cell pairs come from a uniform bin grid of centroids with bins
 //! at least CC_F wide, so an update costs O(cells). Pairs, cells and walls
 //! are visited in identity order, so the result does not depend on the
@@ -296,7 +303,7 @@ pub fn update(
                     }
                 }
             }
-            if let Some((_, pi, qi)) = best {
+            if let Some((_, pi, qi)) = best.filter(|b| b.0 <= p.cc_break * p.cc_break) {
                 ws.used[oa + pi as usize] = true;
                 ws.used[ob + qi as usize] = true;
                 links.push(Link {
@@ -348,7 +355,7 @@ pub fn update(
                         }
                     }
                 }
-                if let Some((_, pi, qi)) = best {
+                if let Some((_, pi, qi)) = best.filter(|b| b.0 <= p.cw_break * p.cw_break) {
                     ws.used[oa + pi as usize] = true;
                     ws.used[ow + qi as usize] = true;
                     links.push(Link {

@@ -129,11 +129,28 @@ impl Diagnostics {
                 .iter()
                 .filter(|c| c.motility.motile)
                 .count(),
+            n_wall_linked: model
+                .state
+                .cells
+                .iter()
+                .filter(|c| {
+                    model
+                        .state
+                        .links
+                        .iter()
+                        .any(|l| l.cell == c.id && l.is_wall())
+                })
+                .count(),
+            n_cc_links: model.state.links.iter().filter(|l| !l.is_wall()).count(),
+            n_cw_links: model.state.links.iter().filter(|l| l.is_wall()).count(),
+            links_formed: model.state.links_formed,
+            links_broken: model.state.links_broken,
+            mean_substrate: model.substrate_stats().0,
+            min_substrate: model.substrate_stats().1,
             cells_inserted: model.state.cells_inserted,
             cells_removed: model.state.cells_removed,
             max_speed_um_s: max_speed / UM,
             flow_rate_um2_s: model.flow_rate() / (UM * UM),
-            ..Default::default()
         }
     }
 

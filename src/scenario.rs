@@ -473,6 +473,34 @@ pub const PRESETS: &[Preset] = &[
         name: "lone-swimmer",
         toml: include_str!("../presets/lone-swimmer.toml"),
     },
+    Preset {
+        name: "fig2-motile-strong",
+        toml: include_str!("../presets/fig2-motile-strong.toml"),
+    },
+    Preset {
+        name: "fig3-motile-weak",
+        toml: include_str!("../presets/fig3-motile-weak.toml"),
+    },
+    Preset {
+        name: "fig4-nonmotile-weak",
+        toml: include_str!("../presets/fig4-nonmotile-weak.toml"),
+    },
+    Preset {
+        name: "fig5-chemotaxis-both-walls",
+        toml: include_str!("../presets/fig5-chemotaxis-both-walls.toml"),
+    },
+    Preset {
+        name: "fig6-chemotaxis-upper-wall",
+        toml: include_str!("../presets/fig6-chemotaxis-upper-wall.toml"),
+    },
+    Preset {
+        name: "fig7-expansion",
+        toml: include_str!("../presets/fig7-expansion.toml"),
+    },
+    Preset {
+        name: "appendix-convergence",
+        toml: include_str!("../presets/appendix-convergence.toml"),
+    },
 ];
 
 /// The preset called `name`.

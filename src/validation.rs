@@ -647,6 +647,24 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         format!("{flat:.1} µm (s.e. {se_flat:.1} µm)"),
         flat.abs() <= 4.0 * se_flat,
     ));
+    progress("substrate");
+    let e1 = substrate_diffusion_error(32);
+    let e2 = substrate_diffusion_error(64);
+    rows.push(row(
+        "Substrate diffusion between saturated walls from c = 0, t = 0.01 s: max error vs the series solution",
+        "16×32 → 16×64".into(),
+        "falling, ≤ 5e-3 at 16×64".into(),
+        format!("{e1:.2e} → {e2:.2e}"),
+        e2 < e1 && e2 <= 5e-3,
+    ));
+    let dm = substrate_conservation();
+    rows.push(row(
+        "Substrate with insulated walls, no uptake, blob in channel flow (2000 steps): relative change of the total",
+        "64×32".into(),
+        "≤ 1e-12 (round-off)".into(),
+        format!("{dm:.2e}"),
+        dm.abs() <= 1e-12,
+    ));
     rows
 }
 
@@ -786,4 +804,248 @@ pub fn chemotactic_drift(
         })
         .collect();
     mean_and_se(&disp)
+}
+
+/// One run of a study: its label, what was set, and what was measured.
+#[derive(Clone, Debug)]
+pub struct StudyRun {
+    /// Label.
+    pub label: String,
+    /// Preset.
+    pub preset: String,
+    /// Overrides.
+    pub sets: Vec<String>,
+    /// Final diagnostics.
+    pub last: crate::output::Diagnostics,
+    /// Smallest volume flux over the run relative to the first output row
+    /// after 5 ms (occlusion shows as a collapse).
+    pub min_flux_ratio: f64,
+    /// Mean substrate within 5 µm of the channel centre line, at the end.
+    pub bulk_substrate: f64,
+    /// Mean substrate within 2 µm of the walls, at the end.
+    pub wall_substrate: f64,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+    /// Distinct cells that held a wall link at some time.
+    pub cells_ever_wall_linked: usize,
+}
+
+/// Runs a preset with overrides to its end (optionally `end_s`), writing
+/// outputs into `dir`, and measures the study figures.
+pub fn study_run(
+    label: &str,
+    preset: &str,
+    sets: &[String],
+    dir: &std::path::Path,
+) -> Result<StudyRun, crate::simulation::RunError> {
+    let sc = Scenario::load(preset, sets)?;
+    let mut sim = crate::simulation::Simulation::new(sc, Some(dir))?;
+    let end = sim.scenario.end_step();
+    let t0 = std::time::Instant::now();
+    let after = (5e-3 / sim.model.params.dt).round() as u64;
+    let mut ref_flux = f64::NAN;
+    let mut min_ratio: f64 = f64::INFINITY;
+    let mut ever = std::collections::BTreeSet::new();
+    let every = sim.output_every().min(sim.model.params.link_every);
+    let summary = sim.run_until(end, &mut |m| {
+        if m.state.step.is_multiple_of(every) {
+            let q = m.flow_rate();
+            if m.state.step >= after {
+                if ref_flux.is_nan() {
+                    ref_flux = q;
+                }
+                min_ratio = min_ratio.min(q / ref_flux);
+            }
+            for l in m.state.links.iter().filter(|l| l.is_wall()) {
+                ever.insert(l.cell);
+            }
+        }
+    })?;
+    let m = &sim.model;
+    let g = m.params.grid;
+    let (mut bulk, mut nb, mut wall, mut nw) = (0.0, 0, 0.0, 0);
+    if !m.state.c.is_empty() {
+        for (k, (&c, &r)) in m.state.c.iter().zip(&m.region).enumerate() {
+            if !r {
+                continue;
+            }
+            let y = (k / g.nx) as f64 * g.hy / UM;
+            if (y - 20.0).abs() < 5.0 {
+                bulk += c;
+                nb += 1;
+            }
+            if !(12.0..=28.0).contains(&y) {
+                wall += c;
+                nw += 1;
+            }
+        }
+    }
+    Ok(StudyRun {
+        label: label.into(),
+        preset: preset.into(),
+        sets: sets.to_vec(),
+        last: summary.last,
+        min_flux_ratio: min_ratio,
+        bulk_substrate: if nb > 0 { bulk / nb as f64 } else { 0.0 },
+        wall_substrate: if nw > 0 { wall / nw as f64 } else { 0.0 },
+        wall_s: t0.elapsed().as_secs_f64(),
+        cells_ever_wall_linked: ever.len(),
+    })
+}
+
+/// The link-stiffness study of SPEC §5: the paper's strong and weak cases
+/// under both readings of S_L, plus the saturated-walls chemotaxis case for
+/// the substrate contrast; `end_s` shortens every run. Runs two at a time.
+pub fn link_stiffness_study(
+    out: &std::path::Path,
+    end_s: Option<f64>,
+) -> Result<Vec<StudyRun>, crate::simulation::RunError> {
+    let end = |v: Vec<String>| {
+        let mut v = v;
+        if let Some(t) = end_s {
+            v.push(format!("time.end_s={t:e}"));
+        }
+        v
+    };
+    let cases: Vec<(String, String, Vec<String>)> = vec![
+        (
+            "strong, reading (b): S_L = 100".into(),
+            "fig2-motile-strong".into(),
+            end(vec!["links.stiffness_dyn_per_cm2=100.0".into()]),
+        ),
+        (
+            "weak, reading (b): S_L = 10".into(),
+            "fig3-motile-weak".into(),
+            end(vec!["links.stiffness_dyn_per_cm2=10.0".into()]),
+        ),
+        (
+            "strong, reading (a): S_L = 2588".into(),
+            "fig2-motile-strong".into(),
+            end(vec!["links.stiffness_dyn_per_cm2=2588.0".into()]),
+        ),
+        (
+            "weak, reading (a): S_L = 258.8".into(),
+            "fig3-motile-weak".into(),
+            end(vec!["links.stiffness_dyn_per_cm2=258.8".into()]),
+        ),
+        (
+            "chemotaxis, saturated walls".into(),
+            "fig5-chemotaxis-both-walls".into(),
+            end(vec![]),
+        ),
+    ];
+    let queue = std::sync::Mutex::new(cases.iter().enumerate().collect::<Vec<_>>());
+    let results: Vec<Result<StudyRun, crate::simulation::RunError>> = std::thread::scope(|s| {
+        let (tx, rx) = std::sync::mpsc::channel();
+        for _ in 0..2 {
+            let tx = tx.clone();
+            let queue = &queue;
+            s.spawn(move || loop {
+                let next = queue.lock().expect("queue").pop();
+                let Some((i, (label, preset, sets))) = next else {
+                    break;
+                };
+                let dir = out.join(format!("run{i}"));
+                let _ = tx.send((i, study_run(label, preset, sets, &dir)));
+            });
+        }
+        drop(tx);
+        let mut got: Vec<_> = rx.iter().collect();
+        got.sort_by_key(|(i, _)| *i);
+        got.into_iter().map(|(_, r)| r).collect()
+    });
+    results.into_iter().collect()
+}
+
+/// `docs/LINK_STIFFNESS.md` from the study.
+pub fn link_study_markdown(runs: &[StudyRun]) -> String {
+    let mut s = String::from("## Link stiffness and substrate contrast (measured)\n\nGenerated by `biofilm-ib study --out DIR`; seed 1, 128×64, Δt = 1.25e-6 s.\n\n| case | preset | t (s) | cells | inserted | wall-linked (end / ever) | cc / cw links | formed | broken | min flux / flux at 5 ms | bulk c | wall c | wall s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in runs {
+        let l = &r.last;
+        s.push_str(&format!(
+            "| {} | {} | {:.3} | {} | {} | {} / {} | {} / {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.0} |\n",
+            r.label, r.preset, l.time_s, l.n_cells, l.cells_inserted, l.n_wall_linked, r.cells_ever_wall_linked, l.n_cc_links, l.n_cw_links, l.links_formed, l.links_broken, r.min_flux_ratio, r.bulk_substrate, r.wall_substrate, r.wall_s
+        ));
+    }
+    s
+}
+
+/// The straight channel's substrate solver without cells: walls at y = 10
+/// and 30 µm with the given conditions, diffusivity `d` (cm²/s).
+pub fn channel_substrate(
+    nx: usize,
+    ny: usize,
+    conditions: [crate::substrate::WallSubstrate; 2],
+    d: f64,
+) -> (Grid, Vec<bool>, crate::substrate::SubstrateSolver) {
+    use crate::structure::{blocked_edges, channel_region, polyline_points, Wall};
+    let g = Grid::new(nx, ny, 80e-4, 40e-4);
+    let walls: Vec<Wall> = [10e-4, 30e-4]
+        .iter()
+        .map(|&y| {
+            let (p, c) = polyline_points(&[[0.0, y], [80e-4, y]], g.h() / 2.0, None, [g.lx, g.ly]);
+            Wall::new(p, c, 3.2e8, 3.125)
+        })
+        .collect();
+    let region = channel_region(&g, &walls, [40e-4, 20e-4]).expect("seed inside");
+    let edges = blocked_edges(&g, &walls);
+    let p = crate::substrate::SubstrateParams {
+        diffusivity: d,
+        uptake: 0.0,
+        wall_value: 1.0,
+    };
+    let s = crate::substrate::SubstrateSolver::new(g, p, &region, &edges, &conditions);
+    (g, region, s)
+}
+
+/// Diffusion from c = 0 between two saturated walls (c = 1), D = 1e-5 cm²/s,
+/// at t = 0.01 s: the max error against the series solution
+/// `1 − Σ_odd (4/nπ) sin(nπη) e^{−n²π²Dt/H²}` on an `16 × ny` grid.
+pub fn substrate_diffusion_error(ny: usize) -> f64 {
+    use crate::substrate::WallSubstrate;
+    let d = 1e-5;
+    let (g, region, mut s) = channel_substrate(16, ny, [WallSubstrate::Saturated; 2], d);
+    let mut c = vec![0.0; g.len()];
+    let zero = vec![0.0; g.len()];
+    let (dt, t) = (1e-5f64, 0.01f64);
+    for _ in 0..(t / dt).round() as usize {
+        s.step(&mut c, &zero, &zero, &[], dt);
+    }
+    let h = 20e-4;
+    let mut err: f64 = 0.0;
+    for j in 0..g.ny {
+        let k = g.idx(3, j);
+        if !region[k] {
+            continue;
+        }
+        let eta = (j as f64 * g.hy - 10e-4) / h;
+        let mut exact = 1.0;
+        for n in (1..400).step_by(2) {
+            let a = n as f64 * std::f64::consts::PI;
+            exact -= 4.0 / a * (a * eta).sin() * (-(a / h).powi(2) * d * t).exp();
+        }
+        err = err.max((c[k] - exact).abs());
+    }
+    err
+}
+
+/// A blob in the channel's Poiseuille flow (1000 µm/s, no flow through the
+/// insulated walls), 2000 steps: relative change of the total substrate.
+pub fn substrate_conservation() -> f64 {
+    use crate::substrate::WallSubstrate;
+    let (g, region, mut s) = channel_substrate(64, 32, [WallSubstrate::Insulated; 2], 1e-5);
+    let mut c = vec![0.0; g.len()];
+    let (mut u, v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    for k in 0..g.len() {
+        let [x, y] = g.node(k % g.nx, k / g.nx);
+        if region[k] {
+            c[k] = (-((x - 20e-4).powi(2) + (y - 15e-4).powi(2)) / (3e-4f64).powi(2)).exp();
+            u[k] = 0.1 * (y - 10e-4) * (30e-4 - y) / (10e-4f64).powi(2);
+        }
+    }
+    let m0 = s.total(&c);
+    for _ in 0..2000 {
+        s.step(&mut c, &u, &v, &[], 1.25e-6);
+    }
+    (s.total(&c) - m0) / m0
 }

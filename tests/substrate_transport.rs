@@ -5,69 +5,26 @@ use biofilm_ib::grid::Grid;
 use biofilm_ib::ib::KernelWeights;
 use biofilm_ib::scenario::Scenario;
 use biofilm_ib::simulation::Model;
-use biofilm_ib::structure::{blocked_edges, channel_region, polyline_points, Wall};
+use biofilm_ib::structure::blocked_edges;
 use biofilm_ib::substrate::{SubstrateParams, SubstrateSolver, WallSubstrate};
-
-/// The paper's channel (walls on grid rows at y = 10 and 30 µm), in cm.
-fn channel(
-    nx: usize,
-    ny: usize,
-    conditions: [WallSubstrate; 2],
-    d: f64,
-) -> (Grid, Vec<bool>, SubstrateSolver) {
-    let g = Grid::new(nx, ny, 80e-4, 40e-4);
-    let walls: Vec<Wall> = [10e-4, 30e-4]
-        .iter()
-        .map(|&y| {
-            let (p, c) = polyline_points(&[[0.0, y], [80e-4, y]], g.h() / 2.0, None, [g.lx, g.ly]);
-            Wall::new(p, c, 3.2e8, 3.125)
-        })
-        .collect();
-    let region = channel_region(&g, &walls, [40e-4, 20e-4]).unwrap();
-    let edges = blocked_edges(&g, &walls);
-    let p = SubstrateParams {
-        diffusivity: d,
-        uptake: 0.0,
-        wall_value: 1.0,
-    };
-    let s = SubstrateSolver::new(g, p, &region, &edges, &conditions);
-    (g, region, s)
-}
+use biofilm_ib::validation::{
+    channel_substrate, substrate_conservation, substrate_diffusion_error,
+};
 
 #[test]
 fn diffusion_between_saturated_walls_follows_the_analytic_solution() {
-    // c(y, 0) = 0, c = 1 on both walls: c = 1 − Σ_odd (4/nπ) sin(nπη) e^{−n²π²Dt/H²}, η = (y − 10 µm)/H.
-    let d = 1e-5;
-    let (g, region, mut s) = channel(16, 64, [WallSubstrate::Saturated; 2], d);
+    // FTCS: O(h²) + O(Δt); the error falls with refinement
+    let (e1, e2) = (substrate_diffusion_error(32), substrate_diffusion_error(64));
+    assert!(e2 < e1 && e2 < 5e-3, "errors {e1:.3e} → {e2:.3e}");
+}
+
+#[test]
+fn saturated_walls_fill_the_channel_to_the_uniform_steady_state() {
+    let (g, _, mut s) = channel_substrate(16, 64, [WallSubstrate::Saturated; 2], 1e-5);
     let mut c = vec![0.0; g.len()];
     let zero = vec![0.0; g.len()];
-    let dt = 2e-5;
-    let t: f64 = 0.01; // ≈ Dπ²t/H² = 0.25: well inside the transient
-    for _ in 0..(t / dt).round() as usize {
-        s.step(&mut c, &zero, &zero, &[], dt);
-    }
-    let h = 20e-4;
-    let mut err: f64 = 0.0;
-    for j in 0..g.ny {
-        let k = g.idx(3, j);
-        if !region[k] {
-            continue;
-        }
-        let eta = (j as f64 * g.hy - 10e-4) / h;
-        let mut exact = 1.0;
-        for n in (1..200).step_by(2) {
-            let nf = n as f64;
-            exact -= 4.0 / (nf * std::f64::consts::PI)
-                * (nf * std::f64::consts::PI * eta).sin()
-                * (-(nf * std::f64::consts::PI / h).powi(2) * d * t).exp();
-        }
-        err = err.max((c[k] - exact).abs());
-    }
-    // FTCS: O(h²) + O(Δt) ≈ 1e-3 here
-    assert!(err < 5e-3, "max error {err:.3e}");
-    // … and it reaches the uniform steady state
     for _ in 0..60_000 {
-        s.step(&mut c, &zero, &zero, &[], dt);
+        s.step(&mut c, &zero, &zero, &[], 2e-5);
     }
     let (mean, min) = s.mean_min(&c);
     assert!(
@@ -78,27 +35,8 @@ fn diffusion_between_saturated_walls_follows_the_analytic_solution() {
 
 #[test]
 fn insulated_walls_conserve_total_substrate_in_channel_flow() {
-    let (g, region, mut s) = channel(64, 32, [WallSubstrate::Insulated; 2], 1e-5);
-    // a blob in a Poiseuille flow of 1000 µm/s (v = 0: no flow through the walls)
-    let mut c = vec![0.0; g.len()];
-    let (mut u, v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
-    for k in 0..g.len() {
-        let [x, y] = g.node(k % g.nx, k / g.nx);
-        if region[k] {
-            c[k] = (-((x - 20e-4).powi(2) + (y - 15e-4).powi(2)) / (3e-4f64).powi(2)).exp();
-            u[k] = 0.1 * (y - 10e-4) * (30e-4 - y) / (10e-4f64).powi(2);
-        }
-    }
-    let m0 = s.total(&c);
-    for _ in 0..2000 {
-        s.step(&mut c, &u, &v, &[], 1.25e-6);
-    }
-    let m1 = s.total(&c);
-    assert!(
-        ((m1 - m0) / m0).abs() < 1e-12,
-        "relative change {:e}",
-        (m1 - m0) / m0
-    );
+    let dm = substrate_conservation();
+    assert!(dm.abs() < 1e-12, "relative change {dm:e}");
 }
 
 #[test]
