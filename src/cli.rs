@@ -46,6 +46,17 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Continue a run from its checkpoint (bit for bit), appending outputs.
+    Resume {
+        /// The run's output directory.
+        dir: PathBuf,
+        /// New end time (s); default the scenario's `time.end_s`.
+        #[arg(long)]
+        end_s: Option<f64>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// List the built-in presets.
     Presets,
     /// Run the fast validation cases, print expected beside measured and
@@ -103,7 +114,10 @@ pub fn main() -> i32 {
             return code;
         }
     };
-    let quiet = matches!(cli.command, Command::Run { quiet: true, .. });
+    let quiet = matches!(
+        cli.command,
+        Command::Run { quiet: true, .. } | Command::Resume { quiet: true, .. }
+    );
     let filter = if quiet { "warn" } else { "info" };
     let _ = tracing_subscriber::fmt()
         .with_env_filter(
@@ -139,6 +153,27 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             seed,
             quiet,
         } => run(&scenario, out, &sets, end_s, steps, seed, quiet),
+        Command::Resume { dir, end_s, quiet } => {
+            let sets: Vec<String> = end_s
+                .map(|t| format!("time.end_s={t:e}"))
+                .into_iter()
+                .collect();
+            let sim = match Simulation::resume(&dir, &sets) {
+                Ok(s) => s,
+                Err(RunError::Scenario(e)) => return Err(e.into()),
+                Err(e) => {
+                    return Err(InputError(format!("cannot resume {}: {e}", dir.display())).into())
+                }
+            };
+            tracing::info!(
+                "resuming {} at step {} (t = {:e} s)",
+                dir.display(),
+                sim.model.state.step,
+                sim.model.time()
+            );
+            let end = sim.scenario.end_step();
+            drive(sim, end, &dir, quiet)
+        }
         Command::Presets => {
             for p in PRESETS {
                 let sc = Scenario::from_toml(p.toml, p.name, &[])?;
@@ -203,7 +238,7 @@ fn run(
         ))
         .into());
     }
-    let mut sim = match Simulation::new(scenario, Some(&out)) {
+    let sim = match Simulation::new(scenario, Some(&out)) {
         Ok(s) => s,
         Err(RunError::Scenario(e)) => return Err(e.into()),
         Err(RunError::Output(e)) => {
@@ -224,6 +259,19 @@ fn run(
         sim.model.state.walls.len(),
         out.display()
     );
+    drive(sim, end_step, &out, quiet)
+}
+
+/// Runs to `end_step` with a progress bar and Ctrl-C handling; exit code 0
+/// (completed), 1 (blew up) or 130 (interrupted, checkpoint written).
+fn drive(
+    mut sim: Simulation,
+    end_step: u64,
+    out: &std::path::Path,
+    quiet: bool,
+) -> anyhow::Result<i32> {
+    let stop = sim.stop.clone();
+    let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -235,6 +283,7 @@ fn run(
             .expect("valid template")
             .progress_chars("=> "),
         );
+        b.set_position(sim.model.state.step);
         b
     };
     let dt = sim.model.params.dt;
@@ -242,11 +291,24 @@ fn run(
     let result = sim.run_until(end_step, &mut |m| {
         if m.state.step % every == 0 {
             bar.set_position(m.state.step);
-            bar.set_message(format!("t = {:.4e} s", m.state.step as f64 * dt));
+            bar.set_message(format!(
+                "t = {:.4e} s, {} cells",
+                m.state.step as f64 * dt,
+                m.state.cells.len()
+            ));
         }
     });
     bar.finish_and_clear();
     match result {
+        Ok(s) if s.status == "interrupted" => {
+            eprintln!(
+                "interrupted at step {} (t = {:.6e} s): checkpoint written; continue with `biofilm-ib resume {}`",
+                s.final_step,
+                s.simulated_time_s,
+                out.display()
+            );
+            Ok(130)
+        }
         Ok(s) => {
             tracing::info!(
                 "done: {} steps in {:.2} s ({:.1} µs/step), {} cells, max speed {:.1} µm/s, flux {:.4e} µm²/s",

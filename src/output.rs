@@ -181,6 +181,44 @@ impl Diagnostics {
 /// (rad) or the new cell's swimming direction (rad), `x_um, y_um` the centroid.
 pub const EVENTS_HEADER: &str = "step,time_s,event,cell,value,x_um,y_um";
 
+/// A checkpoint: the complete state of the model (`checkpoint.json`).
+#[derive(Serialize, serde::Deserialize)]
+pub struct Checkpoint {
+    /// Format version.
+    pub format: u32,
+    /// The state.
+    pub state: crate::simulation::State,
+}
+
+/// Current checkpoint format.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+
+/// Keeps the header and the rows of a CSV file whose first column (the
+/// step) passes `keep`, rewriting it atomically.
+fn truncate_rows(path: &Path, keep: impl Fn(u64) -> bool) -> Result<(), OutputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| err(path, e))?;
+    let mut out = String::with_capacity(text.len());
+    for (i, line) in text.lines().enumerate() {
+        let step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
+        if i == 0 || step.is_some_and(&keep) {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    write_atomic(path, out.as_bytes())
+}
+
+fn append(path: &Path) -> Result<CsvWriter, OutputError> {
+    let f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(|e| err(path, e))?;
+    Ok(CsvWriter {
+        path: path.to_path_buf(),
+        out: BufWriter::new(f),
+    })
+}
+
 /// The open output files of a run.
 pub struct Outputs {
     dir: PathBuf,
@@ -201,6 +239,32 @@ impl Outputs {
             cells: CsvWriter::create(&dir.join("cells.csv"), CELLS_HEADER)?,
             events: CsvWriter::create(&dir.join("events.csv"), EVENTS_HEADER)?,
         })
+    }
+
+    /// Reopens the files of an interrupted or finished run in `dir` to
+    /// continue from step `step`: rows after it (events at or after it) are
+    /// dropped, the rest kept, and new rows are appended.
+    pub fn reopen(dir: &Path, step: u64) -> Result<Self, OutputError> {
+        truncate_rows(&dir.join("diagnostics.csv"), |s| s <= step)?;
+        truncate_rows(&dir.join("cells.csv"), |s| s <= step)?;
+        truncate_rows(&dir.join("events.csv"), |s| s < step)?;
+        Ok(Outputs {
+            dir: dir.to_path_buf(),
+            diagnostics: append(&dir.join("diagnostics.csv"))?,
+            cells: append(&dir.join("cells.csv"))?,
+            events: append(&dir.join("events.csv"))?,
+        })
+    }
+
+    /// Writes `checkpoint.json` atomically.
+    pub fn checkpoint(&mut self, state: &crate::simulation::State) -> Result<(), OutputError> {
+        self.flush_events()?;
+        let ck = Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            state: state.clone(),
+        };
+        let text = serde_json::to_vec(&ck).expect("state serialises");
+        write_atomic(&self.dir.join("checkpoint.json"), &text)
     }
 
     /// The output directory.

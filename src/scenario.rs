@@ -411,11 +411,18 @@ fn wall_stretch() -> f64 {
 pub struct OutputSection {
     /// Interval between rows of `diagnostics.csv` and `cells.csv` (s).
     pub interval_s: f64,
+    /// Interval between checkpoints (s); a checkpoint is also written at the
+    /// end of a run and when it is interrupted. None: only then.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub checkpoint_interval_s: Option<f64>,
 }
 
 impl Default for OutputSection {
     fn default() -> Self {
-        OutputSection { interval_s: 1e-3 }
+        OutputSection {
+            interval_s: 1e-3,
+            checkpoint_interval_s: None,
+        }
     }
 }
 
@@ -712,6 +719,18 @@ impl Scenario {
                     ));
                 }
             }
+            let length: f64 = w
+                .vertices_um
+                .windows(2)
+                .map(|p| (p[1][0] - p[0][0]).hypot(p[1][1] - p[0][1]))
+                .sum();
+            if length <= 0.0 {
+                return Err(invalid(
+                    &key,
+                    format!("{:?}", w.vertices_um),
+                    "the polyline has zero length",
+                ));
+            }
             nonneg(
                 &format!("walls[{k}].tether_modulus_dyn_per_cm3"),
                 w.tether_modulus_dyn_per_cm3,
@@ -806,6 +825,9 @@ impl Scenario {
             ));
         }
         pos("output.interval_s", self.output.interval_s)?;
+        if let Some(c) = self.output.checkpoint_interval_s {
+            pos("output.checkpoint_interval_s", c)?;
+        }
         Ok(())
     }
 

@@ -1114,7 +1114,7 @@ pub enum RunError {
 /// Final figures of a run, written as `summary.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
-    /// `completed` or `blew_up`.
+    /// `completed`, `interrupted` or `blew_up`.
     pub status: String,
     /// The blow-up message, if any.
     pub message: Option<String>,
@@ -1122,8 +1122,10 @@ pub struct Summary {
     pub grid: [usize; 2],
     /// Time step (s).
     pub dt_s: f64,
-    /// Steps taken.
+    /// Steps taken in this invocation (a resumed run counts from its checkpoint).
     pub steps: u64,
+    /// The step reached.
+    pub final_step: u64,
     /// Simulated time (s).
     pub simulated_time_s: f64,
     /// Wall-clock time of the stepping loop, outputs included (s).
@@ -1150,7 +1152,11 @@ pub struct Simulation {
     pub scenario: Scenario,
     outputs: Option<crate::output::Outputs>,
     output_every: u64,
+    checkpoint_every: Option<u64>,
     last: crate::output::Diagnostics,
+    /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
+    /// checkpoint.
+    pub stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Simulation {
@@ -1159,27 +1165,80 @@ impl Simulation {
         let model = Model::from_scenario(&scenario)?;
         let output_every =
             ((scenario.output.interval_s / scenario.time.dt_s).round() as u64).max(1);
+        // Automatic point counts stay 0: they follow the grid and are
+        // reproduced from it (the counts used are in summary.json).
         let mut resolved = scenario.clone();
-        resolved.cells.points = model.params.ring_points;
         if resolved.fluid.channel_point_um.is_none() {
             resolved.fluid.channel_point_um = Some([
                 0.5 * resolved.domain.length_x_um,
                 0.5 * resolved.domain.length_y_um,
             ]);
         }
-        for (spec, wall) in resolved.walls.iter_mut().zip(&model.state.walls) {
-            spec.points = wall.len();
-        }
         let outputs = match out_dir {
             Some(d) => Some(crate::output::Outputs::create(d, &resolved.to_toml())?),
             None => None,
         };
+        let checkpoint_every = scenario
+            .output
+            .checkpoint_interval_s
+            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
         Ok(Simulation {
             model,
             scenario: resolved,
             outputs,
             output_every,
+            checkpoint_every,
             last: Default::default(),
+            stop: Default::default(),
+        })
+    }
+
+    /// Continues the run in `dir` from its `checkpoint.json`: the scenario is
+    /// read back from `scenario.toml` (with `sets` applied, e.g. a later
+    /// `time.end_s`), the state from the checkpoint; rows written after the
+    /// checkpoint are dropped and new ones appended. Bit for bit the run that
+    /// was not interrupted.
+    pub fn resume(dir: &std::path::Path, sets: &[String]) -> Result<Self, RunError> {
+        let path = dir.join("scenario.toml");
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| ScenarioError::Io(path.display().to_string(), e))?;
+        let scenario = Scenario::from_toml(&text, &path.display().to_string(), sets)?;
+        let ck_path = dir.join("checkpoint.json");
+        let bytes = std::fs::read(&ck_path)
+            .map_err(|e| ScenarioError::Io(ck_path.display().to_string(), e))?;
+        let ck: crate::output::Checkpoint =
+            serde_json::from_slice(&bytes).map_err(|e| ScenarioError::Parse {
+                origin: ck_path.display().to_string(),
+                message: e.to_string(),
+            })?;
+        let mut model = Model::from_scenario(&scenario)?;
+        if ck.format != crate::output::CHECKPOINT_FORMAT || ck.state.u.len() != model.state.u.len()
+        {
+            return Err(ScenarioError::Parse {
+                origin: ck_path.display().to_string(),
+                message: "the checkpoint does not match the scenario's grid or format".into(),
+            }
+            .into());
+        }
+        model.state = ck.state;
+        let output_every =
+            ((scenario.output.interval_s / scenario.time.dt_s).round() as u64).max(1);
+        let checkpoint_every = scenario
+            .output
+            .checkpoint_interval_s
+            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
+        if !sets.is_empty() {
+            crate::output::write_atomic(&path, scenario.to_toml().as_bytes())?;
+        }
+        let outputs = Some(crate::output::Outputs::reopen(dir, model.state.step)?);
+        Ok(Simulation {
+            model,
+            scenario,
+            outputs,
+            output_every,
+            checkpoint_every,
+            last: Default::default(),
+            stop: Default::default(),
         })
     }
 
@@ -1222,6 +1281,7 @@ impl Simulation {
                 failure = Some(e);
                 break;
             }
+            let step = self.model.state.step;
             if self.model.state.step.is_multiple_of(self.output_every)
                 || self.model.state.step == end_step
             {
@@ -1236,12 +1296,33 @@ impl Simulation {
                 }
             }
             progress(&self.model);
+            let interrupted = self.stop.load(std::sync::atomic::Ordering::Relaxed);
+            if let Some(o) = &mut self.outputs {
+                if interrupted
+                    || self
+                        .checkpoint_every
+                        .is_some_and(|c| step.is_multiple_of(c))
+                {
+                    o.checkpoint(&self.model.state)?;
+                }
+            }
+            if interrupted {
+                break;
+            }
+        }
+        let interrupted = failure.is_none() && self.model.state.step < end_step;
+        if failure.is_none() && !interrupted {
+            if let Some(o) = &mut self.outputs {
+                o.checkpoint(&self.model.state)?;
+            }
         }
         let steps = self.model.state.step - first;
         let wall = start.elapsed().as_secs_f64();
         let summary = Summary {
             status: if failure.is_some() {
                 "blew_up"
+            } else if interrupted {
+                "interrupted"
             } else {
                 "completed"
             }
@@ -1250,6 +1331,7 @@ impl Simulation {
             grid: [self.model.params.grid.nx, self.model.params.grid.ny],
             dt_s: self.model.params.dt,
             steps,
+            final_step: self.model.state.step,
             simulated_time_s: self.model.time(),
             wall_s: wall,
             us_per_step: wall * 1e6 / steps.max(1) as f64,

@@ -967,6 +967,32 @@ pub fn link_study_markdown(runs: &[StudyRun]) -> String {
             r.label, r.preset, l.time_s, l.n_cells, l.cells_inserted, l.n_wall_linked, r.cells_ever_wall_linked, l.n_cc_links, l.n_cw_links, l.links_formed, l.links_broken, r.min_flux_ratio, r.bulk_substrate, r.wall_substrate, r.wall_s
         ));
     }
+    s.push_str("\nThe paper (§4.1.1–4.1.2): strong links never break and the channel occludes; weak links break and re-form many times and do not occlude. Verdict per reading (strong: 0 broken and the flux collapses below 10 % of its value at 5 ms; weak: at least 5 broken, flux stays above 10 %):\n\n");
+    for (reading, strong, weak) in [
+        ("(b) 1e-6 × the paper's S_L", 0, 1),
+        ("(a) per-length × rest spacing", 2, 3),
+    ] {
+        if let (Some(a), Some(b)) = (runs.get(strong), runs.get(weak)) {
+            let ok_strong = a.last.links_broken == 0 && a.min_flux_ratio < 0.1;
+            let ok_weak = b.last.links_broken >= 5 && b.min_flux_ratio >= 0.1;
+            s.push_str(&format!(
+                "- reading {reading}: strong {} broken, min flux ratio {:.3} → {}; weak {} broken, min flux ratio {:.3} → {}. **{}**\n",
+                a.last.links_broken,
+                a.min_flux_ratio,
+                if ok_strong { "as the paper" } else { "not as the paper" },
+                b.last.links_broken,
+                b.min_flux_ratio,
+                if ok_weak { "as the paper" } else { "not as the paper" },
+                if ok_strong && ok_weak { "reproduces the paper" } else { "does not reproduce the paper" }
+            ));
+        }
+    }
+    if let Some(c) = runs.get(4) {
+        s.push_str(&format!(
+            "\nSaturated-walls chemotaxis (§4.2): mean substrate {:.3} in the bulk (|y − 20 µm| < 5 µm) against {:.3} within 2 µm of the walls at t = {:.3} s (the paper: a depleted bulk with boundary layers at the walls).\n",
+            c.bulk_substrate, c.wall_substrate, c.last.time_s
+        ));
+    }
     s
 }
 

@@ -90,6 +90,47 @@ fn bad_values_name_key_and_value() {
         2,
         &["unknown preset `no-such-preset`"],
     );
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--seed",
+            "18446744073709551615",
+        ],
+        2,
+        &["--seed", "at most"],
+    );
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--set",
+            "walls=[{vertices_um=[[10.0, 10.0], [10.0, 10.0]]}]",
+        ],
+        2,
+        &["walls[0].vertices_um", "zero length"],
+    );
+    run_expect(
+        &["bench", "--steps", "0", "--no-doc", "--grid", "16x8"],
+        0,
+        &[],
+    );
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--set",
+            "motility.chemotaxis=\"substrate\"",
+        ],
+        2,
+        &["motility.chemotaxis", "substrate.enabled"],
+    );
 }
 
 #[test]
@@ -186,12 +227,25 @@ fn a_run_writes_the_outputs_of_spec_9() {
     let resolved = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
     let sc = biofilm_ib::scenario::Scenario::from_toml(&resolved, "resolved", &[])
         .expect("resolved scenario re-reads");
-    assert_eq!(sc.cells.points, 12, "resolved point count written");
-    assert_eq!(sc.walls[0].points, 256);
+    assert_eq!(
+        sc.end_step(),
+        40,
+        "--steps is written into time.end_s: the file reruns this run"
+    );
+    assert_eq!(sc.fluid.channel_point_um, Some([40.0, 20.0]));
+    assert_eq!(sc.cells.points, 0, "automatic counts stay automatic");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["steps"], 40);
+    assert_eq!(
+        summary["ring_points"], 12,
+        "the paper's 12 points at 128×64"
+    );
+    assert_eq!(
+        summary["wall_points"][0], 256,
+        "the paper's 256 points per wall"
+    );
 }
 
 trait SetCell {

@@ -150,3 +150,31 @@ fn insulated_expansion_conserves_substrate_in_the_coupled_model() {
     );
     assert!(((m.substrate_total() - m0) / m0).abs() < 1e-12);
 }
+
+#[test]
+fn a_step_beyond_the_explicit_limit_is_split_into_substeps() {
+    // D Δt/h² = 1e-5·1e-3/(6.25e-5)² ≈ 2.6: one explicit step would blow up.
+    let (g, region, mut s) = channel_substrate(128, 64, [WallSubstrate::Saturated; 2], 1e-5);
+    let zero = vec![0.0; g.len()];
+    assert!(s.substeps_for(1e-3, &zero, &zero) >= 10);
+    assert_eq!(
+        s.substeps_for(1.25e-6, &zero, &zero),
+        1,
+        "the paper's step needs none"
+    );
+    let mut c = vec![0.0; g.len()];
+    for _ in 0..20 {
+        s.step(&mut c, &zero, &zero, &[], 1e-3);
+    }
+    assert!(s.substeps >= 10);
+    let inside: Vec<f64> = region
+        .iter()
+        .zip(&c)
+        .filter(|(r, _)| **r)
+        .map(|(_, v)| *v)
+        .collect();
+    assert!(
+        inside.iter().all(|v| (0.0..=1.0).contains(v)),
+        "stable and bounded"
+    );
+}
