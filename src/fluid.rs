@@ -41,6 +41,8 @@ pub struct FluidSolver {
     fft: Fft2,
     spec_u: Vec<Complex64>,
     spec_v: Vec<Complex64>,
+    /// `(s·ŵ)/|s|²` of the last step, for the pressure.
+    spec_p: Vec<Complex64>,
     wu: Vec<f64>,
     wv: Vec<f64>,
     /// `sin(2πkx/nx)/hx` for `kx ∈ [0, nx/2]`, exact zero at 0 and Nyquist.
@@ -94,6 +96,7 @@ impl FluidSolver {
             advect: true,
             spec_u: fft.make_spectrum(),
             spec_v: fft.make_spectrum(),
+            spec_p: fft.make_spectrum(),
             fft,
             wu: vec![0.0; nx * ny],
             wv: vec![0.0; nx * ny],
@@ -172,16 +175,29 @@ impl FluidSolver {
                 let mut a = self.spec_u[m];
                 let mut b = self.spec_v[m];
                 let s2 = sx * sx + sy * sy;
+                let mut d = Complex64::new(0.0, 0.0);
                 if s2 > 0.0 {
-                    let d = (a * sx + b * sy) / s2;
+                    d = (a * sx + b * sy) / s2;
                     a -= d * sx;
                     b -= d * sy;
                 }
+                self.spec_p[m] = d;
                 let f = if diffuse { self.inv_denom[m] } else { norm };
                 self.spec_u[m] = a * f;
                 self.spec_v[m] = b * f;
             }
         }
+    }
+
+    /// The pressure of the last step (dyn/cm², zero mean) into `p`:
+    /// the part the projection removed is `(Δt/ρ) i s p̂`, so
+    /// `p̂ = −i (ρ/Δt) (s·ŵ)/|s|²`. One inverse FFT; call at output times only.
+    pub fn pressure(&mut self, p: &mut [f64]) {
+        let scale = self.rho / self.dt / self.grid.len() as f64;
+        for (dst, d) in self.spec_u.iter_mut().zip(&self.spec_p) {
+            *dst = Complex64::new(d.im, -d.re) * scale;
+        }
+        self.fft.inverse(&mut self.spec_u, p);
     }
 }
 

@@ -332,3 +332,192 @@ impl Outputs {
         write_atomic(&self.dir.join("summary.json"), text.as_bytes())
     }
 }
+
+/// ParaView output: XML VTK files of the fluid grid (`fields_NNNNNN.vti`:
+/// velocity in µm/s, pressure in dyn/cm², substrate, channel region) and of
+/// the Lagrangian structures (`structures_NNNNNN.vtp`: walls, rings and links
+/// as lines, in µm), with `fields.pvd` and `structures.pvd` time collections
+/// rewritten atomically after every frame.
+pub struct VtkWriter {
+    dir: PathBuf,
+    frames: Vec<(f64, String, String)>,
+    pressure: Vec<f64>,
+}
+
+fn ascii(values: impl Iterator<Item = f64>) -> String {
+    let mut s = String::new();
+    for (k, v) in values.enumerate() {
+        if k > 0 {
+            s.push(if k % 9 == 0 { '\n' } else { ' ' });
+        }
+        s.push_str(&format!("{v:.9e}"));
+    }
+    s
+}
+
+impl VtkWriter {
+    /// A writer into `dir/vtk`; existing frames of a resumed run are kept
+    /// when `keep_until` is the checkpoint's time.
+    pub fn new(dir: &Path, keep_until: Option<f64>) -> Result<Self, OutputError> {
+        let d = dir.join("vtk");
+        std::fs::create_dir_all(&d).map_err(|e| err(&d, e))?;
+        let mut frames = Vec::new();
+        if let (Some(t_max), Ok(text)) = (keep_until, std::fs::read_to_string(d.join("fields.pvd")))
+        {
+            let sp = std::fs::read_to_string(d.join("structures.pvd")).unwrap_or_default();
+            let files = |t: &str| -> Vec<(f64, String)> {
+                t.lines()
+                    .filter_map(|l| {
+                        let ts = l
+                            .split("timestep=\"")
+                            .nth(1)?
+                            .split('"')
+                            .next()?
+                            .parse()
+                            .ok()?;
+                        let f = l.split("file=\"").nth(1)?.split('"').next()?.to_string();
+                        Some((ts, f))
+                    })
+                    .collect()
+            };
+            for ((t, f), (_, g)) in files(&text).into_iter().zip(files(&sp)) {
+                if t <= t_max * (1.0 + 1e-12) {
+                    frames.push((t, f, g));
+                }
+            }
+        }
+        Ok(VtkWriter {
+            dir: d,
+            frames,
+            pressure: Vec::new(),
+        })
+    }
+
+    /// Writes one frame of `model` and updates the collections.
+    pub fn frame(&mut self, model: &mut Model) -> Result<(), OutputError> {
+        let g = model.params.grid;
+        let step = model.state.step;
+        self.pressure.resize(g.len(), 0.0);
+        model.pressure(&mut self.pressure);
+        let (fname, sname) = (
+            format!("fields_{step:09}.vti"),
+            format!("structures_{step:09}.vtp"),
+        );
+        let ext = format!("0 {} 0 {} 0 0", g.nx - 1, g.ny - 1);
+        let mut v = format!(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\">\n<ImageData WholeExtent=\"{ext}\" Origin=\"0 0 0\" Spacing=\"{} {} 1\">\n<Piece Extent=\"{ext}\">\n<PointData Vectors=\"velocity_um_s\" Scalars=\"pressure_dyn_cm2\">\n",
+            g.hx / UM,
+            g.hy / UM
+        );
+        let u = &model.state.u;
+        let vv = &model.state.v;
+        v.push_str("<DataArray type=\"Float64\" Name=\"velocity_um_s\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+        v.push_str(&ascii(
+            (0..g.len()).flat_map(|k| [u[k] / UM, vv[k] / UM, 0.0]),
+        ));
+        v.push_str("\n</DataArray>\n<DataArray type=\"Float64\" Name=\"pressure_dyn_cm2\" format=\"ascii\">\n");
+        v.push_str(&ascii(self.pressure.iter().copied()));
+        if !model.state.c.is_empty() {
+            v.push_str("\n</DataArray>\n<DataArray type=\"Float64\" Name=\"substrate\" format=\"ascii\">\n");
+            v.push_str(&ascii(model.state.c.iter().copied()));
+        }
+        v.push_str("\n</DataArray>\n<DataArray type=\"Float64\" Name=\"channel_region\" format=\"ascii\">\n");
+        v.push_str(&ascii(model.region.iter().map(|&r| f64::from(u8::from(r)))));
+        v.push_str("\n</DataArray>\n</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
+        write_atomic(&self.dir.join(&fname), v.as_bytes())?;
+
+        // Structures: points (walls, then cells), lines for walls, rings, links.
+        let st = &model.state;
+        let mut pts: Vec<[f64; 2]> = Vec::new();
+        let mut lines: Vec<Vec<usize>> = Vec::new();
+        let mut kind: Vec<f64> = Vec::new();
+        let mut ident: Vec<f64> = Vec::new();
+        let mut wall_off = Vec::new();
+        for (wi, w) in st.walls.iter().enumerate() {
+            let o = pts.len();
+            wall_off.push(o);
+            pts.extend_from_slice(&w.points);
+            // the closing segment of a periodic wall would cross the box: left out
+            lines.push((o..o + w.len()).collect());
+            kind.push(0.0);
+            ident.push(wi as f64);
+        }
+        let mut cell_off = std::collections::BTreeMap::new();
+        for c in &st.cells {
+            let o = pts.len();
+            cell_off.insert(c.id, o);
+            pts.extend_from_slice(&c.ring.points);
+            let mut l: Vec<usize> = (o..o + c.ring.len()).collect();
+            l.push(o);
+            lines.push(l);
+            kind.push(1.0);
+            ident.push(c.id as f64);
+        }
+        for l in &st.links {
+            let a = cell_off[&l.cell] + l.point as usize;
+            let b = match l.target {
+                crate::links::Target::Cell { cell, point } => cell_off[&cell] + point as usize,
+                crate::links::Target::Wall { wall, point } => {
+                    wall_off[wall as usize] + point as usize
+                }
+            };
+            let d = [pts[b][0] - pts[a][0], pts[b][1] - pts[a][1]];
+            if d[0].abs() < 0.5 * g.lx && d[1].abs() < 0.5 * g.ly {
+                lines.push(vec![a, b]);
+                kind.push(2.0);
+                ident.push(l.cell as f64);
+            }
+        }
+        let conn: Vec<f64> = lines.iter().flatten().map(|&k| k as f64).collect();
+        let mut offs = Vec::with_capacity(lines.len());
+        let mut acc = 0usize;
+        for l in &lines {
+            acc += l.len();
+            offs.push(acc as f64);
+        }
+        let mut s = format!(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\">\n<PolyData>\n<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"{}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n",
+            pts.len(),
+            lines.len()
+        );
+        s.push_str(&ascii(pts.iter().flat_map(|p| [p[0] / UM, p[1] / UM, 0.0])));
+        s.push_str("\n</DataArray>\n</Points>\n<Lines>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+        s.push_str(
+            &conn
+                .iter()
+                .map(|k| format!("{}", *k as i64))
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+        s.push_str(
+            "\n</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n",
+        );
+        s.push_str(
+            &offs
+                .iter()
+                .map(|k| format!("{}", *k as i64))
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+        s.push_str("\n</DataArray>\n</Lines>\n<CellData Scalars=\"kind\">\n<DataArray type=\"Float64\" Name=\"kind\" format=\"ascii\">\n");
+        s.push_str(&ascii(kind.into_iter()));
+        s.push_str("\n</DataArray>\n<DataArray type=\"Float64\" Name=\"id\" format=\"ascii\">\n");
+        s.push_str(&ascii(ident.into_iter()));
+        s.push_str("\n</DataArray>\n</CellData>\n</Piece>\n</PolyData>\n</VTKFile>\n");
+        write_atomic(&self.dir.join(&sname), s.as_bytes())?;
+
+        self.frames.push((model.time(), fname, sname));
+        for (name, pick) in [("fields.pvd", 0usize), ("structures.pvd", 1)] {
+            let mut p = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n");
+            for (t, f, g) in &self.frames {
+                let file = if pick == 0 { f } else { g };
+                p.push_str(&format!(
+                    "<DataSet timestep=\"{t:.9e}\" part=\"0\" file=\"{file}\"/>\n"
+                ));
+            }
+            p.push_str("</Collection>\n</VTKFile>\n");
+            write_atomic(&self.dir.join(name), p.as_bytes())?;
+        }
+        Ok(())
+    }
+}

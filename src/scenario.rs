@@ -415,6 +415,9 @@ pub struct OutputSection {
     /// end of a run and when it is interrupted. None: only then.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub checkpoint_interval_s: Option<f64>,
+    /// Interval between ParaView frames in `vtk/` (s); none if absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vtk_interval_s: Option<f64>,
 }
 
 impl Default for OutputSection {
@@ -422,6 +425,7 @@ impl Default for OutputSection {
         OutputSection {
             interval_s: 1e-3,
             checkpoint_interval_s: None,
+            vtk_interval_s: None,
         }
     }
 }
@@ -827,6 +831,9 @@ impl Scenario {
         pos("output.interval_s", self.output.interval_s)?;
         if let Some(c) = self.output.checkpoint_interval_s {
             pos("output.checkpoint_interval_s", c)?;
+        }
+        if let Some(c) = self.output.vtk_interval_s {
+            pos("output.vtk_interval_s", c)?;
         }
         Ok(())
     }

@@ -603,6 +603,11 @@ impl Model {
         (&self.work.fx, &self.work.fy)
     }
 
+    /// The pressure of the last step (dyn/cm², zero mean, grid order).
+    pub fn pressure(&mut self, p: &mut [f64]) {
+        self.work.fluid.pressure(p);
+    }
+
     /// Simulated time (s).
     pub fn time(&self) -> f64 {
         self.state.step as f64 * self.params.dt
@@ -1153,6 +1158,7 @@ pub struct Simulation {
     outputs: Option<crate::output::Outputs>,
     output_every: u64,
     checkpoint_every: Option<u64>,
+    vtk: Option<(u64, crate::output::VtkWriter)>,
     last: crate::output::Diagnostics,
     /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
     /// checkpoint.
@@ -1182,12 +1188,20 @@ impl Simulation {
             .output
             .checkpoint_interval_s
             .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
+        let vtk = match (out_dir, scenario.output.vtk_interval_s) {
+            (Some(d), Some(i)) => Some((
+                ((i / scenario.time.dt_s).round() as u64).max(1),
+                crate::output::VtkWriter::new(d, None)?,
+            )),
+            _ => None,
+        };
         Ok(Simulation {
             model,
             scenario: resolved,
             outputs,
             output_every,
             checkpoint_every,
+            vtk,
             last: Default::default(),
             stop: Default::default(),
         })
@@ -1231,12 +1245,20 @@ impl Simulation {
             crate::output::write_atomic(&path, scenario.to_toml().as_bytes())?;
         }
         let outputs = Some(crate::output::Outputs::reopen(dir, model.state.step)?);
+        let vtk = match scenario.output.vtk_interval_s {
+            Some(i) => Some((
+                ((i / scenario.time.dt_s).round() as u64).max(1),
+                crate::output::VtkWriter::new(dir, Some(model.time()))?,
+            )),
+            None => None,
+        };
         Ok(Simulation {
             model,
             scenario,
             outputs,
             output_every,
             checkpoint_every,
+            vtk,
             last: Default::default(),
             stop: Default::default(),
         })
@@ -1258,6 +1280,18 @@ impl Simulation {
         Ok(())
     }
 
+    /// A ParaView frame if one is due at this step.
+    fn vtk_frame(&mut self) -> Result<(), RunError> {
+        if let Some((every, w)) = &mut self.vtk {
+            if self.model.state.step.is_multiple_of(*every) {
+                let t = Instant::now();
+                w.frame(&mut self.model)?;
+                self.model.work.timers.lap(Stage::Output, t);
+            }
+        }
+        Ok(())
+    }
+
     /// Runs until `end_step`, calling `progress` after every step. Writes
     /// an output row every `output.interval_s` and `summary.json` at the end,
     /// also when the run blows up (then the error is returned).
@@ -1270,6 +1304,7 @@ impl Simulation {
         let first = self.model.state.step;
         if first == 0 {
             self.record()?;
+            self.vtk_frame()?;
         }
         let mut failure = None;
         while self.model.state.step < end_step {
@@ -1295,6 +1330,7 @@ impl Simulation {
                     }
                 }
             }
+            self.vtk_frame()?;
             progress(&self.model);
             let interrupted = self.stop.load(std::sync::atomic::Ordering::Relaxed);
             if let Some(o) = &mut self.outputs {

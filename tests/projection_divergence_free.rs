@@ -136,3 +136,29 @@ fn mixed_nyquist_modes_project_only_the_seen_direction() {
         assert!(v[k].abs() < 1e-13, "v removed at {k}: {}", v[k]);
     }
 }
+
+#[test]
+fn a_gradient_force_makes_pressure_not_flow() {
+    // f = A cos(2πx/L) = D₀φ with φ = A sin(2πx/L)·h/sin(2πh/L): no flow, p = φ.
+    let g = Grid::new(32, 16, 1.0, 0.5);
+    let (rho, dt) = (1.0, 1e-3);
+    let mut s = FluidSolver::new(g, rho, 0.1, dt);
+    let k = 2.0 * std::f64::consts::PI;
+    let fx: Vec<f64> = (0..g.len())
+        .map(|n| 3.0 * (k * g.node(n % g.nx, n / g.nx)[0]).cos())
+        .collect();
+    let fy = vec![0.0; g.len()];
+    let (mut u, mut v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    s.step(&mut u, &mut v, &fx, &fy);
+    assert!(
+        u.iter().chain(&v).all(|x| x.abs() < 1e-12),
+        "the force is a gradient: no flow"
+    );
+    let mut p = vec![0.0; g.len()];
+    s.pressure(&mut p);
+    let shape = g.hx / (k * g.hx).sin();
+    for n in 0..g.len() {
+        let want = 3.0 * (k * g.node(n % g.nx, n / g.nx)[0]).sin() * shape;
+        assert!((p[n] - want).abs() < 1e-10, "p at {n}: {} vs {want}", p[n]);
+    }
+}
