@@ -157,8 +157,8 @@ fn a_gradient_force_makes_pressure_not_flow() {
     let mut p = vec![0.0; g.len()];
     s.pressure(&mut p);
     let shape = g.hx / (k * g.hx).sin();
-    for n in 0..g.len() {
+    for (n, pn) in p.iter().enumerate() {
         let want = 3.0 * (k * g.node(n % g.nx, n / g.nx)[0]).sin() * shape;
-        assert!((p[n] - want).abs() < 1e-10, "p at {n}: {} vs {want}", p[n]);
+        assert!((pn - want).abs() < 1e-10, "p at {n}: {pn} vs {want}");
     }
 }
