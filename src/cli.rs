@@ -45,6 +45,9 @@ enum Command {
         /// No progress bar, only warnings and errors.
         #[arg(long)]
         quiet: bool,
+        /// Write into an output directory that is not empty.
+        #[arg(long)]
+        force: bool,
     },
     /// Continue a run from its checkpoint (bit for bit), appending outputs.
     Resume {
@@ -59,6 +62,14 @@ enum Command {
     },
     /// List the built-in presets.
     Presets,
+    /// Print a preset's resolved scenario (every key, defaults filled in).
+    Show {
+        /// Preset name or scenario file.
+        scenario: String,
+        /// Overrides, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
     /// Run the fast validation cases, print expected beside measured and
     /// regenerate docs/VALIDATION.md.
     Validate {
@@ -152,7 +163,8 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             steps,
             seed,
             quiet,
-        } => run(&scenario, out, &sets, end_s, steps, seed, quiet),
+            force,
+        } => run(&scenario, out, &sets, end_s, steps, seed, quiet, force),
         Command::Resume { dir, end_s, quiet } => {
             let sets: Vec<String> = end_s
                 .map(|t| format!("time.end_s={t:e}"))
@@ -173,6 +185,11 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             );
             let end = sim.scenario.end_step();
             drive(sim, end, &dir, quiet)
+        }
+        Command::Show { scenario, sets } => {
+            let sc = Scenario::load(&scenario, &sets)?;
+            print!("{}", sc.to_toml());
+            Ok(0)
         }
         Command::Presets => {
             for p in PRESETS {
@@ -209,6 +226,7 @@ fn run(
     steps: Option<u64>,
     seed: Option<u64>,
     quiet: bool,
+    force: bool,
 ) -> anyhow::Result<i32> {
     let mut sets = sets.to_vec();
     if let Some(t) = end_s {
@@ -231,6 +249,18 @@ fn run(
     }
     let scenario = Scenario::load(name, &sets)?;
     let end_step = steps.unwrap_or_else(|| scenario.end_step());
+    if out.is_dir()
+        && !force
+        && std::fs::read_dir(&out)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(false)
+    {
+        return Err(InputError(format!(
+            "--out {}: the directory exists and is not empty (use --force to write into it, or `biofilm-ib resume` to continue a run)",
+            out.display()
+        ))
+        .into());
+    }
     if out.exists() && !out.is_dir() {
         return Err(InputError(format!(
             "--out {}: exists and is not a directory",

@@ -530,6 +530,22 @@ fn parse_override_value(text: &str) -> toml::Value {
     }
 }
 
+/// Adds "did you mean …?" to an unknown-field message: the valid key
+/// nearest to the unknown one (Levenshtein distance).
+fn with_suggestion(message: &str) -> String {
+    let Some(rest) = message.split("unknown field `").nth(1) else {
+        return message.to_string();
+    };
+    let Some((bad, tail)) = rest.split_once('`') else {
+        return message.to_string();
+    };
+    let valid: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+    match valid.iter().min_by_key(|v| strsim::levenshtein(bad, v)) {
+        Some(best) => format!("{message}\ndid you mean `{best}`?"),
+        None => message.to_string(),
+    }
+}
+
 /// Applies `section.key=value` overrides to a parsed TOML table.
 pub fn apply_overrides(table: &mut toml::Table, sets: &[String]) -> Result<(), ScenarioError> {
     for s in sets {
@@ -567,7 +583,7 @@ impl Scenario {
         let parse_err = |origin: String| {
             move |e: toml::de::Error| ScenarioError::Parse {
                 origin,
-                message: e.to_string().trim_end().to_string(),
+                message: with_suggestion(e.to_string().trim_end()),
             }
         };
         let sc: Scenario = if sets.is_empty() {

@@ -59,7 +59,7 @@ fn bad_values_name_key_and_value() {
     run_expect(
         &["run", "channel-flow", "--out", o, "--set", "domain.nxx=64"],
         2,
-        &["unknown field `nxx`"],
+        &["unknown field `nxx`", "did you mean `nx`?"],
     );
     run_expect(
         &[
@@ -255,4 +255,60 @@ impl SetCell for Command {
     fn set_set_initial_cell(&mut self) -> &mut Self {
         self.args(["--set", "initial_cells=[{center_um=[40.0, 20.0]}]"])
     }
+}
+
+#[test]
+fn output_directory_rules() {
+    let d = tempfile::tempdir().unwrap();
+    let full = d.path().join("full");
+    std::fs::create_dir_all(&full).unwrap();
+    std::fs::write(full.join("something"), "x").unwrap();
+    let f = full.to_str().unwrap();
+    run_expect(
+        &["run", "channel-flow", "--out", f, "--steps", "2"],
+        2,
+        &["not empty", "--force"],
+    );
+    let ok = bin()
+        .args([
+            "run",
+            "channel-flow",
+            "--out",
+            f,
+            "--steps",
+            "2",
+            "--quiet",
+            "--force",
+        ])
+        .status()
+        .unwrap();
+    assert!(ok.success(), "--force writes into it");
+    // an output directory that cannot be created: its parent is a file
+    let bad = full.join("something").join("sub");
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            bad.to_str().unwrap(),
+            "--steps",
+            "2",
+        ],
+        2,
+        &["cannot write the output directory"],
+    );
+}
+
+#[test]
+fn show_prints_the_resolved_scenario() {
+    let out = bin().args(["show", "fig2-motile-strong"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let sc = biofilm_ib::scenario::Scenario::from_toml(&text, "shown", &[])
+        .expect("shown file re-reads");
+    assert_eq!(sc.initial_cells.len(), 7);
+    assert!(
+        text.contains("stiffness_dyn_per_cm2 = 100.0"),
+        "defaults and settings filled in"
+    );
 }
