@@ -115,6 +115,54 @@ pub struct LinkWorkspace {
     /// First flat index of each wall's points, then of each cell's.
     wall_off: Vec<usize>,
     cell_off: Vec<usize>,
+    /// Bins of each wall's anchor points, built once (anchors are fixed).
+    wall_bins: Vec<WallBins>,
+    /// Candidate wall points of one query, sorted.
+    near: Vec<u32>,
+}
+
+/// A uniform bin grid of one wall's anchor points, bins at least `reach`
+/// wide, so the points within `reach` of any position lie in its 3×3 bins.
+#[derive(Clone, Debug, Default)]
+struct WallBins {
+    nbx: usize,
+    nby: usize,
+    bins: Vec<Vec<u32>>,
+}
+
+impl WallBins {
+    fn new(grid: &Grid, wall: &Wall, reach: f64) -> Self {
+        let nbx = ((grid.lx / reach).floor() as usize).max(1);
+        let nby = ((grid.ly / reach).floor() as usize).max(1);
+        let mut bins = vec![Vec::new(); nbx * nby];
+        for (q, a) in wall.anchors.iter().enumerate() {
+            let (bx, by) = bin(grid, *a, nbx, nby);
+            bins[by * nbx + bx].push(q as u32);
+        }
+        WallBins { nbx, nby, bins }
+    }
+
+    /// The points in the 3×3 bins around `p`, sorted, into `out`.
+    fn near(&self, grid: &Grid, p: [f64; 2], out: &mut Vec<u32>) {
+        out.clear();
+        let (bx, by) = bin(grid, p, self.nbx, self.nby);
+        let (xs, nxs) = neighbours(bx, self.nbx);
+        let (ys, nys) = neighbours(by, self.nby);
+        for &y in &ys[..nys] {
+            for &x in &xs[..nxs] {
+                out.extend_from_slice(&self.bins[y * self.nbx + x]);
+            }
+        }
+        out.sort_unstable();
+    }
+}
+
+fn bin(grid: &Grid, p: [f64; 2], nbx: usize, nby: usize) -> (usize, usize) {
+    let w = grid.wrap(p);
+    (
+        ((w[0] / grid.lx * nbx as f64) as usize).min(nbx - 1),
+        ((w[1] / grid.ly * nby as f64) as usize).min(nby - 1),
+    )
 }
 
 impl LinkWorkspace {
@@ -160,7 +208,7 @@ impl LinkWorkspace {
 
 use crate::grid::Grid;
 use crate::simulation::{Cell, Event, EventKind};
-use crate::structure::{distance_to_wall, Wall};
+use crate::structure::{segment_point_distance, Wall};
 
 /// Index of the cell with identity `id` (cells are kept sorted by identity).
 pub fn cell_index(cells: &[Cell], id: u64) -> Option<usize> {
@@ -325,11 +373,47 @@ pub fn update(
 
     // Form cell–wall links.
     if p.cell_wall && p.cw_form > 0.0 && p.max_cw > 0 {
+        if ws.wall_bins.len() != walls.len() {
+            // every wall point within CW_F (segments) or CW_B of a ring point
+            // (cells stay within a few radii of their centroid) is in reach
+            let radius = cells
+                .iter()
+                .map(|c| {
+                    let m = c.ring.centroid();
+                    c.ring
+                        .points
+                        .iter()
+                        .map(|q| dist2(grid, m, *q).sqrt())
+                        .fold(0.0, f64::max)
+                })
+                .fold(1e-4, f64::max);
+            ws.wall_bins = walls
+                .iter()
+                .map(|w| {
+                    let seg = w.rest_length.iter().cloned().fold(0.0, f64::max);
+                    WallBins::new(grid, w, p.cw_form.max(p.cw_break + 4.0 * radius) + seg)
+                })
+                .collect();
+        }
         for (i, cell) in cells.iter().enumerate() {
             let c = cell.ring.centroid();
             let id = cell.id;
             for (w, wall) in walls.iter().enumerate() {
-                if distance_to_wall(grid, wall, c) >= p.cw_form {
+                ws.wall_bins[w].near(grid, c, &mut ws.near);
+                let mut dist = f64::INFINITY;
+                for &q in &ws.near {
+                    let q = q as usize;
+                    for m in [
+                        q.checked_sub(1)
+                            .unwrap_or(wall.rest_length.len().saturating_sub(1)),
+                        q,
+                    ] {
+                        if let Some((a, b)) = wall.anchor_segment(m) {
+                            dist = dist.min(segment_point_distance(grid, a, b, c));
+                        }
+                    }
+                }
+                if dist >= p.cw_form {
                     continue;
                 }
                 let wt = w as u32;
@@ -348,8 +432,9 @@ pub fn update(
                     if ws.used[oa + pi] {
                         continue;
                     }
-                    for (qi, xb) in wall.points.iter().enumerate() {
-                        let d = dist2(grid, *xa, *xb);
+                    for &qi in &ws.near {
+                        let qi = qi as usize;
+                        let d = dist2(grid, *xa, wall.points[qi]);
                         if !ws.used[ow + qi] && best.is_none_or(|b| d < b.0) {
                             best = Some((d, pi as u32, qi as u32));
                         }

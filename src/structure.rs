@@ -395,6 +395,22 @@ impl Wall {
         }
     }
 
+    /// Anchor segment `m` (`anchors[m]` to the next anchor, the closing one
+    /// for the last), if it exists.
+    pub fn anchor_segment(&self, m: usize) -> Option<([f64; 2], [f64; 2])> {
+        let n = self.anchors.len();
+        if m >= self.rest_length.len() {
+            return None;
+        }
+        let a = self.anchors[m];
+        if m + 1 < n {
+            Some((a, self.anchors[m + 1]))
+        } else {
+            let o = self.closing.unwrap_or([0.0, 0.0]);
+            Some((a, [self.anchors[0][0] + o[0], self.anchors[0][1] + o[1]]))
+        }
+    }
+
     /// The anchor polyline's segments `(a, b)` (cm), closing one included.
     pub fn anchor_segments(&self) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
         let n = self.anchors.len();
@@ -450,17 +466,24 @@ pub fn segment_distance(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f
         .min(point_segment_distance(b, p, q))
 }
 
+/// Distance from `p` to the segment `ab`, taking the image of `p` nearest
+/// the segment's midpoint (periodic box).
+pub fn segment_point_distance(
+    grid: &crate::grid::Grid,
+    a: [f64; 2],
+    b: [f64; 2],
+    p: [f64; 2],
+) -> f64 {
+    let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+    let d = grid.min_image(mid, p);
+    point_segment_distance([mid[0] + d[0], mid[1] + d[1]], a, b)
+}
+
 /// Distance from `p` to a wall's anchor polyline, minimum image in the box.
 pub fn distance_to_wall(grid: &crate::grid::Grid, wall: &Wall, p: [f64; 2]) -> f64 {
-    let mut best = f64::INFINITY;
-    for (a, b) in wall.anchor_segments() {
-        // Bring the point to the image nearest the segment's midpoint.
-        let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
-        let d = grid.min_image(mid, p);
-        let q = [mid[0] + d[0], mid[1] + d[1]];
-        best = best.min(point_segment_distance(q, a, b));
-    }
-    best
+    wall.anchor_segments()
+        .map(|(a, b)| segment_point_distance(grid, a, b, p))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Grid edges that touch a wall's anchor polyline: for each node `k`,

@@ -31,7 +31,7 @@
 //! (δ_h is per area, SPEC §6), velocities in cm/s.
 
 use crate::grid::Grid;
-use crate::ib::{self, KernelWeights};
+use crate::ib::KernelWeights;
 use crate::structure::BlockedEdges;
 use serde::{Deserialize, Serialize};
 
@@ -78,7 +78,9 @@ pub struct SubstrateSolver {
     /// Faces of each region node: east, west, north, south.
     faces: Vec<[Face; 4]>,
     next: Vec<f64>,
+    /// Uptake rate R (1/s), nonzero only under the centroids during a step.
     rate: Vec<f64>,
+    in_region: Vec<bool>,
     /// Sub-steps used in the last step.
     pub substeps: u32,
 }
@@ -132,6 +134,7 @@ impl SubstrateSolver {
             faces,
             next: vec![0.0; grid.len()],
             rate: vec![0.0; grid.len()],
+            in_region: region.to_vec(),
             substeps: 1,
         }
     }
@@ -182,17 +185,45 @@ impl SubstrateSolver {
         let (hx, hy) = (self.grid.hx, self.grid.hy);
         let d = self.p.diffusivity;
         let (dx2, dy2) = (d / (hx * hx), d / (hy * hy));
+        let (ihx, ihy) = (1.0 / hx, 1.0 / hy);
         let cw = self.p.wall_value;
         for (&k, f) in self.nodes.iter().zip(&self.faces) {
             let k = k as usize;
             let ck = c[k];
             let mut rhs = 0.0;
+            if let [Face::Node(e), Face::Node(w), Face::Node(n), Face::Node(s)] = *f {
+                // Interior node: the general loop below, unrolled (same arithmetic).
+                let (e, w, n, s) = (e as usize, w as usize, n as usize, s as usize);
+                let (ce, cwest, cn, cs) = (c[e], c[w], c[n], c[s]);
+                rhs += dx2 * (ce - ck);
+                let un = 0.5 * (u[k] + u[e]);
+                if un < 0.0 {
+                    rhs += -un * ihx * (ce - ck);
+                }
+                rhs += dx2 * (cwest - ck);
+                let un = -0.5 * (u[k] + u[w]);
+                if un < 0.0 {
+                    rhs += -un * ihx * (cwest - ck);
+                }
+                rhs += dy2 * (cn - ck);
+                let un = 0.5 * (v[k] + v[n]);
+                if un < 0.0 {
+                    rhs += -un * ihy * (cn - ck);
+                }
+                rhs += dy2 * (cs - ck);
+                let un = -0.5 * (v[k] + v[s]);
+                if un < 0.0 {
+                    rhs += -un * ihy * (cs - ck);
+                }
+                self.next[k] = ck + dt * rhs;
+                continue;
+            }
             // (face, diffusion coefficient, 1/h, velocity component, outward sign)
             for (face, dc, ih, vel, sign) in [
-                (f[0], dx2, 1.0 / hx, u, 1.0),
-                (f[1], dx2, 1.0 / hx, u, -1.0),
-                (f[2], dy2, 1.0 / hy, v, 1.0),
-                (f[3], dy2, 1.0 / hy, v, -1.0),
+                (f[0], dx2, ihx, u, 1.0),
+                (f[1], dx2, ihx, u, -1.0),
+                (f[2], dy2, ihy, v, 1.0),
+                (f[3], dy2, ihy, v, -1.0),
             ] {
                 let (cf, nb) = match face {
                     Face::Node(nb) => (c[nb as usize], nb as usize),
@@ -210,6 +241,9 @@ impl SubstrateSolver {
         self
     }
 
+    /// Copies the update back and applies the implicit uptake on the nodes
+    /// under the centroids' kernels only (R = 0 elsewhere, where it would
+    /// divide by one); the rate field is left zeroed for the next step.
     fn uptake(&mut self, c: &mut [f64], centroids: &[KernelWeights], dt: f64) {
         for &k in &self.nodes {
             c[k as usize] = self.next[k as usize];
@@ -217,12 +251,30 @@ impl SubstrateSolver {
         if self.p.uptake == 0.0 || centroids.is_empty() {
             return;
         }
-        self.rate.fill(0.0);
-        let a = vec_of(self.p.uptake, centroids.len());
-        ib::spread_scalar(&self.grid, centroids, &a, &mut self.rate);
-        for &k in &self.nodes {
-            let k = k as usize;
-            c[k] /= 1.0 + self.rate[k] * dt;
+        let nx = self.grid.nx;
+        let inv_area = self.p.uptake * (1.0 / self.grid.cell_area());
+        for w in centroids {
+            for b in 0..4 {
+                let row = w.jy[b] as usize * nx;
+                for a in 0..4 {
+                    self.rate[row + w.ix[a] as usize] += inv_area * w.wy[b] * w.wx[a];
+                }
+            }
+        }
+        for w in centroids {
+            for b in 0..4 {
+                let row = w.jy[b] as usize * nx;
+                for a in 0..4 {
+                    let k = row + w.ix[a] as usize;
+                    let r = self.rate[k];
+                    if r != 0.0 {
+                        if self.in_region[k] {
+                            c[k] /= 1.0 + r * dt;
+                        }
+                        self.rate[k] = 0.0;
+                    }
+                }
+            }
         }
     }
 
@@ -262,8 +314,4 @@ impl SubstrateSolver {
         });
         (s / n, if m.is_finite() { m } else { 0.0 })
     }
-}
-
-fn vec_of(x: f64, n: usize) -> Vec<f64> {
-    vec![x; n]
 }
