@@ -338,19 +338,14 @@ pub fn update(
             if n >= p.max_cc {
                 continue;
             }
-            let mut best: Option<(f64, u32, u32)> = None;
             let (oa, ob) = (ws.cell_off[i], ws.cell_off[j]);
-            for (pi, xa) in cells[i].ring.points.iter().enumerate() {
-                if ws.used[oa + pi] {
-                    continue;
-                }
-                for (qi, xb) in cells[j].ring.points.iter().enumerate() {
-                    let d = dist2(grid, *xa, *xb);
-                    if !ws.used[ob + qi] && best.is_none_or(|b| d < b.0) {
-                        best = Some((d, pi as u32, qi as u32));
-                    }
-                }
-            }
+            let others = cells[j]
+                .ring
+                .points
+                .iter()
+                .enumerate()
+                .map(|(q, x)| (q, *x));
+            let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ob, &ws.used);
             if let Some((_, pi, qi)) = best.filter(|b| b.0 <= p.cc_break * p.cc_break) {
                 ws.used[oa + pi as usize] = true;
                 ws.used[ob + qi as usize] = true;
@@ -426,20 +421,13 @@ pub fn update(
                 if n >= p.max_cw {
                     continue;
                 }
-                let mut best: Option<(f64, u32, u32)> = None;
+
                 let (oa, ow) = (ws.cell_off[i], ws.wall_off[w]);
-                for (pi, xa) in cells[i].ring.points.iter().enumerate() {
-                    if ws.used[oa + pi] {
-                        continue;
-                    }
-                    for &qi in &ws.near {
-                        let qi = qi as usize;
-                        let d = dist2(grid, *xa, wall.points[qi]);
-                        if !ws.used[ow + qi] && best.is_none_or(|b| d < b.0) {
-                            best = Some((d, pi as u32, qi as u32));
-                        }
-                    }
-                }
+                let others = ws
+                    .near
+                    .iter()
+                    .map(|&q| (q as usize, wall.points[q as usize]));
+                let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ow, &ws.used);
                 if let Some((_, pi, qi)) = best.filter(|b| b.0 <= p.cw_break * p.cw_break) {
                     ws.used[oa + pi as usize] = true;
                     ws.used[ow + qi as usize] = true;
@@ -472,6 +460,32 @@ pub fn update(
         cell.set_links(n, remotile, swimming);
     }
     counts
+}
+
+/// The closest pair of points carrying no link, one from `a` (flat offset
+/// `oa`), one from `b` (index and position, flat offset `ob`), as
+/// `(squared distance, index in a, index in b)`; ties go to the first found.
+fn closest_free_pair(
+    grid: &Grid,
+    a: &[[f64; 2]],
+    oa: usize,
+    b: impl Iterator<Item = (usize, [f64; 2])> + Clone,
+    ob: usize,
+    used: &[bool],
+) -> Option<(f64, u32, u32)> {
+    let mut best: Option<(f64, u32, u32)> = None;
+    for (pi, xa) in a.iter().enumerate() {
+        if used[oa + pi] {
+            continue;
+        }
+        for (qi, xb) in b.clone() {
+            let d = dist2(grid, *xa, xb);
+            if !used[ob + qi] && best.is_none_or(|b| d < b.0) {
+                best = Some((d, pi as u32, qi as u32));
+            }
+        }
+    }
+    best
 }
 
 /// Cell pairs (indices, i < j, sorted) whose centroids are closer than

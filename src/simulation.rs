@@ -87,7 +87,7 @@ pub struct Params {
 pub struct Inflow {
     /// Insert at all.
     pub enabled: bool,
-    /// Steps between insertion attempts and removal checks (Δt_C).
+    /// Steps between insertion attempts (Δt_C); removal is checked every step.
     pub every: u64,
     /// Insertion box, lower-left (cm).
     pub box_min: [f64; 2],
