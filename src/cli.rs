@@ -48,6 +48,10 @@ enum Command {
         /// Write into an output directory that is not empty.
         #[arg(long)]
         force: bool,
+        /// Refuse a time step beyond the scenario's stability estimate
+        /// (otherwise a warning).
+        #[arg(long)]
+        strict: bool,
     },
     /// Continue a run from its checkpoint (bit for bit), appending outputs.
     Resume {
@@ -164,7 +168,10 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             seed,
             quiet,
             force,
-        } => run(&scenario, out, &sets, end_s, steps, seed, quiet, force),
+            strict,
+        } => run(
+            &scenario, out, &sets, end_s, steps, seed, quiet, force, strict,
+        ),
         Command::Resume { dir, end_s, quiet } => {
             let sets: Vec<String> = end_s
                 .map(|t| format!("time.end_s={t:e}"))
@@ -227,6 +234,7 @@ fn run(
     seed: Option<u64>,
     quiet: bool,
     force: bool,
+    strict: bool,
 ) -> anyhow::Result<i32> {
     let mut sets = sets.to_vec();
     if let Some(t) = end_s {
@@ -249,6 +257,20 @@ fn run(
     }
     let scenario = Scenario::load(name, &sets)?;
     let end_step = steps.unwrap_or_else(|| scenario.end_step());
+    let probe = biofilm_ib::simulation::Model::from_scenario(&scenario)?;
+    let dt = scenario.time.dt_s;
+    for (what, limit) in probe.stability_limits() {
+        if dt > limit {
+            let msg = format!(
+                "time.dt_s = {dt:e} exceeds the stability estimate {limit:.3e} s of the {what}; the run may blow up"
+            );
+            if strict {
+                return Err(InputError(format!("{msg} (--strict)")).into());
+            }
+            tracing::warn!("{msg}");
+        }
+    }
+    drop(probe);
     if out.is_dir()
         && !force
         && std::fs::read_dir(&out)

@@ -603,6 +603,50 @@ impl Model {
         (&self.work.fx, &self.work.fy)
     }
 
+    /// Rough explicit-coupling limits on Δt (s), one per mechanism, from
+    /// `Δt < C μ/S` for a point stiffness S (dyn/cm²), with C calibrated on
+    /// the paper's setup (SPEC §4–5: rings stable to ~10× their S_t at
+    /// Δt = 1.25 µs, tethers to ~3×, links to ~μ/Δt), and the advective CFL
+    /// `u Δt/h < 1/2` with u the channel's Poiseuille estimate. Estimates,
+    /// not guarantees.
+    pub fn stability_limits(&self) -> Vec<(&'static str, f64)> {
+        let p = &self.params;
+        let mu = p.mu;
+        let mut out = Vec::new();
+        if !self.state.cells.is_empty() || p.inflow.enabled {
+            let ds = structure::polygon_spacing(p.cell_radius, p.ring_points);
+            let bend = p.ring_constants.bend * ds * ds * 4.0;
+            out.push((
+                "ring stretching (cells.stretch_modulus_dyn_per_cm)",
+                125.0 * mu / p.ring_constants.stretch.max(1e-300),
+            ));
+            out.push((
+                "ring bending (cells.bending_modulus_dyn_cm)",
+                125.0 * mu / bend.max(1e-300),
+            ));
+            if p.links.cell_cell || p.links.cell_wall {
+                out.push((
+                    "links (links.stiffness_dyn_per_cm2)",
+                    1.25 * mu / p.links.stiffness.max(1e-300),
+                ));
+            }
+        }
+        for w in &self.state.walls {
+            out.push((
+                "wall tethers (walls[].tether_modulus_dyn_per_cm3)",
+                3.75 * mu / w.tether.max(1e-300),
+            ));
+            out.push((
+                "wall stretching (walls[].stretch_modulus_dyn_per_cm)",
+                125.0 * mu / w.stretch.max(1e-300),
+            ));
+        }
+        let g = p.grid;
+        let u = (p.body_force.abs() * (g.ly * 0.5).powi(2) / (8.0 * mu)).max(1e-300);
+        out.push(("advection (fluid.body_force_dyn_per_cm3)", 0.5 * g.h() / u));
+        out
+    }
+
     /// The pressure of the last step (dyn/cm², zero mean, grid order).
     pub fn pressure(&mut self, p: &mut [f64]) {
         self.work.fluid.pressure(p);

@@ -119,6 +119,38 @@ fn bad_values_name_key_and_value() {
         0,
         &[],
     );
+    // a time step beyond the stability estimate: error with --strict …
+    run_expect(
+        &[
+            "run",
+            "fig2-motile-strong",
+            "--out",
+            o,
+            "--strict",
+            "--set",
+            "time.dt_s=1e-4",
+        ],
+        2,
+        &["time.dt_s", "stability estimate", "--strict"],
+    );
+    // … a warning without (the run itself then blows up: exit 1, outputs kept)
+    let d2 = tempfile::tempdir().unwrap();
+    let o2 = d2.path().join("o");
+    run_expect(
+        &[
+            "run",
+            "fig2-motile-strong",
+            "--out",
+            o2.to_str().unwrap(),
+            "--quiet",
+            "--steps",
+            "50",
+            "--set",
+            "time.dt_s=1e-4",
+        ],
+        1,
+        &["stability estimate", "blew up"],
+    );
     run_expect(
         &[
             "run",
