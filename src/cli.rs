@@ -64,6 +64,12 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Redraw the pictures of a finished run from its ParaView files
+    /// (frames/*.png) and write animation.gif and diagnostics.png.
+    Render {
+        /// The run's output directory (run with `output.vtk_interval_s`).
+        dir: PathBuf,
+    },
     /// List the built-in presets.
     Presets,
     /// Print a preset's resolved scenario (every key, defaults filled in).
@@ -198,6 +204,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             print!("{}", sc.to_toml());
             Ok(0)
         }
+        Command::Render { dir } => render(&dir),
         Command::Presets => {
             for p in PRESETS {
                 let sc = Scenario::from_toml(p.toml, p.name, &[])?;
@@ -380,6 +387,52 @@ fn drive(
         }
         Err(e) => Err(e.into()),
     }
+}
+
+fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
+    let vtk = dir.join("vtk");
+    let fields = std::fs::read_to_string(vtk.join("fields.pvd")).map_err(|e| {
+        InputError(format!(
+            "{}: no ParaView frames to render ({e}); run with --set output.vtk_interval_s=…",
+            vtk.display()
+        ))
+    })?;
+    let structures =
+        std::fs::read_to_string(vtk.join("structures.pvd")).context("structures.pvd")?;
+    let entries = |t: &str| -> Vec<(f64, String)> {
+        t.lines()
+            .filter_map(|l| {
+                let ts = l
+                    .split("timestep=\"")
+                    .nth(1)?
+                    .split('"')
+                    .next()?
+                    .parse()
+                    .ok()?;
+                let f = l.split("file=\"").nth(1)?.split('"').next()?.to_string();
+                Some((ts, f))
+            })
+            .collect()
+    };
+    let frames_dir = dir.join("frames");
+    std::fs::create_dir_all(&frames_dir)?;
+    let mut images = Vec::new();
+    for ((t, f), (_, s)) in entries(&fields).into_iter().zip(entries(&structures)) {
+        let frame = biofilm_ib::render::Frame::from_vtk(&vtk.join(&f), &vtk.join(&s), t)?;
+        let img = frame.draw();
+        let name = f.replace("fields_", "frame_").replace(".vti", ".png");
+        img.save_png(&frames_dir.join(&name))?;
+        images.push(img);
+    }
+    biofilm_ib::render::save_gif(&images, &dir.join("animation.gif"))?;
+    let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).context("diagnostics.csv")?;
+    biofilm_ib::render::diagnostics_plot(&diag).save_png(&dir.join("diagnostics.png"))?;
+    println!(
+        "{} frames → {}, animation.gif, diagnostics.png",
+        images.len(),
+        frames_dir.display()
+    );
+    Ok(0)
 }
 
 fn machine() -> String {

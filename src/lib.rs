@@ -20,6 +20,7 @@ pub mod ib;
 pub mod links;
 pub mod microbe;
 pub mod output;
+pub mod render;
 pub mod scenario;
 pub mod simulation;
 pub mod structure;

@@ -418,6 +418,9 @@ pub struct OutputSection {
     /// Interval between ParaView frames in `vtk/` (s); none if absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub vtk_interval_s: Option<f64>,
+    /// Interval between pictures in `frames/` (s); none if absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub png_interval_s: Option<f64>,
 }
 
 impl Default for OutputSection {
@@ -426,6 +429,7 @@ impl Default for OutputSection {
             interval_s: 1e-3,
             checkpoint_interval_s: None,
             vtk_interval_s: None,
+            png_interval_s: None,
         }
     }
 }
@@ -850,6 +854,9 @@ impl Scenario {
         }
         if let Some(c) = self.output.vtk_interval_s {
             pos("output.vtk_interval_s", c)?;
+        }
+        if let Some(c) = self.output.png_interval_s {
+            pos("output.png_interval_s", c)?;
         }
         Ok(())
     }

@@ -1203,6 +1203,7 @@ pub struct Simulation {
     output_every: u64,
     checkpoint_every: Option<u64>,
     vtk: Option<(u64, crate::output::VtkWriter)>,
+    png_every: Option<u64>,
     last: crate::output::Diagnostics,
     /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
     /// checkpoint.
@@ -1239,6 +1240,10 @@ impl Simulation {
             )),
             _ => None,
         };
+        let png_every = scenario
+            .output
+            .png_interval_s
+            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
         Ok(Simulation {
             model,
             scenario: resolved,
@@ -1246,6 +1251,7 @@ impl Simulation {
             output_every,
             checkpoint_every,
             vtk,
+            png_every,
             last: Default::default(),
             stop: Default::default(),
         })
@@ -1296,6 +1302,10 @@ impl Simulation {
             )),
             None => None,
         };
+        let png_every = scenario
+            .output
+            .png_interval_s
+            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
         Ok(Simulation {
             model,
             scenario,
@@ -1303,6 +1313,7 @@ impl Simulation {
             output_every,
             checkpoint_every,
             vtk,
+            png_every,
             last: Default::default(),
             stop: Default::default(),
         })
@@ -1324,15 +1335,29 @@ impl Simulation {
         Ok(())
     }
 
-    /// A ParaView frame if one is due at this step.
+    /// A ParaView frame and a picture if due at this step.
     fn vtk_frame(&mut self) -> Result<(), RunError> {
+        let t = Instant::now();
         if let Some((every, w)) = &mut self.vtk {
             if self.model.state.step.is_multiple_of(*every) {
-                let t = Instant::now();
                 w.frame(&mut self.model)?;
-                self.model.work.timers.lap(Stage::Output, t);
             }
         }
+        if let (Some(every), Some(o)) = (self.png_every, &self.outputs) {
+            if self.model.state.step.is_multiple_of(every) {
+                let dir = o.dir().join("frames");
+                std::fs::create_dir_all(&dir).map_err(|e| crate::output::OutputError {
+                    path: dir.clone(),
+                    source: e,
+                })?;
+                let path = dir.join(format!("frame_{:09}.png", self.model.state.step));
+                crate::render::Frame::of(&self.model)
+                    .draw()
+                    .save_png(&path)
+                    .map_err(|e| crate::output::OutputError { path, source: e })?;
+            }
+        }
+        self.model.work.timers.lap(Stage::Output, t);
         Ok(())
     }
 

@@ -170,3 +170,32 @@ print("lines", poly.GetNumberOfLines(), "points", poly.GetNumberOfPoints())
         "as many VTK lines as walls + rings + links"
     );
 }
+
+#[test]
+fn render_redraws_frames_and_writes_an_animation() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    run(&out);
+    let st = Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
+        .args(["render", out.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    for step in [0, 100, 200] {
+        let f =
+            std::fs::File::open(out.join("frames").join(format!("frame_{step:09}.png"))).unwrap();
+        let dec = png::Decoder::new(f);
+        let reader = dec.read_info().unwrap();
+        let info = reader.info();
+        // 80 × 40 µm at 8 px/µm, plus the colour legend
+        assert_eq!((info.width, info.height), (640 + 60, 320));
+    }
+    let g = std::fs::File::open(out.join("animation.gif")).unwrap();
+    let mut dec = gif::DecodeOptions::new().read_info(g).unwrap();
+    let mut n = 0;
+    while dec.read_next_frame().unwrap().is_some() {
+        n += 1;
+    }
+    assert_eq!(n, 3, "one GIF frame per ParaView frame");
+    assert!(out.join("diagnostics.png").exists());
+}

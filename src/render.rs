@@ -1,0 +1,457 @@
+//! Pictures drawn like the paper's figures: walls, rings, links, velocity
+//! arrows on a coarse sub-grid, the substrate as a colour map with a legend,
+//! the time in the corner. A small software rasteriser (lines, arrows, a
+//! 5×7 digit font) writing PNG (`png`) and animated GIF (`gif`), pure Rust.
+//!
+//! A [`Frame`] is what a picture needs; it is taken from a running model
+//! ([`Frame::of`]) or read back from the ParaView files of a finished run
+//! ([`Frame::from_vtk`]), so `biofilm-ib render DIR` redraws any run.
+
+use crate::scenario::UM;
+use std::path::Path;
+
+/// What one picture shows, in µm and µm/s.
+#[derive(Clone, Debug, Default)]
+pub struct Frame {
+    /// Time (s).
+    pub time: f64,
+    /// Box (µm).
+    pub size: [f64; 2],
+    /// Grid.
+    pub nx: usize,
+    /// Grid.
+    pub ny: usize,
+    /// Velocity at the nodes (µm/s), grid order.
+    pub u: Vec<f64>,
+    /// Velocity at the nodes (µm/s), grid order.
+    pub v: Vec<f64>,
+    /// Substrate at the nodes (empty if none).
+    pub c: Vec<f64>,
+    /// Channel region flags.
+    pub region: Vec<bool>,
+    /// Polylines to draw: (kind 0 wall / 1 ring / 2 link, points in µm).
+    pub lines: Vec<(u8, Vec<[f64; 2]>)>,
+}
+
+const SCALE: f64 = 8.0; // pixels per µm
+
+/// An RGB image.
+pub struct Image {
+    /// Width (px).
+    pub w: usize,
+    /// Height (px).
+    pub h: usize,
+    /// Pixels, RGB, row-major from the top.
+    pub rgb: Vec<u8>,
+}
+
+impl Image {
+    fn new(w: usize, h: usize) -> Self {
+        Image {
+            w,
+            h,
+            rgb: vec![255; w * h * 3],
+        }
+    }
+    fn put(&mut self, x: i64, y: i64, c: [u8; 3]) {
+        if x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h {
+            let k = (y as usize * self.w + x as usize) * 3;
+            self.rgb[k..k + 3].copy_from_slice(&c);
+        }
+    }
+    fn line(&mut self, a: [f64; 2], b: [f64; 2], c: [u8; 3], thick: i64) {
+        let n = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).max(1);
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let (x, y) = (
+                (a[0] + t * (b[0] - a[0])).round() as i64,
+                (a[1] + t * (b[1] - a[1])).round() as i64,
+            );
+            for dx in 0..thick {
+                for dy in 0..thick {
+                    self.put(x + dx, y + dy, c);
+                }
+            }
+        }
+    }
+    fn text(&mut self, s: &str, x: i64, y: i64, c: [u8; 3]) {
+        for (i, ch) in s.chars().enumerate() {
+            let g = glyph(ch);
+            for (row, bits) in g.iter().enumerate() {
+                for col in 0..5 {
+                    if bits & (1 << (4 - col)) != 0 {
+                        for s2 in 0..2 {
+                            for t2 in 0..2 {
+                                self.put(
+                                    x + i as i64 * 12 + col * 2 + s2,
+                                    y + row as i64 * 2 + t2,
+                                    c,
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Writes the image as PNG (atomically).
+    pub fn save_png(&self, path: &Path) -> std::io::Result<()> {
+        let mut buf = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut buf, self.w as u32, self.h as u32);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut wr = enc.write_header().map_err(std::io::Error::other)?;
+            wr.write_image_data(&self.rgb)
+                .map_err(std::io::Error::other)?;
+        }
+        crate::output::write_atomic(path, &buf).map_err(|e| e.source)
+    }
+}
+
+/// 5×7 glyphs of the characters the pictures use.
+fn glyph(c: char) -> [u8; 7] {
+    match c {
+        '0' => [14, 17, 19, 21, 25, 17, 14],
+        '1' => [4, 12, 4, 4, 4, 4, 14],
+        '2' => [14, 17, 1, 2, 4, 8, 31],
+        '3' => [31, 2, 4, 2, 1, 17, 14],
+        '4' => [2, 6, 10, 18, 31, 2, 2],
+        '5' => [31, 16, 30, 1, 1, 17, 14],
+        '6' => [6, 8, 16, 30, 17, 17, 14],
+        '7' => [31, 1, 2, 4, 8, 8, 8],
+        '8' => [14, 17, 17, 14, 17, 17, 14],
+        '9' => [14, 17, 17, 15, 1, 2, 12],
+        '.' => [0, 0, 0, 0, 0, 12, 12],
+        '=' => [0, 0, 31, 0, 31, 0, 0],
+        't' => [8, 8, 28, 8, 8, 9, 6],
+        's' => [0, 0, 14, 16, 14, 1, 30],
+        'c' => [0, 0, 14, 16, 16, 17, 14],
+        '-' => [0, 0, 0, 31, 0, 0, 0],
+        _ => [0; 7],
+    }
+}
+
+/// A perceptual blue–green–yellow ramp for c ∈ [0, 1].
+fn ramp(c: f64) -> [u8; 3] {
+    let t = c.clamp(0.0, 1.0);
+    let stops = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let x = t * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let f = x - i as f64;
+    let mut out = [0u8; 3];
+    for k in 0..3 {
+        out[k] = (stops[i][k] + f * (stops[i + 1][k] - stops[i][k])) as u8;
+    }
+    out
+}
+
+impl Frame {
+    /// The picture data of a model now.
+    pub fn of(model: &crate::simulation::Model) -> Frame {
+        let g = model.params.grid;
+        let st = &model.state;
+        let mut lines = Vec::new();
+        for w in &st.walls {
+            lines.push((
+                0u8,
+                w.points.iter().map(|p| [p[0] / UM, p[1] / UM]).collect(),
+            ));
+        }
+        for c in &st.cells {
+            let mut pts: Vec<[f64; 2]> = c
+                .ring
+                .points
+                .iter()
+                .map(|p| [p[0] / UM, p[1] / UM])
+                .collect();
+            pts.push(pts[0]);
+            lines.push((1u8, pts));
+        }
+        for l in &st.links {
+            let d = crate::links::link_vector(&g, &st.cells, &st.walls, l);
+            let i = crate::links::cell_index(&st.cells, l.cell).expect("live cell");
+            let a = st.cells[i].ring.points[l.point as usize];
+            lines.push((
+                2u8,
+                vec![
+                    [a[0] / UM, a[1] / UM],
+                    [(a[0] + d[0]) / UM, (a[1] + d[1]) / UM],
+                ],
+            ));
+        }
+        Frame {
+            time: model.time(),
+            size: [g.lx / UM, g.ly / UM],
+            nx: g.nx,
+            ny: g.ny,
+            u: st.u.iter().map(|x| x / UM).collect(),
+            v: st.v.iter().map(|x| x / UM).collect(),
+            c: st.c.clone(),
+            region: model.region.clone(),
+            lines,
+        }
+    }
+
+    /// Reads a frame back from a run's ParaView files.
+    pub fn from_vtk(vti: &Path, vtp: &Path, time: f64) -> std::io::Result<Frame> {
+        let a = std::fs::read_to_string(vti)?;
+        let p = std::fs::read_to_string(vtp)?;
+        let bad = |m: &str| {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("{}: {m}", vti.display()),
+            )
+        };
+        let attr = |t: &str, key: &str| -> Option<Vec<f64>> {
+            let s = t.split(&format!("{key}=\"")).nth(1)?.split('"').next()?;
+            Some(
+                s.split_whitespace()
+                    .filter_map(|x| x.parse().ok())
+                    .collect(),
+            )
+        };
+        let ext = attr(&a, "WholeExtent").ok_or_else(|| bad("no extent"))?;
+        let sp = attr(&a, "Spacing").ok_or_else(|| bad("no spacing"))?;
+        let (nx, ny) = (ext[1] as usize + 1, ext[3] as usize + 1);
+        let vel = data(&a, "velocity_um_s").ok_or_else(|| bad("no velocity"))?;
+        let pts = data(&p, "Points")
+            .or_else(|| first_array(&p))
+            .ok_or_else(|| bad("no points"))?;
+        let conn = data(&p, "connectivity").ok_or_else(|| bad("no connectivity"))?;
+        let offs = data(&p, "offsets").ok_or_else(|| bad("no offsets"))?;
+        let kind = data(&p, "kind").ok_or_else(|| bad("no kind"))?;
+        let mut lines = Vec::new();
+        let mut start = 0usize;
+        for (k, o) in offs.iter().enumerate() {
+            let end = *o as usize;
+            let poly: Vec<[f64; 2]> = conn[start..end]
+                .iter()
+                .map(|&i| [pts[3 * i as usize], pts[3 * i as usize + 1]])
+                .collect();
+            lines.push((kind[k] as u8, poly));
+            start = end;
+        }
+        Ok(Frame {
+            time,
+            size: [nx as f64 * sp[0], ny as f64 * sp[1]],
+            nx,
+            ny,
+            u: vel.iter().step_by(3).copied().collect(),
+            v: vel.iter().skip(1).step_by(3).copied().collect(),
+            c: data(&a, "substrate").unwrap_or_default(),
+            region: data(&a, "channel_region")
+                .unwrap_or_default()
+                .iter()
+                .map(|&r| r > 0.5)
+                .collect(),
+            lines,
+        })
+    }
+
+    /// Draws the frame.
+    pub fn draw(&self) -> Image {
+        let (w, h) = (
+            (self.size[0] * SCALE) as usize,
+            (self.size[1] * SCALE) as usize,
+        );
+        let legend = if self.c.is_empty() { 0 } else { 60 };
+        let mut img = Image::new(w + legend, h);
+        let (hx, hy) = (self.size[0] / self.nx as f64, self.size[1] / self.ny as f64);
+        let to_px = |p: [f64; 2]| [p[0] * SCALE, (self.size[1] - p[1]) * SCALE];
+        if !self.c.is_empty() {
+            for py in 0..h {
+                for px in 0..w {
+                    let x = px as f64 / SCALE;
+                    let y = self.size[1] - py as f64 / SCALE;
+                    let i = ((x / hx).round() as usize) % self.nx;
+                    let j = ((y / hy).round() as usize) % self.ny;
+                    let k = j * self.nx + i;
+                    if self.region.get(k).copied().unwrap_or(false) {
+                        img.put(px as i64, py as i64, ramp(self.c[k]));
+                    }
+                }
+            }
+            // legend: colour bar from 0 (bottom) to 1 (top)
+            for py in 20..h - 20 {
+                let c = 1.0 - (py - 20) as f64 / (h - 40) as f64;
+                for px in w + 15..w + 30 {
+                    img.put(px as i64, py as i64, ramp(c));
+                }
+            }
+            img.text("1", (w + 34) as i64, 16, [0, 0, 0]);
+            img.text("0", (w + 34) as i64, (h - 28) as i64, [0, 0, 0]);
+            img.text("c", (w + 18) as i64, 2, [0, 0, 0]);
+        }
+        // velocity arrows every 4 µm, longest = 3 µm
+        let umax = self
+            .u
+            .iter()
+            .zip(&self.v)
+            .map(|(a, b)| a.hypot(*b))
+            .fold(0.0, f64::max);
+        if umax > 0.0 {
+            let step = 4.0;
+            let mut y = step / 2.0;
+            while y < self.size[1] {
+                let mut x = step / 2.0;
+                while x < self.size[0] {
+                    let i = ((x / hx).round() as usize) % self.nx;
+                    let j = ((y / hy).round() as usize) % self.ny;
+                    let k = j * self.nx + i;
+                    let s = 3.0 / umax;
+                    let (dx, dy) = (self.u[k] * s, self.v[k] * s);
+                    if dx.hypot(dy) > 0.15 {
+                        let a = to_px([x, y]);
+                        let b = to_px([x + dx, y + dy]);
+                        img.line(a, b, [110, 110, 110], 1);
+                        let (ux, uy) = (
+                            (b[0] - a[0]) / (dx.hypot(dy) * SCALE),
+                            (b[1] - a[1]) / (dx.hypot(dy) * SCALE),
+                        );
+                        for sgn in [-1.0, 1.0] {
+                            let hd = [
+                                b[0] - 4.0 * ux + sgn * 3.0 * uy,
+                                b[1] - 4.0 * uy - sgn * 3.0 * ux,
+                            ];
+                            img.line(b, hd, [110, 110, 110], 1);
+                        }
+                    }
+                    x += step;
+                }
+                y += step;
+            }
+        }
+        for (kind, pts) in &self.lines {
+            let (col, thick) = match kind {
+                0 => ([0, 0, 0], 2),
+                1 => ([20, 40, 200], 2),
+                _ => ([220, 30, 30], 1),
+            };
+            for seg in pts.windows(2) {
+                let (a, b) = (to_px(seg[0]), to_px(seg[1]));
+                // do not draw across the periodic seam
+                if (a[0] - b[0]).abs() < 0.5 * w as f64 && (a[1] - b[1]).abs() < 0.5 * h as f64 {
+                    img.line(a, b, col, thick);
+                }
+            }
+        }
+        img.text(&format!("t={:.4}s", self.time), 6, 6, [0, 0, 0]);
+        img
+    }
+}
+
+fn data(text: &str, name: &str) -> Option<Vec<f64>> {
+    let start = text.find(&format!("Name=\"{name}\""))?;
+    let body = &text[start..];
+    let open = body.find('>')? + 1;
+    let close = body.find("</DataArray>")?;
+    Some(
+        body[open..close]
+            .split_whitespace()
+            .filter_map(|x| x.parse().ok())
+            .collect(),
+    )
+}
+
+fn first_array(text: &str) -> Option<Vec<f64>> {
+    let start = text.find("<Points>")?;
+    let body = &text[start..];
+    let open = body.find("format=\"ascii\">")? + "format=\"ascii\">".len();
+    let close = body.find("</DataArray>")?;
+    Some(
+        body[open..close]
+            .split_whitespace()
+            .filter_map(|x| x.parse().ok())
+            .collect(),
+    )
+}
+
+/// Writes an animated GIF of the images (10 frames per second).
+pub fn save_gif(images: &[Image], path: &Path) -> std::io::Result<()> {
+    let Some(first) = images.first() else {
+        return Ok(());
+    };
+    let mut buf = Vec::new();
+    {
+        let mut enc = gif::Encoder::new(&mut buf, first.w as u16, first.h as u16, &[])
+            .map_err(std::io::Error::other)?;
+        enc.set_repeat(gif::Repeat::Infinite)
+            .map_err(std::io::Error::other)?;
+        for im in images {
+            let mut f = gif::Frame::from_rgb_speed(im.w as u16, im.h as u16, &im.rgb, 10);
+            f.delay = 10;
+            enc.write_frame(&f).map_err(std::io::Error::other)?;
+        }
+    }
+    crate::output::write_atomic(path, &buf).map_err(|e| e.source)
+}
+
+/// A time-series plot of `diagnostics.csv`: cells (blue), wall-linked cells
+/// (red), links (green) on one axis scaled to their maximum, and the volume
+/// flux (black) scaled to its maximum; time along x.
+pub fn diagnostics_plot(csv: &str) -> Image {
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap_or(0.0)).collect())
+        .collect();
+    let (w, h, m) = (640usize, 320usize, 30.0);
+    let mut img = Image::new(w, h);
+    img.line(
+        [m, h as f64 - m],
+        [w as f64 - m, h as f64 - m],
+        [0, 0, 0],
+        1,
+    );
+    img.line([m, m], [m, h as f64 - m], [0, 0, 0], 1);
+    let Some(t_end) = rows.last().map(|r| r[1]).filter(|t| *t > 0.0) else {
+        return img;
+    };
+    // (column extractor, colour): cells, wall-linked cells, links, flux
+    let series: [(fn(&[f64]) -> f64, [u8; 3]); 4] = [
+        (|r| r[2], [20, 40, 200]),
+        (|r| r[4], [220, 30, 30]),
+        (|r| r[5] + r[6], [30, 150, 30]),
+        (|r| r[12], [0, 0, 0]),
+    ];
+    for (f, col) in &series {
+        let max = rows
+            .iter()
+            .map(|r| f(r).abs())
+            .fold(0.0, f64::max)
+            .max(1e-300);
+        let pts: Vec<[f64; 2]> = rows
+            .iter()
+            .map(|r| {
+                [
+                    m + (w as f64 - 2.0 * m) * r[1] / t_end,
+                    h as f64 - m - (h as f64 - 2.0 * m) * f(r) / max,
+                ]
+            })
+            .collect();
+        for s in pts.windows(2) {
+            img.line(s[0], s[1], *col, 2);
+        }
+    }
+    img.text(
+        "0",
+        (m - 6.0) as i64,
+        (h as f64 - m + 6.0) as i64,
+        [0, 0, 0],
+    );
+    img.text(
+        &format!("t={t_end:.3}s"),
+        (w as f64 - m - 110.0) as i64,
+        (h as f64 - m + 6.0) as i64,
+        [0, 0, 0],
+    );
+    img
+}
