@@ -416,7 +416,8 @@ pub fn diagnostics_plot(csv: &str) -> Image {
         return img;
     };
     // (column extractor, colour): cells, wall-linked cells, links, flux
-    let series: [(fn(&[f64]) -> f64, [u8; 3]); 4] = [
+    type Column = fn(&[f64]) -> f64;
+    let series: [(Column, [u8; 3]); 4] = [
         (|r| r[2], [20, 40, 200]),
         (|r| r[4], [220, 30, 30]),
         (|r| r[5] + r[6], [30, 150, 30]),
