@@ -647,6 +647,30 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         format!("{flat:.1} µm (s.e. {se_flat:.1} µm)"),
         flat.abs() <= 4.0 * se_flat,
     ));
+    progress("links");
+    let (inside, outside, short, long, per_pair, per_point) = link_rules();
+    rows.push(row(
+        "Cell–cell link formation: centroids 3.55 µm apart (< CC_F = 3.6) / 3.65 µm apart",
+        "32×32 box".into(),
+        "1 link / 0 links".into(),
+        format!("{inside} / {outside}"),
+        inside == 1 && outside == 0,
+    ));
+    rows.push(row(
+        "Cell–cell link breaking: link stretched to 2.55 µm (< CC_B = 2.6) / 2.65 µm",
+        "32×32 box".into(),
+        "0 broken / 1 broken".into(),
+        format!("{short} / {long}"),
+        short == 0 && long == 1,
+    ));
+    rows.push(row(
+        "Three close cells after 8 updates: most links per pair / per IB point",
+        "32×32 box".into(),
+        "N_cc = 3 / 1".into(),
+        format!("{per_pair} / {per_point}"),
+        per_pair == 3 && per_point == 1,
+    ));
+
     progress("substrate");
     let e1 = substrate_diffusion_error(32);
     let e2 = substrate_diffusion_error(64);
@@ -1108,4 +1132,87 @@ pub fn substrate_conservation() -> f64 {
         s.step(&mut c, &u, &v, &[], 1.25e-6);
     }
     (s.total(&c) - m0) / m0
+}
+
+/// Link rules in a quiet periodic box (no flow, no swimming): returns
+/// (links formed at centroid distance 3.55 µm, at 3.65 µm, links broken when
+/// a 1-link pair's link is stretched to 2.55 µm, and to 2.65 µm, the most
+/// links per pair and per point after eight updates of a close triple).
+pub fn link_rules() -> (usize, usize, u32, u32, usize, usize) {
+    let make = |centres: &[[f64; 2]], max_cc: u32| {
+        let cells: Vec<String> = centres
+            .iter()
+            .map(|c| format!("{{center_um=[{}, {}]}}", c[0], c[1]))
+            .collect();
+        let sets = vec![
+            "domain.length_x_um=20.0".to_string(),
+            "domain.length_y_um=20.0".into(),
+            "domain.nx=32".into(),
+            "domain.ny=32".into(),
+            "motility.swimming=false".into(),
+            format!("links.max_cell_cell={max_cc}"),
+            format!("initial_cells=[{}]", cells.join(", ")),
+        ];
+        Model::from_scenario(&Scenario::from_toml("", "link rules", &sets).expect("valid"))
+            .expect("valid")
+    };
+    let update = |m: &mut Model| {
+        let mut ws = crate::links::LinkWorkspace::default();
+        let mut ev = Vec::new();
+        crate::links::update(
+            &m.params.links,
+            &m.params.grid,
+            &mut m.state.cells,
+            &m.state.walls,
+            &mut m.state.links,
+            &mut ws,
+            (false, false),
+            0,
+            &mut ev,
+        )
+    };
+    let mut near = make(&[[10.0, 10.0], [13.55, 10.0]], 3);
+    update(&mut near);
+    let mut far = make(&[[10.0, 10.0], [13.65, 10.0]], 3);
+    update(&mut far);
+    let mut pair = make(&[[10.0, 10.0], [12.0, 10.0]], 1);
+    update(&mut pair);
+    pair.state.cells[1].ring.translate([1.55e-4, 0.0]);
+    let b1 = update(&mut pair).broken;
+    pair.state.cells[1].ring.translate([0.1e-4, 0.0]);
+    let b2 = update(&mut pair).broken;
+    let mut triple = make(&[[10.0, 10.0], [11.2, 10.0], [10.6, 11.1]], 3);
+    for _ in 0..8 {
+        update(&mut triple);
+    }
+    let ids: Vec<u64> = triple.state.cells.iter().map(|c| c.id).collect();
+    let mut per_pair = 0;
+    for (x, &a) in ids.iter().enumerate() {
+        for &b in &ids[x + 1..] {
+            per_pair = per_pair.max(
+                triple
+                    .state
+                    .links
+                    .iter()
+                    .filter(|l| l.touches_cell(a) && l.touches_cell(b))
+                    .count(),
+            );
+        }
+    }
+    let mut ends = std::collections::BTreeMap::new();
+    for l in &triple.state.links {
+        *ends.entry((l.cell, l.point)).or_insert(0usize) += 1;
+        if let crate::links::Target::Cell { cell, point } = l.target {
+            *ends.entry((cell, point)).or_insert(0) += 1;
+        }
+    }
+    let per_point = ends.values().copied().max().unwrap_or(0);
+    (
+        near.state.links.len(),
+        far.state.links.len(),
+        b1,
+        b2,
+        per_pair,
+        per_point,
+    )
 }
