@@ -130,7 +130,7 @@ pub fn sin_cos_quarter(r: f64) -> (f64, f64) {
 
 /// Node indices and weights along one axis for the coordinate `x` (cm),
 /// mesh width `h` given as its inverse.
-#[inline]
+#[inline(always)]
 fn axis(kernel: DeltaKernel, x: f64, inv_h: f64, n: usize) -> ([u32; 4], [f64; 4]) {
     let s = x * inv_h;
     // floor without a library call: truncate, then correct negative values
@@ -162,8 +162,25 @@ impl KernelWeights {
     /// Weights of the point `p` (cm) on `grid`.
     #[inline]
     pub fn compute(kernel: DeltaKernel, grid: &Grid, p: [f64; 2]) -> Self {
-        let (ix, wx) = axis(kernel, p[0], 1.0 / grid.hx, grid.nx);
-        let (jy, wy) = axis(kernel, p[1], 1.0 / grid.hy, grid.ny);
+        Self::compute_scaled(
+            kernel,
+            [1.0 / grid.hx, 1.0 / grid.hy],
+            [grid.nx, grid.ny],
+            p,
+        )
+    }
+
+    /// [`KernelWeights::compute`] with the inverse mesh widths and node
+    /// counts given, for loops over many points (no division per point).
+    #[inline(always)]
+    pub fn compute_scaled(
+        kernel: DeltaKernel,
+        inv_h: [f64; 2],
+        n: [usize; 2],
+        p: [f64; 2],
+    ) -> Self {
+        let (ix, wx) = axis(kernel, p[0], inv_h[0], n[0]);
+        let (jy, wy) = axis(kernel, p[1], inv_h[1], n[1]);
         KernelWeights { ix, jy, wx, wy }
     }
 }
@@ -175,8 +192,9 @@ pub fn compute_weights(
     points: &[[f64; 2]],
     weights: &mut [KernelWeights],
 ) {
+    let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
     for (w, p) in weights.iter_mut().zip(points) {
-        *w = KernelWeights::compute(kernel, grid, *p);
+        *w = KernelWeights::compute_scaled(kernel, inv, n, *p);
     }
 }
 
