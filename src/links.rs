@@ -92,6 +92,8 @@ pub struct LinkParams {
     pub max_cc: u32,
     /// N_cw: most links between a cell and a wall.
     pub max_cw: u32,
+    /// Cell radius (cm): how far ring points reach from the centroid.
+    pub cell_radius: f64,
 }
 
 /// What an update did.
@@ -132,8 +134,8 @@ struct WallBins {
 
 impl WallBins {
     fn new(grid: &Grid, wall: &Wall, reach: f64) -> Self {
-        let nbx = ((grid.lx / reach).floor() as usize).max(1);
-        let nby = ((grid.ly / reach).floor() as usize).max(1);
+        let nbx = ((grid.lx / reach).floor() as usize).clamp(1, 256);
+        let nby = ((grid.ly / reach).floor() as usize).clamp(1, 256);
         let mut bins = vec![Vec::new(); nbx * nby];
         for (q, a) in wall.anchors.iter().enumerate() {
             let (bx, by) = bin(grid, *a, nbx, nby);
@@ -381,7 +383,7 @@ pub fn update(
                         .map(|q| dist2(grid, m, *q).sqrt())
                         .fold(0.0, f64::max)
                 })
-                .fold(1e-4, f64::max);
+                .fold(p.cell_radius, f64::max);
             ws.wall_bins = walls
                 .iter()
                 .map(|w| {
@@ -492,8 +494,9 @@ fn closest_free_pair(
 /// `range`, from a uniform bin grid with bins at least `range` wide.
 pub fn candidate_pairs(grid: &Grid, cells: &[Cell], range: f64, ws: &mut LinkWorkspace) {
     ws.pairs.clear();
-    let nbx = ((grid.lx / range).floor() as usize).max(1);
-    let nby = ((grid.ly / range).floor() as usize).max(1);
+    // bins at least `range` wide, at most 256 per axis (wider bins stay correct)
+    let nbx = ((grid.lx / range).floor() as usize).clamp(1, 256);
+    let nby = ((grid.ly / range).floor() as usize).clamp(1, 256);
     let nb = nbx * nby;
     if ws.bins.len() != nb {
         ws.bins.resize(nb, Vec::new());

@@ -198,9 +198,12 @@ pub const CHECKPOINT_FORMAT: u32 = 1;
 fn truncate_rows(path: &Path, keep: impl Fn(u64) -> bool) -> Result<(), OutputError> {
     let text = std::fs::read_to_string(path).map_err(|e| err(path, e))?;
     let mut out = String::with_capacity(text.len());
+    let cols = text.lines().next().map_or(0, |h| h.split(',').count());
     for (i, line) in text.lines().enumerate() {
         let step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
-        if i == 0 || step.is_some_and(&keep) {
+        // a partly written last line (wrong column count) is dropped
+        let complete = line.split(',').count() == cols;
+        if i == 0 || (complete && step.is_some_and(&keep)) {
             out.push_str(line);
             out.push('\n');
         }
@@ -244,9 +247,14 @@ impl Outputs {
     /// Reopens the files of an interrupted or finished run in `dir` to
     /// continue from step `step`: rows after it (events at or after it) are
     /// dropped, the rest kept, and new rows are appended.
-    pub fn reopen(dir: &Path, step: u64) -> Result<Self, OutputError> {
-        truncate_rows(&dir.join("diagnostics.csv"), |s| s <= step)?;
-        truncate_rows(&dir.join("cells.csv"), |s| s <= step)?;
+    ///
+    /// Rows are kept only at multiples of `every` (the output interval in
+    /// steps): the extra row a finished run writes at its last step is one
+    /// an uninterrupted longer run would not have.
+    pub fn reopen(dir: &Path, step: u64, every: u64) -> Result<Self, OutputError> {
+        let keep = |s: u64| s <= step && s.is_multiple_of(every.max(1));
+        truncate_rows(&dir.join("diagnostics.csv"), keep)?;
+        truncate_rows(&dir.join("cells.csv"), keep)?;
         truncate_rows(&dir.join("events.csv"), |s| s < step)?;
         Ok(Outputs {
             dir: dir.to_path_buf(),
@@ -357,8 +365,8 @@ fn ascii(values: impl Iterator<Item = f64>) -> String {
 
 impl VtkWriter {
     /// A writer into `dir/vtk`; existing frames of a resumed run are kept
-    /// when `keep_until` is the checkpoint's time.
-    pub fn new(dir: &Path, keep_until: Option<f64>) -> Result<Self, OutputError> {
+    /// up to `keep_until`, the checkpoint's step (read from the file names).
+    pub fn new(dir: &Path, keep_until: Option<u64>) -> Result<Self, OutputError> {
         let d = dir.join("vtk");
         std::fs::create_dir_all(&d).map_err(|e| err(&d, e))?;
         let mut frames = Vec::new();
@@ -380,8 +388,14 @@ impl VtkWriter {
                     })
                     .collect()
             };
+            let step_of = |f: &str| {
+                f.trim_start_matches("fields_")
+                    .trim_end_matches(".vti")
+                    .parse::<u64>()
+                    .ok()
+            };
             for ((t, f), (_, g)) in files(&text).into_iter().zip(files(&sp)) {
-                if t <= t_max * (1.0 + 1e-12) {
+                if step_of(&f).is_some_and(|s| s <= t_max) {
                     frames.push((t, f, g));
                 }
             }

@@ -461,6 +461,7 @@ impl Model {
                 cw_break: sc.links.cell_wall_break_um * UM,
                 max_cc: sc.links.max_cell_cell,
                 max_cw: sc.links.max_cell_wall,
+                cell_radius: radius,
             },
             link_every: ((sc.links.interval_s / dt).round() as u64).max(1),
             substrate: sc.substrate.enabled.then_some(SubstrateParams {
@@ -1277,11 +1278,39 @@ impl Simulation {
                 message: e.to_string(),
             })?;
         let mut model = Model::from_scenario(&scenario)?;
-        if ck.format != crate::output::CHECKPOINT_FORMAT || ck.state.u.len() != model.state.u.len()
-        {
+        let st = &ck.state;
+        let consistent = ck.format == crate::output::CHECKPOINT_FORMAT
+            && st.u.len() == model.state.u.len()
+            && st.v.len() == model.state.v.len()
+            && st.c.len() == model.state.c.len()
+            && st.walls.len() == model.state.walls.len()
+            && st
+                .walls
+                .iter()
+                .zip(&model.state.walls)
+                .all(|(a, b)| a.len() == b.len())
+            && st
+                .cells
+                .iter()
+                .all(|c| c.ring.len() == model.params.ring_points)
+            && st.cells.windows(2).all(|w| w[0].id < w[1].id)
+            && st.links.iter().all(|l| {
+                let ok_a = links::cell_index(&st.cells, l.cell)
+                    .is_some_and(|i| (l.point as usize) < st.cells[i].ring.len());
+                let ok_b = match l.target {
+                    links::Target::Cell { cell, point } => links::cell_index(&st.cells, cell)
+                        .is_some_and(|i| (point as usize) < st.cells[i].ring.len()),
+                    links::Target::Wall { wall, point } => st
+                        .walls
+                        .get(wall as usize)
+                        .is_some_and(|w| (point as usize) < w.len()),
+                };
+                ok_a && ok_b
+            });
+        if !consistent {
             return Err(ScenarioError::Parse {
                 origin: ck_path.display().to_string(),
-                message: "the checkpoint does not match the scenario's grid or format".into(),
+                message: "the checkpoint does not match the scenario (grid, walls, ring points, substrate or links differ, or the format)".into(),
             }
             .into());
         }
@@ -1295,11 +1324,15 @@ impl Simulation {
         if !sets.is_empty() {
             crate::output::write_atomic(&path, scenario.to_toml().as_bytes())?;
         }
-        let outputs = Some(crate::output::Outputs::reopen(dir, model.state.step)?);
+        let outputs = Some(crate::output::Outputs::reopen(
+            dir,
+            model.state.step,
+            output_every,
+        )?);
         let vtk = match scenario.output.vtk_interval_s {
             Some(i) => Some((
                 ((i / scenario.time.dt_s).round() as u64).max(1),
-                crate::output::VtkWriter::new(dir, Some(model.time()))?,
+                crate::output::VtkWriter::new(dir, Some(model.state.step))?,
             )),
             None => None,
         };

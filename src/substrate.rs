@@ -109,15 +109,13 @@ impl SubstrateSolver {
             let w = grid.idx((i + nx - 1) % nx, j);
             let n = grid.idx(i, (j + 1) % ny);
             let s = grid.idx(i, (j + ny - 1) % ny);
-            let face = |nb: usize, edge: Option<u16>| {
-                if region[nb] {
-                    Face::Node(nb as u32)
-                } else {
-                    match cond(edge) {
-                        Some(WallSubstrate::Saturated) => Face::Wall(nb as u32),
-                        _ => Face::Closed,
-                    }
-                }
+            // A wall on the edge decides, even between two region nodes (a
+            // baffle with the region on both sides).
+            let face = |nb: usize, edge: Option<u16>| match cond(edge) {
+                Some(WallSubstrate::Saturated) => Face::Wall(nb as u32),
+                Some(WallSubstrate::Insulated) => Face::Closed,
+                None if region[nb] => Face::Node(nb as u32),
+                None => Face::Closed,
             };
             nodes.push(k as u32);
             faces.push([
@@ -177,6 +175,9 @@ impl SubstrateSolver {
         let h = dt / n as f64;
         for _ in 0..n {
             self.advect_diffuse(c, u, v, h);
+            for &k in &self.nodes {
+                c[k as usize] = self.next[k as usize];
+            }
         }
         self.uptake(c, centroids, dt);
     }
@@ -241,13 +242,10 @@ impl SubstrateSolver {
         self
     }
 
-    /// Copies the update back and applies the implicit uptake on the nodes
-    /// under the centroids' kernels only (R = 0 elsewhere, where it would
-    /// divide by one); the rate field is left zeroed for the next step.
+    /// Applies the implicit uptake on the nodes under the centroids' kernels
+    /// only (R = 0 elsewhere, where it would divide by one); the rate field
+    /// is left zeroed for the next step.
     fn uptake(&mut self, c: &mut [f64], centroids: &[KernelWeights], dt: f64) {
-        for &k in &self.nodes {
-            c[k as usize] = self.next[k as usize];
-        }
         if self.p.uptake == 0.0 || centroids.is_empty() {
             return;
         }

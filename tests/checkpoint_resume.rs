@@ -139,3 +139,28 @@ fn ctrl_c_leaves_a_checkpoint_and_complete_rows() {
     assert!(st.success());
     assert_eq!(state(&out)["step"].as_u64().unwrap(), step + 40);
 }
+
+#[test]
+fn resuming_a_finished_run_off_the_output_grid_matches_one_long_run() {
+    // 810 is not a multiple of the 20-step output interval: the finished short
+    // run wrote a last row there that the long run does not have.
+    let d = tempfile::tempdir().unwrap();
+    let (full, half) = (d.path().join("full"), d.path().join("half"));
+    assert!(bin().args(args(&full, 1620)).status().unwrap().success());
+    assert!(bin().args(args(&half, 810)).status().unwrap().success());
+    let st = bin()
+        .args([
+            "resume",
+            half.to_str().unwrap(),
+            "--quiet",
+            "--end-s",
+            &format!("{:e}", 1620.0 * 1.25e-6),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    for f in ["cells.csv", "diagnostics.csv", "events.csv"] {
+        assert_eq!(read(&full, f), read(&half, f), "{f} differs after resume");
+    }
+    assert_eq!(state(&full), state(&half));
+}

@@ -178,3 +178,73 @@ fn a_step_beyond_the_explicit_limit_is_split_into_substeps() {
         "stable and bounded"
     );
 }
+
+#[test]
+fn substeps_advance_the_whole_step() {
+    // one step of Δt split into n sub-steps = n steps of Δt/n (no uptake): bit for bit
+    let (g, region, mut a) = channel_substrate(
+        128,
+        64,
+        [WallSubstrate::Saturated, WallSubstrate::Insulated],
+        1e-5,
+    );
+    let (_, _, mut b) = channel_substrate(
+        128,
+        64,
+        [WallSubstrate::Saturated, WallSubstrate::Insulated],
+        1e-5,
+    );
+    let zero = vec![0.0; g.len()];
+    let mut ca = vec![0.0; g.len()];
+    let mut cb = vec![0.0; g.len()];
+    let dt = 1e-3;
+    let n = a.substeps_for(dt, &zero, &zero);
+    assert!(n >= 10);
+    a.step(&mut ca, &zero, &zero, &[], dt);
+    for _ in 0..n {
+        b.step(&mut cb, &zero, &zero, &[], dt / n as f64);
+    }
+    assert_eq!(b.substeps, 1);
+    assert_eq!(ca, cb);
+    let filled: f64 = region
+        .iter()
+        .zip(&ca)
+        .filter(|(r, _)| **r)
+        .map(|(_, c)| c)
+        .sum();
+    assert!(filled > 0.0, "substrate entered from the saturated wall");
+}
+
+#[test]
+fn uptake_is_implicit_with_the_kernel_rate() {
+    // no transport: c¹ = c⁰ / (1 + a δ_h(x − X̄) Δt) at every node
+    let (g, region, _) = channel_substrate(64, 32, [WallSubstrate::Insulated; 2], 0.0);
+    let edges = blocked_edges(&g, &[]);
+    let a = 0.01;
+    let p = SubstrateParams {
+        diffusivity: 0.0,
+        uptake: a,
+        wall_value: 1.0,
+    };
+    let mut s = SubstrateSolver::new(g, p, &region, &edges, &[WallSubstrate::Insulated; 2]);
+    let centre = [31.3e-4, 19.6e-4];
+    let w = KernelWeights::compute(biofilm_ib::ib::DeltaKernel::Cosine, &g, centre);
+    let mut c = vec![1.0; g.len()];
+    let zero = vec![0.0; g.len()];
+    let dt = 1.25e-6;
+    s.step(&mut c, &zero, &zero, &[w], dt);
+    let mut touched = 0;
+    for b in 0..4 {
+        for q in 0..4 {
+            let k = w.jy[b] as usize * g.nx + w.ix[q] as usize;
+            let r = a * w.wx[q] * w.wy[b] / g.cell_area();
+            if r > 0.0 {
+                assert!((c[k] - 1.0 / (1.0 + r * dt)).abs() < 1e-15, "node {k}");
+                touched += 1;
+            }
+        }
+    }
+    assert!(touched >= 9);
+    let untouched = c.iter().filter(|&&x| x == 1.0).count();
+    assert_eq!(untouched, g.len() - touched, "uptake only under the kernel");
+}
