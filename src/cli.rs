@@ -399,21 +399,7 @@ fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
     })?;
     let structures =
         std::fs::read_to_string(vtk.join("structures.pvd")).context("structures.pvd")?;
-    let entries = |t: &str| -> Vec<(f64, String)> {
-        t.lines()
-            .filter_map(|l| {
-                let ts = l
-                    .split("timestep=\"")
-                    .nth(1)?
-                    .split('"')
-                    .next()?
-                    .parse()
-                    .ok()?;
-                let f = l.split("file=\"").nth(1)?.split('"').next()?.to_string();
-                Some((ts, f))
-            })
-            .collect()
-    };
+    let entries = biofilm_ib::output::pvd_entries;
     let frames_dir = dir.join("frames");
     std::fs::create_dir_all(&frames_dir)?;
     let mut images = Vec::new();

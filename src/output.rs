@@ -363,6 +363,23 @@ fn ascii(values: impl Iterator<Item = f64>) -> String {
     s
 }
 
+/// The `(timestep, file)` entries of a `.pvd` collection, in order.
+pub fn pvd_entries(text: &str) -> Vec<(f64, String)> {
+    text.lines()
+        .filter_map(|l| {
+            let ts = l
+                .split("timestep=\"")
+                .nth(1)?
+                .split('"')
+                .next()?
+                .parse()
+                .ok()?;
+            let f = l.split("file=\"").nth(1)?.split('"').next()?.to_string();
+            Some((ts, f))
+        })
+        .collect()
+}
+
 impl VtkWriter {
     /// A writer into `dir/vtk`; existing frames of a resumed run are kept
     /// up to `keep_until`, the checkpoint's step (read from the file names).
@@ -373,21 +390,7 @@ impl VtkWriter {
         if let (Some(t_max), Ok(text)) = (keep_until, std::fs::read_to_string(d.join("fields.pvd")))
         {
             let sp = std::fs::read_to_string(d.join("structures.pvd")).unwrap_or_default();
-            let files = |t: &str| -> Vec<(f64, String)> {
-                t.lines()
-                    .filter_map(|l| {
-                        let ts = l
-                            .split("timestep=\"")
-                            .nth(1)?
-                            .split('"')
-                            .next()?
-                            .parse()
-                            .ok()?;
-                        let f = l.split("file=\"").nth(1)?.split('"').next()?.to_string();
-                        Some((ts, f))
-                    })
-                    .collect()
-            };
+            let files = pvd_entries;
             let step_of = |f: &str| {
                 f.trim_start_matches("fields_")
                     .trim_end_matches(".vti")

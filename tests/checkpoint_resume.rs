@@ -47,19 +47,20 @@ fn state(dir: &Path) -> serde_json::Value {
     v["state"].clone()
 }
 
-#[test]
-fn resumed_run_is_bit_for_bit_the_uninterrupted_one() {
+/// Runs `total` steps in one go and `split` steps then `resume` to `total`;
+/// the outputs and the final state must be identical.
+fn assert_resume_matches(split: u64, total: u64) -> serde_json::Value {
     let d = tempfile::tempdir().unwrap();
     let (full, half) = (d.path().join("full"), d.path().join("half"));
-    assert!(bin().args(args(&full, 1600)).status().unwrap().success());
-    assert!(bin().args(args(&half, 800)).status().unwrap().success());
+    assert!(bin().args(args(&full, total)).status().unwrap().success());
+    assert!(bin().args(args(&half, split)).status().unwrap().success());
     let st = bin()
         .args([
             "resume",
             half.to_str().unwrap(),
             "--quiet",
             "--end-s",
-            &format!("{:e}", 1600.0 * 1.25e-6),
+            &format!("{:e}", total as f64 * 1.25e-6),
         ])
         .status()
         .unwrap();
@@ -68,7 +69,7 @@ fn resumed_run_is_bit_for_bit_the_uninterrupted_one() {
         assert_eq!(read(&full, f), read(&half, f), "{f} differs after resume");
     }
     let (a, b) = (state(&full), state(&half));
-    assert_eq!(a["step"], 1600);
+    assert_eq!(a["step"], total);
     assert_eq!(a["u"], b["u"], "final velocity field");
     assert_eq!(a["c"], b["c"], "final substrate field");
     assert_eq!(a, b, "the whole state, random streams included");
@@ -77,6 +78,12 @@ fn resumed_run_is_bit_for_bit_the_uninterrupted_one() {
         ev.contains("tumble") && ev.contains("link_formed") && ev.contains("inserted"),
         "the run exercised the state"
     );
+    a
+}
+
+#[test]
+fn resumed_run_is_bit_for_bit_the_uninterrupted_one() {
+    assert_resume_matches(800, 1600);
 }
 
 #[test]
@@ -144,23 +151,5 @@ fn ctrl_c_leaves_a_checkpoint_and_complete_rows() {
 fn resuming_a_finished_run_off_the_output_grid_matches_one_long_run() {
     // 810 is not a multiple of the 20-step output interval: the finished short
     // run wrote a last row there that the long run does not have.
-    let d = tempfile::tempdir().unwrap();
-    let (full, half) = (d.path().join("full"), d.path().join("half"));
-    assert!(bin().args(args(&full, 1620)).status().unwrap().success());
-    assert!(bin().args(args(&half, 810)).status().unwrap().success());
-    let st = bin()
-        .args([
-            "resume",
-            half.to_str().unwrap(),
-            "--quiet",
-            "--end-s",
-            &format!("{:e}", 1620.0 * 1.25e-6),
-        ])
-        .status()
-        .unwrap();
-    assert!(st.success());
-    for f in ["cells.csv", "diagnostics.csv", "events.csv"] {
-        assert_eq!(read(&full, f), read(&half, f), "{f} differs after resume");
-    }
-    assert_eq!(state(&full), state(&half));
+    assert_resume_matches(810, 1620);
 }
