@@ -404,7 +404,8 @@ fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
     std::fs::create_dir_all(&frames_dir)?;
     let mut images = Vec::new();
     for ((t, f), (_, s)) in entries(&fields).into_iter().zip(entries(&structures)) {
-        let frame = biofilm_ib::render::Frame::from_vtk(&vtk.join(&f), &vtk.join(&s), t)?;
+        let frame = biofilm_ib::render::Frame::from_vtk(&vtk.join(&f), &vtk.join(&s), t)
+            .map_err(|e| InputError(format!("cannot render: {e}")))?;
         let img = frame.draw();
         let name = f.replace("fields_", "frame_").replace(".vti", ".png");
         img.save_png(&frames_dir.join(&name))?;

@@ -230,8 +230,20 @@ impl Frame {
         let kind = data(&p, "kind").ok_or_else(|| bad("no kind"))?;
         let mut lines = Vec::new();
         let mut start = 0usize;
+        let npts = pts.len() / 3;
+        if vel.len() != 3 * nx * ny || kind.len() != offs.len() {
+            return Err(bad("array sizes do not match the extent"));
+        }
         for (k, o) in offs.iter().enumerate() {
             let end = *o as usize;
+            if end < start
+                || end > conn.len()
+                || conn[start..end]
+                    .iter()
+                    .any(|&i| i < 0.0 || i as usize >= npts)
+            {
+                return Err(bad("line connectivity out of range"));
+            }
             let poly: Vec<[f64; 2]> = conn[start..end]
                 .iter()
                 .map(|&i| [pts[3 * i as usize], pts[3 * i as usize + 1]])
@@ -262,11 +274,15 @@ impl Frame {
             (self.size[0] * SCALE) as usize,
             (self.size[1] * SCALE) as usize,
         );
-        let legend = if self.c.is_empty() { 0 } else { 60 };
+        let legend = if self.c.len() == self.nx * self.ny && self.size[1] * SCALE > 60.0 {
+            60
+        } else {
+            0
+        };
         let mut img = Image::new(w + legend, h);
         let (hx, hy) = (self.size[0] / self.nx as f64, self.size[1] / self.ny as f64);
         let to_px = |p: [f64; 2]| [p[0] * SCALE, (self.size[1] - p[1]) * SCALE];
-        if !self.c.is_empty() {
+        if legend > 0 {
             for py in 0..h {
                 for px in 0..w {
                     let x = px as f64 / SCALE;
@@ -401,7 +417,12 @@ pub fn diagnostics_plot(csv: &str) -> Image {
     let rows: Vec<Vec<f64>> = csv
         .lines()
         .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap_or(0.0)).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(0.0))
+                .collect::<Vec<f64>>()
+        })
+        .filter(|r| r.len() >= 15)
         .collect();
     let (w, h, m) = (640usize, 320usize, 30.0);
     let mut img = Image::new(w, h);
