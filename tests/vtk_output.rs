@@ -199,3 +199,24 @@ fn render_redraws_frames_and_writes_an_animation() {
     assert_eq!(n, 3, "one GIF frame per ParaView frame");
     assert!(out.join("diagnostics.png").exists());
 }
+
+#[test]
+fn render_rejects_corrupted_files_without_panicking() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    run(&out);
+    // truncate the last velocity array of one frame
+    let f = out.join("vtk").join("fields_000000100.vti");
+    let text = std::fs::read_to_string(&f).unwrap();
+    std::fs::write(&f, &text[..text.len() / 3]).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
+        .args(["render", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("cannot render") && !err.contains("panicked"),
+        "{err}"
+    );
+}
