@@ -65,6 +65,14 @@ impl Link {
         matches!(self.target, Target::Wall { .. })
     }
 
+    /// The first end as a target.
+    pub fn first(&self) -> Target {
+        Target::Cell {
+            cell: self.cell,
+            point: self.point,
+        }
+    }
+
     /// True if the link touches cell `id`.
     pub fn touches_cell(&self, id: u64) -> bool {
         self.cell == id || matches!(self.target, Target::Cell { cell, .. } if cell == id)
@@ -178,8 +186,8 @@ impl LinkWorkspace {
         }
     }
 
-    /// Rebuilds the offsets and the used-point flags from the links.
-    fn mark(&mut self, cells: &[Cell], walls: &[Wall], links: &[Link]) {
+    /// Rebuilds the flat offsets of walls and cells.
+    fn offsets(&mut self, cells: &[Cell], walls: &[Wall]) {
         self.wall_off.clear();
         self.cell_off.clear();
         let mut o = 0;
@@ -191,16 +199,19 @@ impl LinkWorkspace {
             self.cell_off.push(o);
             o += c.ring.len();
         }
+    }
+
+    /// Rebuilds the offsets and the used-point flags from the links.
+    fn mark(&mut self, cells: &[Cell], walls: &[Wall], links: &[Link]) {
+        self.offsets(cells, walls);
+        let o = self.cell_off.last().zip(cells.last()).map_or_else(
+            || walls.iter().map(Wall::len).sum(),
+            |(off, c)| off + c.ring.len(),
+        );
         self.used.clear();
         self.used.resize(o, false);
         for l in links {
-            let a = self.index(
-                cells,
-                Target::Cell {
-                    cell: l.cell,
-                    point: l.point,
-                },
-            );
+            let a = self.index(cells, l.first());
             let b = self.index(cells, l.target);
             self.used[a] = true;
             self.used[b] = true;
@@ -256,17 +267,11 @@ pub fn add_forces(
     if links.is_empty() {
         return;
     }
-    ws.mark(cells, walls, links);
+    ws.offsets(cells, walls);
     for l in links {
         let d = link_vector(grid, cells, walls, l);
         let f = [p.stiffness * d[0], p.stiffness * d[1]];
-        let a = ws.index(
-            cells,
-            Target::Cell {
-                cell: l.cell,
-                point: l.point,
-            },
-        );
+        let a = ws.index(cells, l.first());
         let b = ws.index(cells, l.target);
         force[a][0] += f[0];
         force[a][1] += f[1];

@@ -222,9 +222,7 @@ impl Frame {
         let sp = attr(&a, "Spacing").ok_or_else(|| bad("no spacing"))?;
         let (nx, ny) = (ext[1] as usize + 1, ext[3] as usize + 1);
         let vel = data(&a, "velocity_um_s").ok_or_else(|| bad("no velocity"))?;
-        let pts = data(&p, "Points")
-            .or_else(|| first_array(&p))
-            .ok_or_else(|| bad("no points"))?;
+        let pts = array_after(&p, "<Points>").ok_or_else(|| bad("no points"))?;
         let conn = data(&p, "connectivity").ok_or_else(|| bad("no connectivity"))?;
         let offs = data(&p, "offsets").ok_or_else(|| bad("no offsets"))?;
         let kind = data(&p, "kind").ok_or_else(|| bad("no kind"))?;
@@ -364,10 +362,10 @@ impl Frame {
     }
 }
 
-fn data(text: &str, name: &str) -> Option<Vec<f64>> {
-    let start = text.find(&format!("Name=\"{name}\""))?;
-    let body = &text[start..];
-    let open = body.find('>')? + 1;
+/// The numbers of the first ASCII DataArray after `marker`.
+fn array_after(text: &str, marker: &str) -> Option<Vec<f64>> {
+    let body = &text[text.find(marker)?..];
+    let open = body.find("format=\"ascii\">")? + "format=\"ascii\">".len();
     let close = body.find("</DataArray>")?;
     Some(
         body[open..close]
@@ -377,17 +375,8 @@ fn data(text: &str, name: &str) -> Option<Vec<f64>> {
     )
 }
 
-fn first_array(text: &str) -> Option<Vec<f64>> {
-    let start = text.find("<Points>")?;
-    let body = &text[start..];
-    let open = body.find("format=\"ascii\">")? + "format=\"ascii\">".len();
-    let close = body.find("</DataArray>")?;
-    Some(
-        body[open..close]
-            .split_whitespace()
-            .filter_map(|x| x.parse().ok())
-            .collect(),
-    )
+fn data(text: &str, name: &str) -> Option<Vec<f64>> {
+    array_after(text, &format!("Name=\"{name}\""))
 }
 
 /// Writes an animated GIF of the images (10 frames per second).

@@ -734,6 +734,25 @@ impl Model {
         Ok(())
     }
 
+    /// One link update now (break, then form; SPEC §5), as the schedule does
+    /// every Δt_L; events go to [`Model::events`].
+    pub fn update_links(&mut self) -> links::UpdateCounts {
+        let counts = links::update(
+            &self.params.links,
+            &self.params.grid,
+            &mut self.state.cells,
+            &self.state.walls,
+            &mut self.state.links,
+            &mut self.work.links,
+            (self.params.swim.enabled, self.params.remotile_after_unlink),
+            self.state.step,
+            &mut self.events,
+        );
+        self.state.links_formed += counts.formed as u64;
+        self.state.links_broken += counts.broken as u64;
+        counts
+    }
+
     /// Kernel weights at every cell centroid, into the workspace.
     fn centroid_weights(&mut self) {
         let w = &mut self.work.centroid_weights;
@@ -793,19 +812,7 @@ impl Model {
             self.try_insert_cell();
         }
         if step.is_multiple_of(self.params.link_every) {
-            let counts = links::update(
-                &self.params.links,
-                &self.params.grid,
-                &mut self.state.cells,
-                &self.state.walls,
-                &mut self.state.links,
-                &mut self.work.links,
-                (self.params.swim.enabled, self.params.remotile_after_unlink),
-                step,
-                &mut self.events,
-            );
-            self.state.links_formed += counts.formed as u64;
-            self.state.links_broken += counts.broken as u64;
+            self.update_links();
         }
         if step.is_multiple_of(self.params.sensing_every) {
             let tp = self.params.tumble;

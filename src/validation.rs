@@ -1156,21 +1156,7 @@ pub fn link_rules() -> (usize, usize, u32, u32, usize, usize) {
         Model::from_scenario(&Scenario::from_toml("", "link rules", &sets).expect("valid"))
             .expect("valid")
     };
-    let update = |m: &mut Model| {
-        let mut ws = crate::links::LinkWorkspace::default();
-        let mut ev = Vec::new();
-        crate::links::update(
-            &m.params.links,
-            &m.params.grid,
-            &mut m.state.cells,
-            &m.state.walls,
-            &mut m.state.links,
-            &mut ws,
-            (false, false),
-            0,
-            &mut ev,
-        )
-    };
+    let update = |m: &mut Model| m.update_links();
     let mut near = make(&[[10.0, 10.0], [13.55, 10.0]], 3);
     update(&mut near);
     let mut far = make(&[[10.0, 10.0], [13.65, 10.0]], 3);

@@ -1,7 +1,7 @@
 //! Adhesion links (SPEC §5): formed only inside CC_F / CW_F, broken only
 //! beyond CC_B / CW_B, never more than N per pair nor two on one point,
 //! removed with their cell, and strong enough to hold a pair in shear.
-use biofilm_ib::links::{self, LinkWorkspace, Target};
+use biofilm_ib::links::{self, Target};
 use biofilm_ib::scenario::Scenario;
 use biofilm_ib::simulation::Model;
 
@@ -25,19 +25,7 @@ fn box_with(centres: &[[f64; 2]], extra: &[&str]) -> Model {
 }
 
 fn update(m: &mut Model) -> links::UpdateCounts {
-    let mut ws = LinkWorkspace::default();
-    let mut ev = Vec::new();
-    links::update(
-        &m.params.links,
-        &m.params.grid,
-        &mut m.state.cells,
-        &m.state.walls,
-        &mut m.state.links,
-        &mut ws,
-        (false, false),
-        0,
-        &mut ev,
-    )
+    m.update_links()
 }
 
 #[test]
