@@ -37,16 +37,20 @@ pub struct BenchRow {
     pub n_points: usize,
     /// Steps timed.
     pub steps: u64,
-    /// Whole step (µs).
+    /// Whole step (µs), the median block.
     pub us_per_step: f64,
+    /// Whole step (µs), the fastest block (least disturbed by other load).
+    pub fastest_us_per_step: f64,
     /// Per stage (µs per step).
     pub stages: Vec<(&'static str, f64)>,
-    /// One forward + inverse 2D FFT pair on this grid (µs).
+    /// One forward + inverse 2D FFT pair on this grid (µs), median.
     pub fft_pair_us: f64,
+    /// The fastest FFT pair (µs).
+    pub fastest_fft_pair_us: f64,
 }
 
-/// Median time of one forward + inverse 2D FFT pair (µs).
-pub fn fft_pair_us(nx: usize, ny: usize, reps: usize) -> f64 {
+/// Median and fastest time of one forward + inverse 2D FFT pair (µs).
+pub fn fft_pair_us(nx: usize, ny: usize, reps: usize) -> (f64, f64) {
     let mut fft = Fft2::new(nx, ny);
     let field: Vec<f64> = (0..nx * ny).map(|k| (k as f64 * 0.37).sin()).collect();
     let mut out = vec![0.0; nx * ny];
@@ -59,7 +63,7 @@ pub fn fft_pair_us(nx: usize, ny: usize, reps: usize) -> f64 {
         times.push(t.elapsed().as_secs_f64() * 1e6);
     }
     times.sort_by(|a, b| a.total_cmp(b));
-    times[times.len() / 2]
+    (times[times.len() / 2], times[0])
 }
 
 /// Times `steps` steps (after `warmup`) of the benchmark scenario, in ten
@@ -78,7 +82,7 @@ pub fn run_bench(
     for _ in 0..warmup {
         model.step().expect("benchmark run is stable");
     }
-    let blocks = 10;
+    let blocks = 20;
     let per_block = (steps / blocks).max(1);
     let mut results: Vec<(f64, Vec<(&'static str, f64)>)> = Vec::new();
     for _ in 0..blocks {
@@ -99,6 +103,11 @@ pub fn run_bench(
     }
     results.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (us_per_step, stages) = results[results.len() / 2].clone();
+    let fastest_us_per_step = results[0].0;
+    if std::env::var_os("BIOFILM_BENCH_DEBUG").is_some() {
+        eprintln!("fastest block stages: {:?}", results[0].1);
+    }
+    let (fft_pair_us, fastest_fft_pair_us) = fft_pair_us(nx, ny, 400);
     BenchRow {
         nx,
         ny,
@@ -106,8 +115,10 @@ pub fn run_bench(
         n_points: model.state.n_points(),
         steps: per_block * blocks,
         us_per_step,
+        fastest_us_per_step,
         stages,
-        fft_pair_us: fft_pair_us(nx, ny, 200),
+        fft_pair_us,
+        fastest_fft_pair_us,
     }
 }
 

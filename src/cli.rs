@@ -510,11 +510,13 @@ fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow
         eprintln!("… {nx}×{ny}, {n} steps");
         let r = biofilm_ib::bench::run_bench(nx, ny, 64, 12, 20, n);
         println!(
-            "{nx}×{ny}: {:.1} µs/step ({} points), FFT pair {:.1} µs, step/FFT pair {:.2}",
+            "{nx}×{ny}: {:.1} µs/step ({} points), FFT pair {:.1} µs, step/FFT pair {:.2}; fastest block {:.1} µs/step, fastest FFT pair {:.1} µs",
             r.us_per_step,
             r.n_points,
             r.fft_pair_us,
-            r.us_per_step / r.fft_pair_us
+            r.us_per_step / r.fft_pair_us,
+            r.fastest_us_per_step,
+            r.fastest_fft_pair_us
         );
         rows.push(r);
     }

@@ -39,17 +39,23 @@ pub struct FluidSolver {
     /// Advect momentum (Navier–Stokes) or not (unsteady Stokes).
     advect: bool,
     fft: Fft2,
-    spec_u: Vec<Complex64>,
-    spec_v: Vec<Complex64>,
-    /// `(s·ŵ)/|s|²` of the last step, for the pressure.
+    /// `w = u + i v` packed (grid order), then the new velocity.
+    z: Vec<Complex64>,
+    /// Full spectrum of `z`, layout `kx·ny + ky`, `kx ∈ [0, nx)`.
+    spec: Vec<Complex64>,
+    /// `(s·ŵ)/|s|²` of the last step (half spectrum, `kx ∈ [0, nx/2]`),
+    /// for the pressure.
     spec_p: Vec<Complex64>,
-    wu: Vec<f64>,
-    wv: Vec<f64>,
+    /// Scratch half spectrum for the pressure transform.
+    spec_tmp: Vec<Complex64>,
     /// `sin(2πkx/nx)/hx` for `kx ∈ [0, nx/2]`, exact zero at 0 and Nyquist.
     sym_x: Vec<f64>,
     /// `sin(2πky/ny)/hy` for `ky ∈ [0, ny)`, exact zero at 0 and Nyquist.
     sym_y: Vec<f64>,
-    /// `1 / ((1 + μΔtλ/ρ)·nx·ny)` per mode, layout `kx·ny + ky`.
+    /// `1/|s|²` per mode of the half spectrum (`kx·ny + ky`), 0 where
+    /// `s = 0` (those modes are not projected).
+    inv_s2: Vec<f64>,
+    /// `1 / ((1 + μΔtλ/ρ)·nx·ny)` per mode of the half spectrum.
     inv_denom: Vec<f64>,
     xp: Vec<usize>,
     xm: Vec<usize>,
@@ -82,11 +88,14 @@ impl FluidSolver {
         let nu_dt = mu * dt / rho;
         let norm = (nx * ny) as f64;
         let mut inv_denom = vec![0.0; nkx * ny];
+        let mut inv_s2 = vec![0.0; nkx * ny];
         for kx in 0..nkx {
             let lx = laplacian_symbol(kx, nx, grid.hx);
             for ky in 0..ny {
                 let ly = laplacian_symbol(ky, ny, grid.hy);
                 inv_denom[kx * ny + ky] = 1.0 / ((1.0 + nu_dt * (lx + ly)) * norm);
+                let s2 = sym_x[kx] * sym_x[kx] + sym_y[ky] * sym_y[ky];
+                inv_s2[kx * ny + ky] = if s2 > 0.0 { 1.0 / s2 } else { 0.0 };
             }
         }
         FluidSolver {
@@ -94,14 +103,14 @@ impl FluidSolver {
             rho,
             dt,
             advect: true,
-            spec_u: fft.make_spectrum(),
-            spec_v: fft.make_spectrum(),
+            z: vec![Complex64::new(0.0, 0.0); nx * ny],
+            spec: vec![Complex64::new(0.0, 0.0); nx * ny],
             spec_p: fft.make_spectrum(),
+            spec_tmp: fft.make_spectrum(),
             fft,
-            wu: vec![0.0; nx * ny],
-            wv: vec![0.0; nx * ny],
             sym_x,
             sym_y,
+            inv_s2,
             inv_denom,
             xp: (0..nx).map(|i| (i + 1) % nx).collect(),
             xm: (0..nx).map(|i| (i + nx - 1) % nx).collect(),
@@ -124,67 +133,94 @@ impl FluidSolver {
     }
 
     /// Advances `(u, v)` (cm/s) one step under the force density `(fx, fy)`
-    /// (dyn/cm³). Two forward and two inverse 2D FFTs; no allocation.
+    /// (dyn/cm³): `w = u + Δt(F/ρ − S(u))` packed as `w_u + i w_v`, one
+    /// forward and one inverse complex 2D FFT (the two pairs of real
+    /// transforms), projection and implicit viscosity per mode. No allocation.
     pub fn step(&mut self, u: &mut [f64], v: &mut [f64], fx: &[f64], fy: &[f64]) {
         let dt = self.dt;
         let dt_rho = dt / self.rho;
+        let z = &mut self.z;
         if self.advect {
-            advection(
-                &self.grid,
-                &self.xp,
-                &self.xm,
-                u,
-                v,
-                &mut self.wu,
-                &mut self.wv,
-            );
-            for k in 0..u.len() {
-                self.wu[k] = u[k] + dt_rho * fx[k] - dt * self.wu[k];
-                self.wv[k] = v[k] + dt_rho * fy[k] - dt * self.wv[k];
-            }
+            advection_with(&self.grid, &self.xp, &self.xm, u, v, |k, su, sv| {
+                z[k] = Complex64::new(
+                    u[k] + dt_rho * fx[k] - dt * su,
+                    v[k] + dt_rho * fy[k] - dt * sv,
+                );
+            });
         } else {
             for k in 0..u.len() {
-                self.wu[k] = u[k] + dt_rho * fx[k];
-                self.wv[k] = v[k] + dt_rho * fy[k];
+                z[k] = Complex64::new(u[k] + dt_rho * fx[k], v[k] + dt_rho * fy[k]);
             }
         }
-        self.fft
-            .forward_pair(&self.wu, &self.wv, &mut self.spec_u, &mut self.spec_v);
-        self.project_and_diffuse(true);
-        self.fft
-            .inverse_pair(&mut self.spec_u, &mut self.spec_v, u, v);
+        self.transform(true, u, v);
     }
 
     /// Projects `(u, v)` onto the discretely divergence-free fields
     /// (`D₀·u = 0`) without any time stepping.
     pub fn project(&mut self, u: &mut [f64], v: &mut [f64]) {
-        self.fft
-            .forward_pair(u, v, &mut self.spec_u, &mut self.spec_v);
-        self.project_and_diffuse(false);
-        self.fft
-            .inverse_pair(&mut self.spec_u, &mut self.spec_v, u, v);
+        for (z, (&a, &b)) in self.z.iter_mut().zip(u.iter().zip(v.iter())) {
+            *z = Complex64::new(a, b);
+        }
+        self.transform(false, u, v);
     }
 
+    /// Forward transform of `self.z`, projection (and viscosity), inverse,
+    /// unpacked into `(u, v)`.
+    fn transform(&mut self, diffuse: bool, u: &mut [f64], v: &mut [f64]) {
+        self.fft.forward_complex(&mut self.z, &mut self.spec);
+        self.project_and_diffuse(diffuse);
+        self.fft.inverse_complex(&mut self.spec, &mut self.z);
+        for ((z, a), b) in self.z.iter().zip(u.iter_mut()).zip(v.iter_mut()) {
+            *a = z.re;
+            *b = z.im;
+        }
+    }
+
+    /// Per mode pair `(k, −k)` of the packed spectrum `Z = Û + i V̂`:
+    /// `Û = (Z_k + Z̄_{−k})/2`, `V̂ = (Z_k − Z̄_{−k})/2i`, projected with
+    /// `d = (s·ŵ)/|s|²` (where `s ≠ 0`), scaled by the viscous factor, and
+    /// packed back (`Z_{−k} = conj(Û) + i conj(V̂)`). `d` of the half
+    /// spectrum is kept for [`FluidSolver::pressure`].
     fn project_and_diffuse(&mut self, diffuse: bool) {
-        let ny = self.grid.ny;
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
         let norm = 1.0 / (self.grid.len() as f64);
+        let sym_y = &self.sym_y[..];
         for (kx, &sx) in self.sym_x.iter().enumerate() {
-            let base = kx * ny;
-            for (ky, &sy) in self.sym_y.iter().enumerate() {
-                let m = base + ky;
-                let mut a = self.spec_u[m];
-                let mut b = self.spec_v[m];
-                let s2 = sx * sx + sy * sy;
-                let mut d = Complex64::new(0.0, 0.0);
-                if s2 > 0.0 {
-                    d = (a * sx + b * sy) / s2;
-                    a -= d * sx;
-                    b -= d * sy;
+            let h = kx * ny..(kx + 1) * ny;
+            let (inv_s2, inv_denom) = (&self.inv_s2[h.clone()], &self.inv_denom[h.clone()]);
+            let dp = &mut self.spec_p[h];
+            let mx = (nx - kx) % nx;
+            let factor = |ky: usize| if diffuse { inv_denom[ky] } else { norm };
+            if mx == kx {
+                // Self-conjugate column (kx = 0, or the Nyquist column): the
+                // pairs (ky, ny − ky) lie within it.
+                let col = &mut self.spec[kx * ny..(kx + 1) * ny];
+                for ky in 0..ny / 2 + 1 {
+                    let my = (ny - ky) % ny;
+                    let (a, b, d) =
+                        mode_pair(col[ky], col[my], sx, sym_y[ky], inv_s2[ky], factor(ky));
+                    col[ky] = a;
+                    col[my] = b;
+                    dp[ky] = d;
+                    dp[my] = d.conj();
                 }
-                self.spec_p[m] = d;
-                let f = if diffuse { self.inv_denom[m] } else { norm };
-                self.spec_u[m] = a * f;
-                self.spec_v[m] = b * f;
+            } else {
+                // Column kx pairs with column nx − kx (> kx): row ky with
+                // row (ny − ky) mod ny.
+                let (lo, hi) = self.spec.split_at_mut(mx * ny);
+                let (ca, cb) = (&mut lo[kx * ny..(kx + 1) * ny], &mut hi[..ny]);
+                let (a, b, d) = mode_pair(ca[0], cb[0], sx, sym_y[0], inv_s2[0], factor(0));
+                (ca[0], cb[0], dp[0]) = (a, b, d);
+                let pairs = ca[1..]
+                    .iter_mut()
+                    .zip(cb[1..].iter_mut().rev())
+                    .zip(dp[1..].iter_mut())
+                    .zip(sym_y[1..].iter().zip(&inv_s2[1..]))
+                    .zip(&inv_denom[1..]);
+                for ((((za, zb), dk), (&sy, &is2)), &fd) in pairs {
+                    let f = if diffuse { fd } else { norm };
+                    (*za, *zb, *dk) = mode_pair(*za, *zb, sx, sy, is2, f);
+                }
             }
         }
     }
@@ -194,11 +230,35 @@ impl FluidSolver {
     /// `p̂ = −i (ρ/Δt) (s·ŵ)/|s|²`. One inverse FFT; call at output times only.
     pub fn pressure(&mut self, p: &mut [f64]) {
         let scale = self.rho / self.dt / self.grid.len() as f64;
-        for (dst, d) in self.spec_u.iter_mut().zip(&self.spec_p) {
+        for (dst, d) in self.spec_tmp.iter_mut().zip(&self.spec_p) {
             *dst = Complex64::new(d.im, -d.re) * scale;
         }
-        self.fft.inverse(&mut self.spec_u, p);
+        self.fft.inverse(&mut self.spec_tmp, p);
     }
+}
+
+/// One mode pair of the packed velocity spectrum: from `Z_k = za`,
+/// `Z_{−k} = zb` returns the projected, viscously scaled `(Z_k, Z_{−k})`
+/// and `d = (s·ŵ)/|s|²` (`inv_s2 = 1/|s|²`, or 0 where `s = 0`).
+#[inline(always)]
+fn mode_pair(
+    za: Complex64,
+    zb: Complex64,
+    sx: f64,
+    sy: f64,
+    inv_s2: f64,
+    f: f64,
+) -> (Complex64, Complex64, Complex64) {
+    // Û = (Z_k + Z̄_{−k})/2,  V̂ = (Z_k − Z̄_{−k})/(2i)
+    let uh = Complex64::new(0.5 * (za.re + zb.re), 0.5 * (za.im - zb.im));
+    let vh = Complex64::new(0.5 * (za.im + zb.im), -0.5 * (za.re - zb.re));
+    let d = (uh * sx + vh * sy) * inv_s2;
+    let (uh, vh) = ((uh - d * sx) * f, (vh - d * sy) * f);
+    (
+        Complex64::new(uh.re - vh.im, uh.im + vh.re),
+        Complex64::new(uh.re + vh.im, vh.re - uh.im),
+        d,
+    )
 }
 
 /// The skew-symmetric advection term `S(u) = ½[(u·D₀)u + D₀·(uu)]`
@@ -213,6 +273,23 @@ pub fn advection(
     v: &[f64],
     su: &mut [f64],
     sv: &mut [f64],
+) {
+    advection_with(grid, xp, xm, u, v, |k, a, b| {
+        su[k] = a;
+        sv[k] = b;
+    });
+}
+
+/// [`advection`] handing `(k, S_u, S_v)` of every node `k` to `emit`, so the
+/// fluid step writes `w` in the same pass.
+#[inline(always)]
+fn advection_with(
+    grid: &Grid,
+    xp: &[usize],
+    xm: &[usize],
+    u: &[f64],
+    v: &[f64],
+    mut emit: impl FnMut(usize, f64, f64),
 ) {
     let (nx, ny) = (grid.nx, grid.ny);
     let cx = 0.25 / grid.hx; // ½ · 1/(2h)
@@ -247,15 +324,15 @@ pub fn advection(
         let rs = ((j + ny - 1) % ny) * nx;
         let (uc, un, us) = (&u[r..r + nx], &u[rn..rn + nx], &u[rs..rs + nx]);
         let (vc, vn, vs) = (&v[r..r + nx], &v[rn..rn + nx], &v[rs..rs + nx]);
-        let (ou, ov) = (&mut su[r..r + nx], &mut sv[r..r + nx]);
         for i in [0, nx - 1] {
             let (e, w) = (xp[i], xm[i]);
-            (ou[i], ov[i]) = point(
+            let (a, b) = point(
                 cx, cy, uc[i], vc[i], uc[e], uc[w], un[i], us[i], vc[e], vc[w], vn[i], vs[i],
             );
+            emit(r + i, a, b);
         }
         for i in 1..nx - 1 {
-            (ou[i], ov[i]) = point(
+            let (a, b) = point(
                 cx,
                 cy,
                 uc[i],
@@ -269,6 +346,7 @@ pub fn advection(
                 vn[i],
                 vs[i],
             );
+            emit(r + i, a, b);
         }
     }
 }

@@ -62,15 +62,8 @@ impl DeltaKernel {
     fn weights4(self, r: f64) -> [f64; 4] {
         match self {
             DeltaKernel::Cosine => {
-                // cos(π(r+1)/2) = −sin(πr/2), cos(πr/2), cos(π(1−r)/2) = sin(πr/2),
-                // cos(π(2−r)/2) = −cos(πr/2): one sin/cos pair per point.
                 let (s, c) = sin_cos_quarter(r);
-                [
-                    0.25 * (1.0 - s),
-                    0.25 * (1.0 + c),
-                    0.25 * (1.0 + s),
-                    0.25 * (1.0 - c),
-                ]
+                cosine_weights(s, c)
             }
             DeltaKernel::Peskin4 => {
                 // Closed form in terms of r ∈ [0,1) (Peskin 2002, Eq. 6.27).
@@ -101,8 +94,10 @@ pub struct KernelWeights {
 
 /// `(sin(πr/2), cos(πr/2))` for `r ∈ [0, 1]`, by Taylor series about
 /// `π/4` (|d| ≤ π/4, truncation below 5e-17): about four times cheaper than
-/// the library's `sin_cos` and the same on every platform.
-#[inline]
+/// the library's `sin_cos` and the same on every platform. Written as a
+/// pure function of `r` so that loops over many offsets
+/// ([`compute_weights`]) run it in SIMD lanes.
+#[inline(always)]
 pub fn sin_cos_quarter(r: f64) -> (f64, f64) {
     let d = (r - 0.5) * std::f64::consts::FRAC_PI_2;
     let d2 = d * d;
@@ -128,10 +123,11 @@ pub fn sin_cos_quarter(r: f64) -> (f64, f64) {
     ((cd + sd) * h, (cd - sd) * h)
 }
 
-/// Node indices and weights along one axis for the coordinate `x` (cm),
-/// mesh width `h` given as its inverse.
+/// Node indices along one axis for the coordinate `x` (cm), mesh width
+/// given as its inverse, and the offset `r ∈ [0, 1)` of `x` above the node
+/// at or below it (mesh units).
 #[inline(always)]
-fn axis(kernel: DeltaKernel, x: f64, inv_h: f64, n: usize) -> ([u32; 4], [f64; 4]) {
+fn axis_nodes(x: f64, inv_h: f64, n: usize) -> ([u32; 4], f64) {
     let s = x * inv_h;
     // floor without a library call: truncate, then correct negative values
     let t = s as i64;
@@ -155,7 +151,20 @@ fn axis(kernel: DeltaKernel, x: f64, inv_h: f64, n: usize) -> ([u32; 4], [f64; 4
         };
         [w(0), w(1), w(2), w(3)]
     };
-    (idx, kernel.weights4(r))
+    (idx, r)
+}
+
+/// The cosine kernel's four weights from `(sin(πr/2), cos(πr/2))`:
+/// `cos(π(r+1)/2) = −sin`, `cos(πr/2)`, `cos(π(1−r)/2) = sin`,
+/// `cos(π(2−r)/2) = −cos`.
+#[inline(always)]
+fn cosine_weights(s: f64, c: f64) -> [f64; 4] {
+    [
+        0.25 * (1.0 - s),
+        0.25 * (1.0 + c),
+        0.25 * (1.0 + s),
+        0.25 * (1.0 - c),
+    ]
 }
 
 impl KernelWeights {
@@ -179,22 +188,59 @@ impl KernelWeights {
         n: [usize; 2],
         p: [f64; 2],
     ) -> Self {
-        let (ix, wx) = axis(kernel, p[0], inv_h[0], n[0]);
-        let (jy, wy) = axis(kernel, p[1], inv_h[1], n[1]);
+        let (ix, rx) = axis_nodes(p[0], inv_h[0], n[0]);
+        let (jy, ry) = axis_nodes(p[1], inv_h[1], n[1]);
+        let (wx, wy) = (kernel.weights4(rx), kernel.weights4(ry));
         KernelWeights { ix, jy, wx, wy }
     }
 }
 
-/// Fills `weights[l]` for every point `points[l]`.
-pub fn compute_weights(
+/// Fills `weights[l]` for every point `points[l]` (as many as both give).
+///
+/// Points go in batches of eight: node indices and offsets first, then the
+/// sixteen `sin/cos(πr/2)` of the cosine kernel in one loop that the
+/// compiler vectorises, then the weights: the same numbers as
+/// [`KernelWeights::compute`], point by point, at a third of the cost.
+pub fn compute_weights<'a>(
     kernel: DeltaKernel,
     grid: &Grid,
-    points: &[[f64; 2]],
+    points: impl IntoIterator<Item = &'a [f64; 2]>,
     weights: &mut [KernelWeights],
 ) {
+    const B: usize = 8;
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
-    for (w, p) in weights.iter_mut().zip(points) {
-        *w = KernelWeights::compute_scaled(kernel, inv, n, *p);
+    let mut points = points.into_iter();
+    for chunk in weights.chunks_mut(B) {
+        let mut r = [0.0f64; 2 * B];
+        let mut m = 0;
+        for (w, p) in chunk.iter_mut().zip(points.by_ref()) {
+            let (ix, rx) = axis_nodes(p[0], inv[0], n[0]);
+            let (jy, ry) = axis_nodes(p[1], inv[1], n[1]);
+            (w.ix, w.jy) = (ix, jy);
+            (r[2 * m], r[2 * m + 1]) = (rx, ry);
+            m += 1;
+        }
+        match kernel {
+            DeltaKernel::Cosine => {
+                let (mut s, mut c) = ([0.0f64; 2 * B], [0.0f64; 2 * B]);
+                for l in 0..2 * B {
+                    (s[l], c[l]) = sin_cos_quarter(r[l]);
+                }
+                for (k, w) in chunk[..m].iter_mut().enumerate() {
+                    w.wx = cosine_weights(s[2 * k], c[2 * k]);
+                    w.wy = cosine_weights(s[2 * k + 1], c[2 * k + 1]);
+                }
+            }
+            DeltaKernel::Peskin4 => {
+                for (k, w) in chunk[..m].iter_mut().enumerate() {
+                    w.wx = kernel.weights4(r[2 * k]);
+                    w.wy = kernel.weights4(r[2 * k + 1]);
+                }
+            }
+        }
+        if m < chunk.len() {
+            return;
+        }
     }
 }
 
@@ -264,29 +310,35 @@ pub fn interpolate(
 ) {
     let nx = grid.nx;
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
-        let (mut su, mut sv) = (0.0, 0.0);
         let i0 = w.ix[0] as usize;
-        let contiguous = w.ix[3] as usize == i0 + 3;
-        for b in 0..4 {
-            let row = w.jy[b] as usize * nx;
-            let (mut ru, mut rv) = (0.0, 0.0);
-            if contiguous {
-                let (cu, cv) = (&u[row + i0..row + i0 + 4], &v[row + i0..row + i0 + 4]);
+        // Sum the four rows first (Σ_b φ_b u[j_b, i]), four x nodes side by
+        // side, then weigh the x nodes: one horizontal sum per component.
+        let (mut cu, mut cv) = ([0.0; 4], [0.0; 4]);
+        if w.ix[3] as usize == i0 + 3 {
+            for b in 0..4 {
+                let row = w.jy[b] as usize * nx + i0;
+                let (ru, rv) = (&u[row..row + 4], &v[row..row + 4]);
                 for a in 0..4 {
-                    ru += cu[a] * w.wx[a];
-                    rv += cv[a] * w.wx[a];
-                }
-            } else {
-                for a in 0..4 {
-                    let k = row + w.ix[a] as usize;
-                    ru += u[k] * w.wx[a];
-                    rv += v[k] * w.wx[a];
+                    cu[a] += ru[a] * w.wy[b];
+                    cv[a] += rv[a] * w.wy[b];
                 }
             }
-            su += ru * w.wy[b];
-            sv += rv * w.wy[b];
+        } else {
+            for b in 0..4 {
+                let row = w.jy[b] as usize * nx;
+                for a in 0..4 {
+                    let k = row + w.ix[a] as usize;
+                    cu[a] += u[k] * w.wy[b];
+                    cv[a] += v[k] * w.wy[b];
+                }
+            }
         }
-        *out = [su, sv];
+        let mut s = [0.0; 2];
+        for a in 0..4 {
+            s[0] += cu[a] * w.wx[a];
+            s[1] += cv[a] * w.wx[a];
+        }
+        *out = s;
     }
 }
 

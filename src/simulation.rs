@@ -987,15 +987,13 @@ impl Model {
     /// the body force G on the channel region.
     fn spread_forces(&mut self) {
         let grid = &self.params.grid;
-        let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
         let w = &mut self.work;
-        for (kw, p) in w
-            .weights
-            .iter_mut()
-            .zip(self.state.points().chain(w.swim_points.iter()))
-        {
-            *kw = KernelWeights::compute_scaled(self.params.kernel, inv, n, *p);
-        }
+        ib::compute_weights(
+            self.params.kernel,
+            grid,
+            self.state.points().chain(w.swim_points.iter()),
+            &mut w.weights,
+        );
         w.fx.copy_from_slice(&w.body);
         w.fy.fill(0.0);
         ib::spread(grid, &w.weights, &w.force, &mut w.fx, &mut w.fy);

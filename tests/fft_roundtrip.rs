@@ -1,5 +1,5 @@
-//! The 2D real FFT wrapper: round trip, agreement of the packed pair
-//! transform with two single ones, and a known spectrum.
+//! The 2D FFT wrapper: round trip, agreement of the packed complex
+//! transform of `a + i b` with two real ones, and a known spectrum.
 use biofilm_ib::fft::Fft2;
 use num_complex::Complex64;
 
@@ -26,25 +26,45 @@ fn forward_then_inverse_is_identity_times_n() {
 }
 
 #[test]
-fn pair_transform_equals_two_single_transforms() {
+fn packed_complex_transform_equals_two_real_transforms() {
+    // Z = FFT(a + i b) = Â + i B̂ on the full spectrum; the real transforms
+    // give kx ≤ nx/2, the rest by Hermitian symmetry Â(k) = conj Â(−k).
     for (nx, ny) in [(8, 4), (9, 5), (64, 32), (30, 18)] {
         let mut f = Fft2::new(nx, ny);
         let (a, b) = (field(nx, ny, 0.3), field(nx, ny, 1.7));
         let (mut sa, mut sb) = (f.make_spectrum(), f.make_spectrum());
-        let (mut pa, mut pb) = (f.make_spectrum(), f.make_spectrum());
         f.forward(&a, &mut sa);
         f.forward(&b, &mut sb);
-        f.forward_pair(&a, &b, &mut pa, &mut pb);
+        let mut z: Vec<Complex64> = a
+            .iter()
+            .zip(&b)
+            .map(|(&x, &y)| Complex64::new(x, y))
+            .collect();
+        let mut spec = vec![Complex64::new(0.0, 0.0); nx * ny];
+        f.forward_complex(&mut z, &mut spec);
         let scale = (nx * ny) as f64;
-        for k in 0..sa.len() {
-            assert!((sa[k] - pa[k]).norm() < 1e-12 * scale, "{nx}×{ny} mode {k}");
-            assert!((sb[k] - pb[k]).norm() < 1e-12 * scale, "{nx}×{ny} mode {k}");
+        let i = Complex64::new(0.0, 1.0);
+        for kx in 0..nx {
+            for ky in 0..ny {
+                let (ah, bh) = if kx < f.nkx() {
+                    (sa[kx * ny + ky], sb[kx * ny + ky])
+                } else {
+                    let m = (nx - kx) * ny + (ny - ky) % ny;
+                    (sa[m].conj(), sb[m].conj())
+                };
+                let want = ah + i * bh;
+                let got = spec[kx * ny + ky];
+                assert!(
+                    (got - want).norm() < 1e-12 * scale,
+                    "{nx}×{ny} mode ({kx},{ky})"
+                );
+            }
         }
-        let (mut ra, mut rb) = (vec![0.0; nx * ny], vec![0.0; nx * ny]);
-        f.inverse_pair(&mut pa, &mut pb, &mut ra, &mut rb);
+        let mut back = vec![Complex64::new(0.0, 0.0); nx * ny];
+        f.inverse_complex(&mut spec, &mut back);
         for k in 0..a.len() {
-            assert!((ra[k] / scale - a[k]).abs() < 1e-13);
-            assert!((rb[k] / scale - b[k]).abs() < 1e-13);
+            assert!((back[k].re / scale - a[k]).abs() < 1e-13);
+            assert!((back[k].im / scale - b[k]).abs() < 1e-13);
         }
     }
 }

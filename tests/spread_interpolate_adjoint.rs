@@ -82,3 +82,28 @@ fn fast_sin_cos_is_accurate() {
         );
     }
 }
+
+#[test]
+fn batched_weights_equal_point_by_point_weights() {
+    // `compute_weights` runs the kernel in SIMD batches of eight points; it
+    // must give exactly the numbers of `KernelWeights::compute` (also for a
+    // count that is not a multiple of eight, and points off the box).
+    let g = Grid::new(64, 32, 80e-4, 40e-4);
+    let pts: Vec<[f64; 2]> = (0..29)
+        .map(|k| {
+            let t = k as f64 * 0.713;
+            [t.sin() * 90e-4 + 40e-4, t.cos() * 30e-4 - 2e-4]
+        })
+        .collect();
+    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+        let mut w = vec![KernelWeights::default(); pts.len()];
+        biofilm_ib::ib::compute_weights(kernel, &g, &pts, &mut w);
+        for (p, wk) in pts.iter().zip(&w) {
+            assert_eq!(
+                *wk,
+                KernelWeights::compute(kernel, &g, *p),
+                "{kernel:?} at {p:?}"
+            );
+        }
+    }
+}
