@@ -1,4 +1,4 @@
-//! Command-line interface: `run`, `presets`, `validate`, `bench`.
+//! Command-line interface: `run`, `sweep`, `presets`, `validate`, `bench`.
 //!
 //! Exit codes: 0 success; 1 a run blew up or a validation case failed;
 //! 2 bad input (scenario, arguments, output directory).
@@ -70,6 +70,30 @@ enum Command {
         /// The run's output directory (run with `output.vtk_interval_s`).
         dir: PathBuf,
     },
+    /// Run a parameter sweep / ensemble (a sweep TOML file) on --jobs
+    /// worker threads, resumable; writes results.csv, summary.csv and plots
+    /// into --out. Exit 0 when every run finished, failed runs included.
+    Sweep {
+        /// The sweep file (format in docs/SWEEP_FORMAT.md).
+        file: PathBuf,
+        /// Output directory (a rerun into it skips finished runs).
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads; default the available cores.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Rerun every run, even finished ones.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar, only warnings and errors.
+        #[arg(long)]
+        quiet: bool,
+        /// Also write a markdown report (the sweep file, the summary table,
+        /// the plots copied beside it, wall time by jobs count), e.g.
+        /// docs/SWEEP.md.
+        #[arg(long)]
+        doc: Option<PathBuf>,
+    },
     /// List the built-in presets.
     Presets,
     /// Print a preset's resolved scenario (every key, defaults filled in).
@@ -137,7 +161,9 @@ pub fn main() -> i32 {
     };
     let quiet = matches!(
         cli.command,
-        Command::Run { quiet: true, .. } | Command::Resume { quiet: true, .. }
+        Command::Run { quiet: true, .. }
+            | Command::Resume { quiet: true, .. }
+            | Command::Sweep { quiet: true, .. }
     );
     let filter = if quiet { "warn" } else { "info" };
     let _ = tracing_subscriber::fmt()
@@ -205,6 +231,14 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             Ok(0)
         }
         Command::Render { dir } => render(&dir),
+        Command::Sweep {
+            file,
+            out,
+            jobs,
+            force,
+            quiet,
+            doc,
+        } => sweep(&file, &out, jobs, force, quiet, doc.as_deref()),
         Command::Presets => {
             for p in PRESETS {
                 let sc = Scenario::from_toml(p.toml, p.name, &[])?;
@@ -520,6 +554,160 @@ fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow
     }
     if !no_doc {
         write_doc(&doc, &biofilm_ib::bench::markdown(&rows, &machine()))?;
+    }
+    Ok(0)
+}
+
+fn sweep(
+    file: &std::path::Path,
+    out: &std::path::Path,
+    jobs: Option<usize>,
+    force: bool,
+    quiet: bool,
+    doc: Option<&std::path::Path>,
+) -> anyhow::Result<i32> {
+    use biofilm_ib::sweep;
+    let sw = sweep::Sweep::load(file).map_err(|e| InputError(e.to_string()))?;
+    let jobs = match jobs {
+        Some(0) => return Err(InputError("--jobs 0: needs at least one worker".into()).into()),
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    if out.exists() && !out.is_dir() {
+        return Err(InputError(format!(
+            "--out {}: exists and is not a directory",
+            out.display()
+        ))
+        .into());
+    }
+    let foreign = out.is_dir()
+        && !out.join("sweep.toml").exists()
+        && std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some());
+    if foreign && !force {
+        return Err(InputError(format!(
+            "--out {}: the directory is not empty and holds no sweep (use --force to write into it)",
+            out.display()
+        ))
+        .into());
+    }
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
+    }
+    let total = sw.n_runs();
+    tracing::info!(
+        "{}: {} points × {} seeds = {} runs of {}, {} worker threads → {}",
+        file.display(),
+        sw.points.len(),
+        sw.seeds.len(),
+        total,
+        sw.file.base,
+        jobs,
+        out.display()
+    );
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(total as u64);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{bar:40.cyan/blue} {pos}/{len} runs {msg} [{elapsed_precise} < {eta_precise}]",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        b
+    };
+    let failed = std::sync::atomic::AtomicUsize::new(0);
+    let opts = sweep::Options {
+        jobs,
+        force,
+        stop: stop.clone(),
+    };
+    let on_done = |r: Option<&sweep::RunRecord>, done: usize| {
+        let Some(r) = r else {
+            // the runs reused from an earlier invocation
+            bar.set_position(done as u64);
+            bar.reset_eta();
+            return;
+        };
+        if r.status != "completed" {
+            failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        bar.set_position(done as u64);
+        let f = failed.load(std::sync::atomic::Ordering::Relaxed);
+        if f > 0 {
+            bar.set_message(format!("({f} failed this time)"));
+        }
+    };
+    let report = sweep::run(&sw, out, &opts, &on_done).map_err(|e| {
+        if e.is_input() {
+            anyhow::Error::from(InputError(e.to_string()))
+        } else {
+            e.into()
+        }
+    })?;
+    bar.finish_and_clear();
+    println!(
+        "{} runs: {} reused, {} run now, {} failed, in {:.1} s with {} worker threads → {}",
+        report.total,
+        report.skipped,
+        report.ran,
+        report.failed,
+        report.wall_s,
+        report.jobs,
+        out.display()
+    );
+    for r in report
+        .records
+        .iter()
+        .flatten()
+        .filter(|r| r.status != "completed")
+    {
+        println!(
+            "  failed: point {} seed {}: {}",
+            r.point,
+            r.seed,
+            r.error.as_deref().unwrap_or("")
+        );
+    }
+    if let Some(doc) = doc {
+        let stem = file
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("sweep")
+            .to_string();
+        let dir = doc.parent().filter(|d| !d.as_os_str().is_empty());
+        let image = format!("sweep-{stem}.png");
+        let overview = out.join("plots").join("overview.png");
+        let dest = dir.map_or_else(|| PathBuf::from(&image), |d| d.join(&image));
+        if let Some(d) = dir {
+            std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+        }
+        let bytes = std::fs::read(&overview).with_context(|| overview.display().to_string())?;
+        biofilm_ib::output::write_atomic(&dest, &bytes)?;
+        let previous = std::fs::read_to_string(doc).ok();
+        let command = format!(
+            "biofilm-ib sweep {} --out {} --jobs {}{} --doc {}",
+            file.display(),
+            out.display(),
+            jobs,
+            if force { " --force" } else { "" },
+            doc.display()
+        );
+        let cpu = machine().replace(", one thread used", "");
+        let text = sweep::markdown(&sw, &report, &command, &cpu, &image, previous.as_deref());
+        write_doc(doc, &text)?;
+        println!("wrote {}", dest.display());
+    }
+    if report.interrupted {
+        eprintln!(
+            "interrupted: {} of {} runs finished; rerun the same command to do the rest",
+            report.records.iter().flatten().count(),
+            report.total
+        );
+        return Ok(130);
     }
     Ok(0)
 }

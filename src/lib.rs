@@ -8,7 +8,8 @@
 //! [`fluid`]; the immersed-boundary coupling [`ib`]; the Lagrangian
 //! structures [`structure`]; the scenario file [`scenario`]; the model, its
 //! step and run loop [`simulation`]; files [`output`]; and the validation
-//! cases and benchmark ([`validation`], [`bench`]).
+//! cases and benchmark ([`validation`], [`bench`]); parameter sweeps and
+//! ensembles over many runs ([`sweep`]).
 //!
 //! Units are CGS inside the library; scenario files carry units in key names.
 
@@ -25,4 +26,5 @@ pub mod scenario;
 pub mod simulation;
 pub mod structure;
 pub mod substrate;
+pub mod sweep;
 pub mod validation;

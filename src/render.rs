@@ -46,20 +46,21 @@ pub struct Image {
 }
 
 impl Image {
-    fn new(w: usize, h: usize) -> Self {
+    /// A white image.
+    pub(crate) fn new(w: usize, h: usize) -> Self {
         Image {
             w,
             h,
             rgb: vec![255; w * h * 3],
         }
     }
-    fn put(&mut self, x: i64, y: i64, c: [u8; 3]) {
+    pub(crate) fn put(&mut self, x: i64, y: i64, c: [u8; 3]) {
         if x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h {
             let k = (y as usize * self.w + x as usize) * 3;
             self.rgb[k..k + 3].copy_from_slice(&c);
         }
     }
-    fn line(&mut self, a: [f64; 2], b: [f64; 2], c: [u8; 3], thick: i64) {
+    pub(crate) fn line(&mut self, a: [f64; 2], b: [f64; 2], c: [u8; 3], thick: i64) {
         let n = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).max(1);
         for k in 0..=n {
             let t = k as f64 / n as f64;
@@ -74,7 +75,8 @@ impl Image {
             }
         }
     }
-    fn text(&mut self, s: &str, x: i64, y: i64, c: [u8; 3]) {
+    /// Text in the 5×7 font at twice its size, 12 px per character.
+    pub(crate) fn text(&mut self, s: &str, x: i64, y: i64, c: [u8; 3]) {
         for (i, ch) in s.chars().enumerate() {
             let g = glyph(ch);
             for (row, bits) in g.iter().enumerate() {
@@ -129,6 +131,41 @@ fn glyph(c: char) -> [u8; 7] {
         's' => [0, 0, 14, 16, 14, 1, 30],
         'c' => [0, 0, 14, 16, 16, 17, 14],
         '-' => [0, 0, 0, 31, 0, 0, 0],
+        // letters and signs for the sweep plots' titles and legends
+        'a' => [0, 0, 14, 1, 15, 17, 15],
+        'b' => [16, 16, 22, 25, 17, 17, 30],
+        'd' => [1, 1, 13, 19, 17, 17, 15],
+        'e' => [0, 0, 14, 17, 31, 16, 14],
+        'f' => [6, 9, 8, 28, 8, 8, 8],
+        'g' => [0, 0, 15, 17, 15, 1, 14],
+        'h' => [16, 16, 22, 25, 17, 17, 17],
+        'i' => [4, 0, 12, 4, 4, 4, 14],
+        'j' => [2, 0, 6, 2, 2, 18, 12],
+        'k' => [16, 16, 18, 20, 24, 20, 18],
+        'l' => [12, 4, 4, 4, 4, 4, 14],
+        'm' => [0, 0, 26, 21, 21, 17, 17],
+        'n' => [0, 0, 22, 25, 17, 17, 17],
+        'o' => [0, 0, 14, 17, 17, 17, 14],
+        'p' => [0, 0, 30, 17, 30, 16, 16],
+        'q' => [0, 0, 13, 19, 15, 1, 1],
+        'r' => [0, 0, 22, 25, 16, 16, 16],
+        'u' => [0, 0, 17, 17, 17, 19, 13],
+        'v' => [0, 0, 17, 17, 17, 10, 4],
+        'w' => [0, 0, 17, 17, 21, 21, 10],
+        'x' => [0, 0, 17, 10, 4, 10, 17],
+        'y' => [0, 0, 17, 17, 15, 1, 14],
+        'z' => [0, 0, 31, 2, 4, 8, 31],
+        'A'..='Z' => glyph(c.to_ascii_lowercase()),
+        '_' => [0, 0, 0, 0, 0, 0, 31],
+        ',' => [0, 0, 0, 0, 12, 4, 8],
+        ':' => [0, 12, 12, 0, 12, 12, 0],
+        '(' => [2, 4, 8, 8, 8, 4, 2],
+        ')' => [8, 4, 2, 2, 2, 4, 8],
+        '+' => [0, 4, 4, 31, 4, 4, 0],
+        '/' => [1, 1, 2, 4, 8, 16, 16],
+        '±' => [4, 4, 31, 4, 4, 0, 31],
+        '%' => [24, 25, 2, 4, 8, 19, 3],
+        '"' => [10, 10, 0, 0, 0, 0, 0],
         _ => [0; 7],
     }
 }
