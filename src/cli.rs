@@ -1,4 +1,5 @@
-//! Command-line interface: `run`, `presets`, `validate`, `bench`.
+//! Command-line interface: `run`, `resume`, `render`, `presets`, `show`,
+//! `validate`, `study`, `convergence`, `bench`.
 //!
 //! Exit codes: 0 success; 1 a run blew up or a validation case failed;
 //! 2 bad input (scenario, arguments, output directory).
@@ -103,6 +104,43 @@ enum Command {
         /// Where to write the report.
         #[arg(long, default_value = "docs/LINK_STIFFNESS.md")]
         doc: PathBuf,
+    },
+    /// The paper's Appendix convergence study: the `appendix-convergence`
+    /// scenario on 64×32 … 512×256 (Δt halved on the finest), Table I
+    /// (relative velocity errors at eight times) and Table II (centroid
+    /// errors) → DIR/table1.csv, table2.csv, convergence.md and
+    /// docs/CONVERGENCE.md.
+    Convergence {
+        /// Where the runs (one directory per grid) and the tables go.
+        #[arg(long)]
+        out: PathBuf,
+        /// Where to copy the report.
+        #[arg(long, default_value = "docs/CONVERGENCE.md")]
+        doc: PathBuf,
+        /// Do not write the report copy.
+        #[arg(long)]
+        no_doc: bool,
+        /// Steps of the coarse Δt between the comparison times (the paper:
+        /// 1250; the finest grid takes twice as many).
+        #[arg(long, default_value_t = 1250)]
+        steps: u64,
+        /// Number of comparison times (the paper: 8).
+        #[arg(long, default_value_t = 8)]
+        snapshots: usize,
+        /// Grids, coarse to fine, e.g. `64x32` (repeatable); the last is the
+        /// reference; default 64x32 128x64 256x128 512x256.
+        #[arg(long = "grid", value_name = "NXxNY")]
+        grids: Vec<String>,
+        /// Override a scenario key on every grid: `section.key=value`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Keep the ring point constants of an N-point ring on every grid
+        /// (fixed point constants) instead of fixed continuum moduli.
+        #[arg(long, value_name = "N")]
+        fixed_point_constants: Option<usize>,
+        /// Grids run at the same time.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
     },
     /// Time the step at several grids and regenerate docs/PERFORMANCE.md.
     Bench {
@@ -221,6 +259,30 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             eprintln!("study took {:.0} s", start.elapsed().as_secs_f64());
             write_doc(&doc, &text)?;
             Ok(0)
+        }
+        Command::Convergence {
+            out,
+            doc,
+            no_doc,
+            steps,
+            snapshots,
+            grids,
+            sets,
+            fixed_point_constants,
+            threads,
+        } => {
+            let mut opts = biofilm_ib::convergence::Options {
+                sets,
+                interval_steps: steps,
+                snapshots,
+                fixed_point_constants,
+                threads,
+                ..Default::default()
+            };
+            if !grids.is_empty() {
+                opts.grids = parse_grids(&grids, 4)?;
+            }
+            convergence(&opts, &out, (!no_doc).then_some(doc.as_path()))
         }
         Command::Bench {
             doc,
@@ -484,24 +546,78 @@ fn validate(doc: PathBuf, no_doc: bool) -> anyhow::Result<i32> {
     Ok(if failed == 0 { 0 } else { 1 })
 }
 
+/// `NXxNY` arguments of `--grid`, each side at least `min`.
+fn parse_grids(args: &[String], min: usize) -> anyhow::Result<Vec<[usize; 2]>> {
+    let mut grids = Vec::new();
+    for g in args {
+        let parsed = g
+            .split_once('x')
+            .and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)));
+        match parsed {
+            Some((nx, ny)) if nx >= min && ny >= min => grids.push([nx, ny]),
+            _ => {
+                return Err(InputError(format!(
+                    "--grid {g}: expected NXxNY with both at least {min}, e.g. 128x64"
+                ))
+                .into())
+            }
+        }
+    }
+    Ok(grids)
+}
+
+fn convergence(
+    opts: &biofilm_ib::convergence::Options,
+    out: &std::path::Path,
+    doc: Option<&std::path::Path>,
+) -> anyhow::Result<i32> {
+    use biofilm_ib::convergence::{run_study, write_tables, ConvergenceError};
+    if out.exists() && !out.is_dir() {
+        return Err(InputError(format!(
+            "--out {}: exists and is not a directory",
+            out.display()
+        ))
+        .into());
+    }
+    let study = match run_study(opts, out) {
+        Ok(s) => s,
+        Err(ConvergenceError::Scenario(e)) => return Err(e.into()),
+        Err(e @ ConvergenceError::Invalid { .. }) => return Err(InputError(e.to_string()).into()),
+        Err(e @ ConvergenceError::Run { .. }) => {
+            eprintln!("error: {e}");
+            eprintln!("outputs written so far are kept in {}", out.display());
+            return Ok(1);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let machine = machine().replace(
+        &format!("{cores} cores available, one thread used"),
+        &format!("{cores} cores available, {} threads used", opts.threads),
+    );
+    let text = write_tables(&study, out, &machine)?;
+    println!("{text}");
+    println!(
+        "wrote {}, {}, {}",
+        out.join("table1.csv").display(),
+        out.join("table2.csv").display(),
+        out.join("convergence.md").display()
+    );
+    if let Some(doc) = doc {
+        write_doc(doc, &text)?;
+    }
+    Ok(0)
+}
+
 fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow::Result<i32> {
     let mut grids = vec![(64, 32), (128, 64), (256, 128), (512, 256)];
     if !grid_args.is_empty() {
-        grids.clear();
-        for g in grid_args {
-            let parsed = g
-                .split_once('x')
-                .and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)));
-            match parsed {
-                Some((nx, ny)) if nx >= 8 && ny >= 8 => grids.push((nx, ny)),
-                _ => {
-                    return Err(InputError(format!(
-                        "--grid {g}: expected NXxNY with both at least 8, e.g. 128x64"
-                    ))
-                    .into())
-                }
-            }
-        }
+        grids = parse_grids(grid_args, 8)?
+            .into_iter()
+            .map(|g| (g[0], g[1]))
+            .collect();
     }
     let mut rows = Vec::new();
     for (nx, ny) in grids {

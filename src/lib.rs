@@ -8,11 +8,13 @@
 //! [`fluid`]; the immersed-boundary coupling [`ib`]; the Lagrangian
 //! structures [`structure`]; the scenario file [`scenario`]; the model, its
 //! step and run loop [`simulation`]; files [`output`]; and the validation
-//! cases and benchmark ([`validation`], [`bench`]).
+//! cases, the convergence study and the benchmark ([`validation`],
+//! [`convergence`], [`bench`]).
 //!
 //! Units are CGS inside the library; scenario files carry units in key names.
 
 pub mod bench;
+pub mod convergence;
 pub mod fft;
 pub mod fluid;
 pub mod grid;
