@@ -111,7 +111,8 @@ enum Command {
     /// errors) → DIR/table1.csv, table2.csv, convergence.md and
     /// docs/CONVERGENCE.md.
     Convergence {
-        /// Where the runs (one directory per grid) and the tables go.
+        /// Where the runs (one directory per grid, `NXxNY/`) and the tables
+        /// go; files of an earlier study there are overwritten.
         #[arg(long)]
         out: PathBuf,
         /// Where to copy the report.

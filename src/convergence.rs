@@ -999,7 +999,7 @@ fn differences(study: &Study, t1: &Table1, t2: &Table2, paper_layout: bool) -> S
             .collect();
         let total: f64 = travelled.iter().sum();
         s.push_str(&format!(
-            "- **Centroid errors follow the distance travelled.** On the reference grid the cells moved {:.1} µm on average (from {:.1} to {:.1} µm). The summed centroid error over the summed distance travelled, `Σ|X^f − X^N| / Σ|X^f(end) − X^f(start)|`, is {} — close to the velocity errors of Table I, as it should be if the centroid error is the velocity error integrated along each path. Cells carried far by the bulk flow dominate Table II; a layout with more cells linked to the walls early (not published for the paper) gives smaller centroid errors in D for the same velocity errors.\n",
+            "- **Centroid errors and the distance travelled.** On the reference grid the cells moved {:.1} µm on average (from {:.1} to {:.1} µm). The summed centroid error over the summed distance travelled, `Σ|X^f − X^N| / Σ|X^f(end) − X^f(start)|`, is {}, against the mean L1 velocity errors {} of Table I: a centroid error is the velocity error integrated along the cell's path. Cells carried far by the bulk flow dominate Table II; a layout with more cells linked to the walls early (not published for the paper) gives smaller centroid errors in D for the same velocity errors.",
             total / travelled.len() as f64,
             travelled.iter().copied().fold(f64::INFINITY, f64::min),
             travelled.iter().copied().fold(0.0, f64::max),
@@ -1011,10 +1011,40 @@ fn differences(study: &Study, t1: &Table1, t2: &Table2, paper_layout: bool) -> S
                     t2.per_cell[g].iter().sum::<f64>() * dia / total.max(1e-300)
                 ))
                 .collect::<Vec<_>>()
+                .join(", "),
+            (0..n)
+                .rev()
+                .map(|g| format!("{} {:.3}", study.letter(g), mean(&t1.l1[g])))
+                .collect::<Vec<_>>()
                 .join(", ")
         ));
+        let (fc, fd) =
+            travelled
+                .iter()
+                .enumerate()
+                .fold((0, 0.0), |b, (c, &d)| if d > b.1 { (c, d) } else { b });
+        s.push_str(&format!(
+            " The cell carried farthest is cell {} ({:.1} µm); largest single-cell errors —",
+            t2.ids[fc], fd
+        ));
+        for g in (0..n).rev() {
+            let (c, e) = t2.per_cell[g]
+                .iter()
+                .enumerate()
+                .fold((0, 0.0), |b, (c, &e)| if e > b.1 { (c, e) } else { b });
+            let rest = (t2.per_cell[g].iter().sum::<f64>() - e)
+                / (t2.ids.len().saturating_sub(1)).max(1) as f64;
+            s.push_str(&format!(
+                " {}: cell {} ({:.3} D; the others {:.3} D on average).",
+                study.letter(g),
+                t2.ids[c],
+                e,
+                rest
+            ));
+        }
+        s.push('\n');
     }
-    // Links and the largest single-cell errors.
+    // Links.
     s.push_str(&format!(
         "- **Links.** Links formed (broken) by the end: {}. A link that forms on one grid and not on another (or at another update) stops a cell on one grid and lets it swim on the other, an O(1) difference that no refinement removes gradually.",
         runs.iter()
@@ -1025,23 +1055,6 @@ fn differences(study: &Study, t1: &Table1, t2: &Table2, paper_layout: bool) -> S
             .collect::<Vec<_>>()
             .join(", ")
     ));
-    if !t2.ids.is_empty() {
-        for g in (0..n).rev() {
-            let (c, e) = t2.per_cell[g]
-                .iter()
-                .enumerate()
-                .fold((0, 0.0), |b, (c, &e)| if e > b.1 { (c, e) } else { b });
-            let rest = (t2.per_cell[g].iter().sum::<f64>() - e)
-                / (t2.ids.len().saturating_sub(1)).max(1) as f64;
-            s.push_str(&format!(
-                " {}: the largest is cell {} ({:.3} D), the mean of the others {:.3} D.",
-                study.letter(g),
-                t2.ids[c],
-                e,
-                rest
-            ));
-        }
-    }
     s.push('\n');
     // Stiffness.
     let c = &runs[0];
@@ -1054,7 +1067,7 @@ fn differences(study: &Study, t1: &Table1, t2: &Table2, paper_layout: bool) -> S
         c.ring_constants[0], f.ring_constants[0], c.ring_constants[1], f.ring_constants[1],
         c.grid[0], c.grid[1], f.grid[0], f.grid[1]
     ));
-    s.push_str("- **How fields are compared.** The paper does not say how a coarse field is compared with the fine one; we compare at the coarse nodes, which the nested collocated grids share (injection of the fine field). Averaging the fine field over each coarse cell (restriction) would smooth it first, and interpolating the coarse field to the fine grid would add interpolation error; either would change the numbers, not the comparison between grids. Fig. 8 of the paper draws every field on the 64×32 grid.\n");
+    s.push_str("- **How fields are compared.** The paper does not say how a coarse field is compared with the fine one; we compare at the coarse nodes, which the nested collocated grids share (injection of the fine field). Averaging the fine field over each coarse cell (restriction) would smooth it first, and interpolating the coarse field to the fine grid would add interpolation error; either would change the numbers somewhat (not measured here). Fig. 8 of the paper draws every field on the 64×32 grid.\n");
     s.push_str("- **Time step.** As the paper, Δt is the same on the three coarse grids and halved on the finest, so every coarse grid's difference from the reference contains the same time-discretisation part (Δt against Δt/2): a floor common to A, B and C that pulls the ratios towards 1 where it matters.\n");
     s
 }
