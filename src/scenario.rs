@@ -421,6 +421,10 @@ pub struct OutputSection {
     /// Interval between pictures in `frames/` (s); none if absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub png_interval_s: Option<f64>,
+    /// Explicit picture times (s), e.g. a paper figure's panels; each is
+    /// drawn at the step nearest to it (beside any `png_interval_s`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub png_times_s: Vec<f64>,
 }
 
 impl Default for OutputSection {
@@ -430,6 +434,7 @@ impl Default for OutputSection {
             checkpoint_interval_s: None,
             vtk_interval_s: None,
             png_interval_s: None,
+            png_times_s: Vec::new(),
         }
     }
 }
@@ -858,7 +863,30 @@ impl Scenario {
         if let Some(c) = self.output.png_interval_s {
             pos("output.png_interval_s", c)?;
         }
+        for (k, &t) in self.output.png_times_s.iter().enumerate() {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(invalid(
+                    &format!("output.png_times_s[{k}]"),
+                    t,
+                    "a picture time must be a finite time ≥ 0 s",
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// The steps of `output.png_times_s` (nearest step to each time),
+    /// sorted and without repeats.
+    pub fn png_steps(&self) -> Vec<u64> {
+        let mut v: Vec<u64> = self
+            .output
+            .png_times_s
+            .iter()
+            .map(|t| (t / self.time.dt_s).round() as u64)
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
     }
 
     fn inside_box(&self, key: &str, p: [f64; 2]) -> Result<(), ScenarioError> {

@@ -1211,6 +1211,8 @@ pub struct Simulation {
     checkpoint_every: Option<u64>,
     vtk: Option<(u64, crate::output::VtkWriter)>,
     png_every: Option<u64>,
+    /// Steps of the explicit picture times (`output.png_times_s`), sorted.
+    png_steps: Vec<u64>,
     last: crate::output::Diagnostics,
     /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
     /// checkpoint.
@@ -1251,6 +1253,7 @@ impl Simulation {
             .output
             .png_interval_s
             .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
+        let png_steps = scenario.png_steps();
         Ok(Simulation {
             model,
             scenario: resolved,
@@ -1259,6 +1262,7 @@ impl Simulation {
             checkpoint_every,
             vtk,
             png_every,
+            png_steps,
             last: Default::default(),
             stop: Default::default(),
         })
@@ -1345,6 +1349,7 @@ impl Simulation {
             .output
             .png_interval_s
             .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
+        let png_steps = scenario.png_steps();
         Ok(Simulation {
             model,
             scenario,
@@ -1353,6 +1358,7 @@ impl Simulation {
             checkpoint_every,
             vtk,
             png_every,
+            png_steps,
             last: Default::default(),
             stop: Default::default(),
         })
@@ -1382,8 +1388,11 @@ impl Simulation {
                 w.frame(&mut self.model)?;
             }
         }
-        if let (Some(every), Some(o)) = (self.png_every, &self.outputs) {
-            if self.model.state.step.is_multiple_of(every) {
+        if let Some(o) = &self.outputs {
+            let step = self.model.state.step;
+            let due = self.png_every.is_some_and(|e| step.is_multiple_of(e))
+                || self.png_steps.binary_search(&step).is_ok();
+            if due {
                 let dir = o.dir().join("frames");
                 std::fs::create_dir_all(&dir).map_err(|e| crate::output::OutputError {
                     path: dir.clone(),
