@@ -129,6 +129,33 @@ enum Command {
         #[arg(long, default_value = "docs/LINK_STIFFNESS.md")]
         doc: PathBuf,
     },
+    /// The paper's six experiments (Figs. 2–7) over several seeds: full runs
+    /// into DIR/<preset>/seed<N> (complete ones are reused), the measured
+    /// outcomes beside the paper's claims → docs/REPRODUCTION.md.
+    Reproduce {
+        /// Where the runs go.
+        #[arg(long)]
+        out: PathBuf,
+        /// Seeds 1..=N of every experiment.
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// Runs at a time (default: the available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Shorten every run to this end time (s) (a quick look; the report
+        /// then does not stand for the paper's durations).
+        #[arg(long)]
+        end_s: Option<f64>,
+        /// Only this experiment (preset name; repeatable).
+        #[arg(long = "only", value_name = "PRESET")]
+        only: Vec<String>,
+        /// Where to write the report (pictures go to `repro/` beside it).
+        #[arg(long, default_value = "docs/REPRODUCTION.md")]
+        doc: PathBuf,
+        /// Do not write the report.
+        #[arg(long)]
+        no_doc: bool,
+    },
     /// The paper's Appendix convergence study: the `appendix-convergence`
     /// scenario on 64×32 … 512×256 (Δt halved on the finest), Table I
     /// (relative velocity errors at eight times) and Table II (centroid
@@ -181,6 +208,14 @@ enum Command {
         /// Grids to time, e.g. `128x64` (repeatable); default 64×32 … 512×256.
         #[arg(long = "grid", value_name = "NXxNY")]
         grids: Vec<String>,
+        /// Skip the cost-against-cells table (0, 64, 256, 1024 cells in a
+        /// channel eight times longer).
+        #[arg(long)]
+        no_cells: bool,
+        /// Also run the full Fig. 2 experiment (fig2-motile-strong, 992,000
+        /// steps, outputs into this directory) and report its wall time.
+        #[arg(long, value_name = "DIR")]
+        full: Option<PathBuf>,
     },
 }
 
@@ -270,6 +305,15 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             Ok(0)
         }
         Command::Render { dir } => render(&dir),
+        Command::Reproduce {
+            out,
+            seeds,
+            jobs,
+            end_s,
+            only,
+            doc,
+            no_doc,
+        } => reproduce(out, seeds, jobs, end_s, only, (!no_doc).then_some(doc)),
         Command::Sweep {
             file,
             out,
@@ -324,7 +368,9 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             no_doc,
             steps,
             grids,
-        } => bench(doc, no_doc, steps, &grids),
+            no_cells,
+            full,
+        } => bench(doc, no_doc, steps, &grids, no_cells, full),
     }
 }
 
@@ -601,6 +647,107 @@ fn parse_grids(args: &[String], min: usize) -> anyhow::Result<Vec<[usize; 2]>> {
     Ok(grids)
 }
 
+fn reproduce(
+    out: PathBuf,
+    seeds: u64,
+    jobs: Option<usize>,
+    end_s: Option<f64>,
+    only: Vec<String>,
+    doc: Option<PathBuf>,
+) -> anyhow::Result<i32> {
+    use biofilm_ib::reproduce::{self, ReproduceError};
+    if seeds == 0 || seeds > 1000 {
+        return Err(InputError(format!("--seeds {seeds}: must be between 1 and 1000")).into());
+    }
+    if let Some(t) = end_s {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(InputError(format!("--end-s {t}: must be a positive time (s)")).into());
+        }
+    }
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let jobs = jobs.unwrap_or(cores);
+    if jobs == 0 {
+        return Err(InputError("--jobs 0: at least one run at a time".into()).into());
+    }
+    let opts = reproduce::Options {
+        seeds: (1..=seeds).collect(),
+        jobs,
+        end_s,
+        only,
+        stop: Default::default(),
+    };
+    {
+        let stop = opts.stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
+    }
+    let n_exp = if opts.only.is_empty() {
+        reproduce::EXPERIMENTS.len()
+    } else {
+        opts.only.len()
+    };
+    let bar = ProgressBar::new((n_exp * opts.seeds.len()) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} (ETA {eta}) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    tracing::info!(
+        "{} experiments × {} seeds, {} at a time → {} (complete runs are reused)",
+        n_exp,
+        opts.seeds.len(),
+        jobs,
+        out.display()
+    );
+    let results = match reproduce::run(&out, &opts, &|n, _total, what| {
+        bar.set_position(n as u64);
+        bar.set_message(format!("done: {what}"));
+    }) {
+        Ok(r) => r,
+        Err(ReproduceError::Scenario(e)) => return Err(e.into()),
+        Err(e) => {
+            bar.abandon();
+            eprintln!("error: {e}");
+            eprintln!("runs finished so far are kept in {}", out.display());
+            return Ok(1);
+        }
+    };
+    bar.finish_and_clear();
+    if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("interrupted: rerun the same command to continue");
+        return Ok(130);
+    }
+    for c in reproduce::checks(&results) {
+        println!(
+            "{} {}: {}",
+            if c.holds { "HOLDS" } else { "DIFFERS" },
+            c.finding,
+            c.measured
+        );
+    }
+    if let Some(doc) = doc {
+        let doc_dir = doc
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(std::path::Path::new("."))
+            .to_path_buf();
+        let conv = std::fs::read_to_string(doc_dir.join("CONVERGENCE.md")).ok();
+        let machine = machine().replace(
+            &format!("{cores} cores available, one thread used"),
+            &format!("{cores} cores available, {jobs} runs at a time"),
+        );
+        let md = reproduce::markdown(
+            &results,
+            &machine,
+            end_s,
+            Some((&doc_dir.join("repro"), &doc_dir)),
+            conv.as_deref(),
+        );
+        write_doc(&doc, &md)?;
+    }
+    Ok(0)
+}
+
 fn convergence(
     opts: &biofilm_ib::convergence::Options,
     out: &std::path::Path,
@@ -646,7 +793,14 @@ fn convergence(
     Ok(0)
 }
 
-fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow::Result<i32> {
+fn bench(
+    doc: PathBuf,
+    no_doc: bool,
+    steps: u64,
+    grid_args: &[String],
+    no_cells: bool,
+    full: Option<PathBuf>,
+) -> anyhow::Result<i32> {
     let mut grids = vec![(64, 32), (128, 64), (256, 128), (512, 256)];
     if !grid_args.is_empty() {
         grids = parse_grids(grid_args, 8)?
@@ -671,8 +825,69 @@ fn bench(doc: PathBuf, no_doc: bool, steps: u64, grid_args: &[String]) -> anyhow
         );
         rows.push(r);
     }
+    let mut cell_rows = Vec::new();
+    if !no_cells {
+        let periods = 8;
+        for n_cells in [0, 64, 256, 1024] {
+            eprintln!("… {}×64, {n_cells} cells", 128 * periods);
+            let sc = biofilm_ib::bench::long_channel_scenario(128, 64, periods, n_cells, 12);
+            let r = biofilm_ib::bench::run_bench_scenario(&sc, 20, (steps / 8).max(100));
+            println!(
+                "{}×64, {n_cells} cells: {:.1} µs/step (fastest block {:.1})",
+                128 * periods,
+                r.us_per_step,
+                r.fastest_us_per_step
+            );
+            cell_rows.push(r);
+        }
+    }
+    let mut extra = String::new();
+    if let Some(dir) = full {
+        let sc = biofilm_ib::scenario::Scenario::load("fig2-motile-strong", &[])?;
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).with_context(|| format!("clearing {}", dir.display()))?;
+        }
+        eprintln!("… the full Fig. 2 run into {}", dir.display());
+        let mut sim = Simulation::new(sc.clone(), Some(&dir))?;
+        let s = sim.run_until(sc.end_step(), &mut |_| {})?;
+        let fft = biofilm_ib::bench::fft_pair_us(128, 64, 400);
+        println!(
+            "full Fig. 2: {:.1} s wall, {:.1} µs/step, FFT pair {:.1} µs (fastest {:.1}), step / FFT pair {:.2}",
+            s.wall_s,
+            s.us_per_step,
+            fft.0,
+            fft.1,
+            s.us_per_step / fft.0
+        );
+        extra.push_str(&format!(
+            "\n## The full Fig. 2 experiment\n\n`biofilm-ib bench --full DIR`: `fig2-motile-strong` (128×64, {} steps, {} cells at the end, outputs written as by `run`) in **{:.1} s** of wall time on one core ({:.1} µs per step; the FFT pair measured right after it: median {:.1} µs, fastest {:.1} µs; step / FFT pair {:.2}). The paper: 29 hours. Stages (µs per step):",
+            s.steps, s.last.n_cells, s.wall_s, s.us_per_step, fft.0, fft.1, s.us_per_step / fft.0
+        ));
+        for (k, v) in &s.stage_us_per_step {
+            extra.push_str(&format!(" {k} {v:.1};"));
+        }
+        extra.push('\n');
+    }
+    if let Ok(text) = std::fs::read_to_string(
+        doc.parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join("SWEEP.md"),
+    ) {
+        let (a, b) = ("<!-- timings", "<!-- /timings -->");
+        if let (Some(i), Some(j)) = (text.find(a), text.find(b)) {
+            let table: String = text[i..j]
+                .lines()
+                .filter(|l| l.starts_with('|'))
+                .map(|l| format!("{l}\n"))
+                .collect();
+            extra.push_str(&format!("\n## Sweeps\n\nThe example sweep `sweeps/links-x-motility.toml` (16 runs of 0.1 s at 128×64), timed by `biofilm-ib sweep … --jobs N --doc docs/SWEEP.md` (copied from docs/SWEEP.md; the load average says how busy the shared machine was):\n\n{table}"));
+        }
+    }
     if !no_doc {
-        write_doc(&doc, &biofilm_ib::bench::markdown(&rows, &machine()))?;
+        write_doc(
+            &doc,
+            &biofilm_ib::bench::markdown(&rows, &cell_rows, &machine(), &extra),
+        )?;
     }
     Ok(0)
 }

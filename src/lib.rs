@@ -24,6 +24,7 @@ pub mod links;
 pub mod microbe;
 pub mod output;
 pub mod render;
+pub mod reproduce;
 pub mod scenario;
 pub mod simulation;
 pub mod structure;

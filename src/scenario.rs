@@ -875,6 +875,17 @@ impl Scenario {
         Ok(())
     }
 
+    /// The scenario as a run writes it to `scenario.toml`: defaults that
+    /// depend on other keys filled in (the channel point: the box centre).
+    pub fn resolved(&self) -> Scenario {
+        let mut r = self.clone();
+        if r.fluid.channel_point_um.is_none() {
+            r.fluid.channel_point_um =
+                Some([0.5 * r.domain.length_x_um, 0.5 * r.domain.length_y_um]);
+        }
+        r
+    }
+
     /// The steps of `output.png_times_s` (nearest step to each time),
     /// sorted and without repeats.
     pub fn png_steps(&self) -> Vec<u64> {

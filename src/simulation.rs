@@ -1227,13 +1227,7 @@ impl Simulation {
             ((scenario.output.interval_s / scenario.time.dt_s).round() as u64).max(1);
         // Automatic point counts stay 0: they follow the grid and are
         // reproduced from it (the counts used are in summary.json).
-        let mut resolved = scenario.clone();
-        if resolved.fluid.channel_point_um.is_none() {
-            resolved.fluid.channel_point_um = Some([
-                0.5 * resolved.domain.length_x_um,
-                0.5 * resolved.domain.length_y_um,
-            ]);
-        }
+        let resolved = scenario.resolved();
         let outputs = match out_dir {
             Some(d) => Some(crate::output::Outputs::create(d, &resolved.to_toml())?),
             None => None,

@@ -1,0 +1,839 @@
+//! `biofilm-ib reproduce`: the paper's six experiments (§4.1–4.4, Figs. 2–7)
+//! as full runs over several seeds, the measured outcomes beside the
+//! paper's claims, and `docs/REPRODUCTION.md`.
+//!
+//! Each (experiment, seed) runs into `DIR/<preset>/seed<N>` exactly as
+//! `biofilm-ib run <preset> --seed N` would (so a run made by hand in that
+//! place is reused). A run counts as done when its `summary.json` says
+//! `completed` and its `scenario.toml` is the scenario this command would
+//! run; then only its measurements are (re)computed, from its files:
+//! `diagnostics.csv`, and the final state in `checkpoint.json`.
+//!
+//! Measurements (all at the end of a run unless said otherwise):
+//! * counts from the last `diagnostics.csv` row (cells introduced, in the
+//!   channel, wall-linked, links formed and broken);
+//! * `flux_end_ratio`: mean volume flux over the last 5 % of the run over
+//!   the flux at the first output row after t = 0 (occlusion shows as a
+//!   collapse of this ratio);
+//! * cells linked to the upper / lower wall (from the final links), and
+//!   cells whose centroid lies within 4 µm of each wall;
+//! * substrate in the bulk (fluid nodes ≥ 5 µm from every wall) against the
+//!   substrate within 2 µm of a wall;
+//! * the expansion: wall-linked cells whose centroid lies within 5 µm of a
+//!   corner of the walls (an interior polyline vertex), against the number
+//!   expected if attachment were uniform along the walls (the fraction of
+//!   wall points within 5 µm of a corner).
+
+use crate::output::OutputError;
+use crate::scenario::{Scenario, ScenarioError};
+use crate::simulation::Model;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// µm in cm.
+const UM: f64 = 1e-4;
+
+/// One of the paper's experiments.
+#[derive(Clone, Copy, Debug)]
+pub struct Experiment {
+    /// The preset.
+    pub preset: &'static str,
+    /// The paper's figure and section.
+    pub figure: &'static str,
+    /// What the paper reports.
+    pub claim: &'static str,
+    /// Picture times of the figure's panels (s).
+    pub panels: &'static [f64],
+}
+
+/// The six experiments, in the paper's order.
+pub const EXPERIMENTS: [Experiment; 6] = [
+    Experiment {
+        preset: "fig2-motile-strong",
+        figure: "Fig. 2 (§4.1.1)",
+        claim: "motile cells, strong links: ≈125 cells introduced, 64 in the channel at 1.24 s, no link breaks, the channel occluded",
+        panels: &[0.0, 0.30, 0.61, 1.24],
+    },
+    Experiment {
+        preset: "fig3-motile-weak",
+        figure: "Fig. 3 (§4.1.2)",
+        claim: "motile cells, weak links: links break and re-form many times, no occlusion",
+        panels: &[0.0, 0.006, 0.025, 0.093, 0.303, 0.619],
+    },
+    Experiment {
+        preset: "fig4-nonmotile-weak",
+        figure: "Fig. 4 (§4.1.3)",
+        claim: "nonmotile cells, weak links: far fewer wall-linked cells than the motile ones of Fig. 3",
+        panels: &[0.0, 0.087, 0.149, 0.299, 0.547],
+    },
+    Experiment {
+        preset: "fig5-chemotaxis-both-walls",
+        figure: "Fig. 5 (§4.2)",
+        claim: "chemotaxis, both walls saturated: a depleted bulk with boundary layers at the walls, cells accumulate at the walls",
+        panels: &[0.41, 0.61, 0.92, 1.24],
+    },
+    Experiment {
+        preset: "fig6-chemotaxis-upper-wall",
+        figure: "Fig. 6 (§4.3)",
+        claim: "chemotaxis, upper wall saturated, lower insulated: far more cells on the upper wall than on the lower",
+        panels: &[0.05, 0.61, 1.23, 2.49],
+    },
+    Experiment {
+        preset: "fig7-expansion",
+        figure: "Fig. 7 (§4.4)",
+        claim: "motile cells in an expansion: attachment at the corners of the expansion",
+        panels: &[0.012, 2.49],
+    },
+];
+
+/// Errors of the reproduction command.
+#[derive(Debug, thiserror::Error)]
+pub enum ReproduceError {
+    /// Bad input.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// Writing an output failed.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// A run failed or its files could not be read.
+    #[error("{0}")]
+    Run(String),
+}
+
+/// How to run the reproduction.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Seeds of every experiment.
+    pub seeds: Vec<u64>,
+    /// Runs at a time.
+    pub jobs: usize,
+    /// Shorten every run to this end time (s) (for a quick look or a test);
+    /// None: the paper's durations.
+    pub end_s: Option<f64>,
+    /// Only these presets (empty: all six).
+    pub only: Vec<String>,
+    /// Set to stop: runs in flight are abandoned (their checkpoint is kept).
+    pub stop: Arc<AtomicBool>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            seeds: vec![1, 2, 3],
+            jobs: 1,
+            end_s: None,
+            only: Vec::new(),
+            stop: Arc::default(),
+        }
+    }
+}
+
+/// The measurements of one finished run.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// The experiment's preset.
+    pub preset: &'static str,
+    /// Seed.
+    pub seed: u64,
+    /// Its output directory.
+    pub dir: PathBuf,
+    /// Wall-clock time of the run (s), from its `summary.json`.
+    pub wall_s: f64,
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// Steps.
+    pub steps: u64,
+    /// Named measurements (see the module documentation).
+    pub m: BTreeMap<&'static str, f64>,
+}
+
+impl RunResult {
+    /// A measurement, NaN when absent.
+    pub fn get(&self, k: &str) -> f64 {
+        self.m.get(k).copied().unwrap_or(f64::NAN)
+    }
+}
+
+/// The scenario of one (experiment, seed), as `run <preset> --seed N
+/// [--end-s T]` builds it.
+pub fn scenario_of(preset: &str, seed: u64, end_s: Option<f64>) -> Result<Scenario, ScenarioError> {
+    let mut sets = vec![format!("seed={seed}")];
+    if let Some(t) = end_s {
+        sets.push(format!("time.end_s={t:e}"));
+    }
+    Scenario::load(preset, &sets)
+}
+
+/// Whether `dir` holds a completed run of `sc`.
+fn is_done(dir: &Path, sc: &Scenario) -> bool {
+    let ok_summary = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| {
+            v["status"] == "completed" && v["final_step"].as_u64() == Some(sc.end_step())
+        });
+    let same = std::fs::read_to_string(dir.join("scenario.toml"))
+        .ok()
+        .and_then(|t| Scenario::from_toml(&t, "scenario.toml", &[]).ok())
+        .is_some_and(|done| done == sc.resolved());
+    ok_summary && same && dir.join("checkpoint.json").exists()
+}
+
+/// Runs one (experiment, seed) into `dir` unless it is done; false if
+/// stopped.
+fn ensure_run(sc: &Scenario, dir: &Path, stop: &Arc<AtomicBool>) -> Result<bool, ReproduceError> {
+    if is_done(dir, sc) {
+        return Ok(true);
+    }
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).map_err(|e| OutputError {
+        path: dir.to_path_buf(),
+        source: e,
+    })?;
+    let mut sim = crate::simulation::Simulation::new(sc.clone(), Some(dir))
+        .map_err(|e| ReproduceError::Run(format!("{}: {e}", dir.display())))?;
+    sim.stop = stop.clone();
+    let s = sim
+        .run_until(sc.end_step(), &mut |_| {})
+        .map_err(|e| ReproduceError::Run(format!("{}: {e}", dir.display())))?;
+    Ok(s.status == "completed")
+}
+
+/// The final model of a finished run, from its scenario and checkpoint.
+pub fn final_model(dir: &Path) -> Result<(Scenario, Model), ReproduceError> {
+    let read = |name: &str| {
+        std::fs::read(dir.join(name))
+            .map_err(|e| ReproduceError::Run(format!("{}: {e}", dir.join(name).display())))
+    };
+    let text = String::from_utf8_lossy(&read("scenario.toml")?).into_owned();
+    let sc = Scenario::from_toml(&text, "scenario.toml", &[])?;
+    let ck: crate::output::Checkpoint = serde_json::from_slice(&read("checkpoint.json")?)
+        .map_err(|e| ReproduceError::Run(format!("{}/checkpoint.json: {e}", dir.display())))?;
+    let mut model = Model::from_scenario(&sc)?;
+    model.state = ck.state;
+    Ok((sc, model))
+}
+
+/// `diagnostics.csv` rows as numbers (header dropped).
+fn diagnostics(dir: &Path) -> Result<Vec<Vec<f64>>, ReproduceError> {
+    let p = dir.join("diagnostics.csv");
+    let text = std::fs::read_to_string(&p)
+        .map_err(|e| ReproduceError::Run(format!("{}: {e}", p.display())))?;
+    Ok(text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .filter(|r: &Vec<f64>| r.len() >= 15)
+        .collect())
+}
+
+/// Column of `diagnostics.csv` in the row nearest to time `t`.
+fn at_time(rows: &[Vec<f64>], t: f64, col: usize) -> f64 {
+    rows.iter()
+        .min_by(|a, b| (a[1] - t).abs().total_cmp(&(b[1] - t).abs()))
+        .map_or(f64::NAN, |r| r[col])
+}
+
+/// The measurements of a finished run in `dir`.
+pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult, ReproduceError> {
+    let rows = diagnostics(dir)?;
+    let (sc, model) = final_model(dir)?;
+    let summary: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    let last = rows.last().cloned().unwrap_or_else(|| vec![f64::NAN; 15]);
+    let t_end = last[1];
+    let flux_ref = rows.iter().find(|r| r[0] > 0.0).map_or(f64::NAN, |r| r[12]);
+    let tail: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[1] >= 0.95 * t_end)
+        .map(|r| r[12])
+        .collect();
+    let flux_end = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
+    let mut m = BTreeMap::new();
+    m.insert("cells_inserted", last[9]);
+    m.insert("cells_removed", last[10]);
+    m.insert("cells_end", last[2]);
+    m.insert("wall_linked_end", last[4]);
+    m.insert("links_formed", last[7]);
+    m.insert("links_broken", last[8]);
+    m.insert("flux_end_ratio", flux_end / flux_ref);
+    m.insert("flux_ratio_at_0.619s", {
+        let r: Vec<f64> = rows
+            .iter()
+            .filter(|r| (r[1] - 0.619).abs() <= 0.031)
+            .map(|r| r[12])
+            .collect();
+        if r.is_empty() {
+            f64::NAN
+        } else {
+            r.iter().sum::<f64>() / r.len() as f64 / flux_ref
+        }
+    });
+    m.insert("wall_linked_at_0.547s", at_time(&rows, 0.547, 4));
+    m.insert("max_cells", rows.iter().map(|r| r[2]).fold(0.0, f64::max));
+
+    let grid = model.params.grid;
+    let walls = &model.state.walls;
+    let cy = sc
+        .fluid
+        .channel_point_um
+        .map_or(0.5 * sc.domain.length_y_um, |p| p[1]);
+    let upper: Vec<bool> = sc
+        .walls
+        .iter()
+        .map(|w| w.vertices_um.iter().map(|v| v[1]).sum::<f64>() / w.vertices_um.len() as f64 > cy)
+        .collect();
+    // Wall-linked cells per wall, and centroids near each wall.
+    let (mut up, mut low, mut near_up, mut near_low) = (0.0, 0.0, 0.0, 0.0);
+    for c in &model.state.cells {
+        let (mut u, mut l) = (false, false);
+        for link in model.state.links.iter().filter(|k| k.cell == c.id) {
+            if let crate::links::Target::Wall { wall, .. } = link.target {
+                if upper.get(wall as usize).copied().unwrap_or(false) {
+                    u = true;
+                } else {
+                    l = true;
+                }
+            }
+        }
+        up += f64::from(u8::from(u));
+        low += f64::from(u8::from(l));
+        let p = c.ring.centroid();
+        for (w, &is_up) in walls.iter().zip(&upper) {
+            if crate::structure::distance_to_wall(&grid, w, p) < 4.0 * UM {
+                if is_up {
+                    near_up += 1.0;
+                } else {
+                    near_low += 1.0;
+                }
+            }
+        }
+    }
+    m.insert("cells_upper_wall", up);
+    m.insert("cells_lower_wall", low);
+    m.insert("near_upper_wall", near_up);
+    m.insert("near_lower_wall", near_low);
+    let n_cells = model.state.cells.len() as f64;
+    m.insert(
+        "near_wall_fraction",
+        (near_up + near_low) / n_cells.max(1.0),
+    );
+
+    // Substrate: bulk (≥ 5 µm from every wall) against near-wall (< 2 µm).
+    if sc.substrate.enabled {
+        let (mut bulk, mut nb, mut wall, mut nw) = (0.0, 0.0, 0.0, 0.0);
+        for j in 0..grid.ny {
+            for i in 0..grid.nx {
+                let k = j * grid.nx + i;
+                if !model.region[k] {
+                    continue;
+                }
+                let p = [i as f64 * grid.hx, j as f64 * grid.hy];
+                let d = walls
+                    .iter()
+                    .map(|w| crate::structure::distance_to_wall(&grid, w, p))
+                    .fold(f64::INFINITY, f64::min);
+                if d >= 5.0 * UM {
+                    bulk += model.state.c[k];
+                    nb += 1.0;
+                } else if d < 2.0 * UM {
+                    wall += model.state.c[k];
+                    nw += 1.0;
+                }
+            }
+        }
+        m.insert("substrate_bulk", bulk / nb);
+        m.insert("substrate_wall", wall / nw);
+    }
+
+    // Corners: interior vertices of the wall polylines.
+    let corners: Vec<[f64; 2]> = sc
+        .walls
+        .iter()
+        .flat_map(|w| {
+            let n = w.vertices_um.len();
+            w.vertices_um[1..n.saturating_sub(1).max(1)]
+                .iter()
+                .map(|v| [v[0] * UM, v[1] * UM])
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    if !corners.is_empty() {
+        let near_corner = |p: [f64; 2]| {
+            corners.iter().any(|&q| {
+                let d = grid.min_image(q, p);
+                (d[0] * d[0] + d[1] * d[1]).sqrt() < 5.0 * UM
+            })
+        };
+        let linked: Vec<[f64; 2]> = model
+            .state
+            .cells
+            .iter()
+            .filter(|c| {
+                model.state.links.iter().any(|k| {
+                    k.cell == c.id && matches!(k.target, crate::links::Target::Wall { .. })
+                })
+            })
+            .map(|c| c.ring.centroid())
+            .collect();
+        let at_corners = linked.iter().filter(|&&p| near_corner(p)).count() as f64;
+        let wall_pts: Vec<[f64; 2]> = walls
+            .iter()
+            .flat_map(|w| w.points.iter().copied())
+            .collect();
+        let frac = wall_pts.iter().filter(|&&p| near_corner(p)).count() as f64
+            / wall_pts.len().max(1) as f64;
+        m.insert("wall_linked_at_corners", at_corners);
+        m.insert("corners_expected_if_uniform", frac * linked.len() as f64);
+    }
+    Ok(RunResult {
+        preset,
+        seed,
+        dir: dir.to_path_buf(),
+        wall_s: summary["wall_s"].as_f64().unwrap_or(f64::NAN),
+        time_s: t_end,
+        steps: summary["final_step"].as_u64().unwrap_or(0),
+        m,
+    })
+}
+
+/// Runs (or reuses) every (experiment, seed) with `opts.jobs` at a time and
+/// measures them. `progress(done, total, what)` after each run.
+pub fn run(
+    out: &Path,
+    opts: &Options,
+    progress: &(dyn Fn(usize, usize, &str) + Sync),
+) -> Result<Vec<RunResult>, ReproduceError> {
+    let exps: Vec<&Experiment> = EXPERIMENTS
+        .iter()
+        .filter(|e| opts.only.is_empty() || opts.only.iter().any(|o| o == e.preset))
+        .collect();
+    for o in &opts.only {
+        if !EXPERIMENTS.iter().any(|e| e.preset == o) {
+            return Err(ScenarioError::UnknownPreset(o.clone()).into());
+        }
+    }
+    let mut jobs = Vec::new();
+    for e in &exps {
+        for &s in &opts.seeds {
+            let sc = scenario_of(e.preset, s, opts.end_s)?;
+            jobs.push((e.preset, s, sc));
+        }
+    }
+    // Longest runs first, so that the workers finish together.
+    jobs.sort_by_key(|j| std::cmp::Reverse(j.2.end_step()));
+    let total = jobs.len();
+    let queue = Mutex::new(jobs.into_iter().collect::<Vec<_>>());
+    let results = Mutex::new(Vec::new());
+    let errors = Mutex::new(Vec::new());
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.max(1) {
+            scope.spawn(|| loop {
+                if opts.stop.load(Ordering::Relaxed) {
+                    return;
+                }
+                let job = {
+                    let mut q = queue.lock().unwrap_or_else(|e| e.into_inner());
+                    if q.is_empty() {
+                        return;
+                    }
+                    q.remove(0)
+                };
+                let (preset, seed, sc) = job;
+                let dir = out.join(preset).join(format!("seed{seed}"));
+                let outcome = ensure_run(&sc, &dir, &opts.stop).and_then(|finished| {
+                    if finished {
+                        measure(preset, seed, &dir).map(Some)
+                    } else {
+                        Ok(None)
+                    }
+                });
+                match outcome {
+                    Ok(Some(r)) => results.lock().unwrap_or_else(|e| e.into_inner()).push(r),
+                    Ok(None) => {}
+                    Err(e) => errors
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push(e.to_string()),
+                }
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                progress(n, total, &format!("{preset} seed {seed}"));
+            });
+        }
+    });
+    let errors = errors.into_inner().unwrap_or_else(|e| e.into_inner());
+    if !errors.is_empty() {
+        return Err(ReproduceError::Run(errors.join("; ")));
+    }
+    let mut results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    let order = |p: &str| EXPERIMENTS.iter().position(|e| e.preset == p).unwrap_or(0);
+    results.sort_by_key(|r| (order(r.preset), r.seed));
+    Ok(results)
+}
+
+/// Mean and sample standard deviation.
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n.max(1.0);
+    let var = if v.len() > 1 {
+        v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (m, var.sqrt())
+}
+
+fn fmt(x: f64) -> String {
+    if !x.is_finite() {
+        "–".into()
+    } else if (x == x.round() && x.abs() < 1e6) || x.abs() >= 100.0 {
+        format!("{x:.0}")
+    } else if x.abs() >= 1.0 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
+/// The metrics shown for each experiment.
+fn shown(preset: &str) -> &'static [(&'static str, &'static str)] {
+    const COMMON: [(&str, &str); 6] = [
+        ("cells_inserted", "introduced"),
+        ("cells_end", "in channel"),
+        ("wall_linked_end", "wall-linked"),
+        ("links_formed", "links formed"),
+        ("links_broken", "links broken"),
+        ("flux_end_ratio", "flux end / start"),
+    ];
+    match preset {
+        "fig4-nonmotile-weak" | "fig3-motile-weak" => &[
+            ("cells_inserted", "introduced"),
+            ("cells_end", "in channel"),
+            ("wall_linked_end", "wall-linked"),
+            ("wall_linked_at_0.547s", "wall-linked at 0.547 s"),
+            ("links_formed", "links formed"),
+            ("links_broken", "links broken"),
+            ("flux_end_ratio", "flux end / start"),
+        ],
+        "fig5-chemotaxis-both-walls" => &[
+            ("cells_inserted", "introduced"),
+            ("cells_end", "in channel"),
+            ("wall_linked_end", "wall-linked"),
+            ("near_wall_fraction", "centroids ≤ 4 µm from a wall"),
+            ("substrate_bulk", "c bulk"),
+            ("substrate_wall", "c ≤ 2 µm from walls"),
+            ("flux_end_ratio", "flux end / start"),
+        ],
+        "fig6-chemotaxis-upper-wall" => &[
+            ("cells_inserted", "introduced"),
+            ("cells_end", "in channel"),
+            ("cells_upper_wall", "linked to upper wall"),
+            ("cells_lower_wall", "linked to lower wall"),
+            ("near_upper_wall", "≤ 4 µm from upper"),
+            ("near_lower_wall", "≤ 4 µm from lower"),
+            ("substrate_bulk", "c bulk"),
+        ],
+        "fig7-expansion" => &[
+            ("cells_inserted", "introduced"),
+            ("cells_end", "in channel"),
+            ("wall_linked_end", "wall-linked"),
+            ("wall_linked_at_corners", "wall-linked ≤ 5 µm from a corner"),
+            ("corners_expected_if_uniform", "expected if uniform"),
+            ("links_broken", "links broken"),
+            ("flux_end_ratio", "flux end / start"),
+        ],
+        "fig2-motile-strong" => &[
+            ("cells_inserted", "introduced"),
+            ("cells_end", "in channel"),
+            ("wall_linked_end", "wall-linked"),
+            ("links_formed", "links formed"),
+            ("links_broken", "links broken"),
+            ("flux_ratio_at_0.619s", "flux at 0.619 s / start"),
+            ("flux_end_ratio", "flux end / start"),
+        ],
+        _ => &COMMON,
+    }
+}
+
+/// One verdict: a claim, the numbers behind it and whether they hold.
+#[derive(Clone, Debug)]
+pub struct Check {
+    /// The paper's finding.
+    pub finding: String,
+    /// What we measured.
+    pub measured: String,
+    /// Whether it holds in every seed.
+    pub holds: bool,
+}
+
+fn values<'a>(results: &'a [RunResult], preset: &str, k: &'a str) -> Vec<f64> {
+    results
+        .iter()
+        .filter(|r| r.preset == preset)
+        .map(|r| r.get(k))
+        .collect()
+}
+
+fn list(v: &[f64]) -> String {
+    v.iter().map(|&x| fmt(x)).collect::<Vec<_>>().join(", ")
+}
+
+/// The paper's qualitative findings checked seed by seed.
+pub fn checks(results: &[RunResult]) -> Vec<Check> {
+    let mut out = Vec::new();
+    let f2 = values(results, "fig2-motile-strong", "flux_end_ratio");
+    let f3 = values(results, "fig3-motile-weak", "flux_end_ratio");
+    if !f2.is_empty() && !f3.is_empty() {
+        let b2 = values(results, "fig2-motile-strong", "links_broken");
+        let b3 = values(results, "fig3-motile-weak", "links_broken");
+        out.push(Check {
+            finding: "strong links occlude the channel (flux collapses) and never break; weak links break and do not occlude".into(),
+            measured: format!(
+                "flux end/start: strong {} (links broken {}), weak {} (links broken {})",
+                list(&f2),
+                list(&b2),
+                list(&f3),
+                list(&b3)
+            ),
+            holds: f2.iter().all(|&x| x < 0.1)
+                && f3.iter().all(|&x| x > 0.1)
+                && b2.iter().all(|&x| x == 0.0)
+                && b3.iter().all(|&x| x > 0.0),
+        });
+    }
+    let w3 = values(results, "fig3-motile-weak", "wall_linked_at_0.547s");
+    let w4 = values(results, "fig4-nonmotile-weak", "wall_linked_at_0.547s");
+    if !w3.is_empty() && !w4.is_empty() {
+        let (m3, m4) = (mean_sd(&w3).0, mean_sd(&w4).0);
+        out.push(Check {
+            finding: "motile cells form more wall links than nonmotile ones (Fig. 3 against Fig. 4, both weak links)".into(),
+            measured: format!(
+                "wall-linked cells at 0.547 s: motile {} (mean {}), nonmotile {} (mean {})",
+                list(&w3),
+                fmt(m3),
+                list(&w4),
+                fmt(m4)
+            ),
+            holds: m3 > m4,
+        });
+    }
+    let b = values(results, "fig5-chemotaxis-both-walls", "substrate_bulk");
+    let w = values(results, "fig5-chemotaxis-both-walls", "substrate_wall");
+    if !b.is_empty() {
+        let nf5 = values(results, "fig5-chemotaxis-both-walls", "near_wall_fraction");
+        let nf2 = values(results, "fig2-motile-strong", "near_wall_fraction");
+        out.push(Check {
+            finding: "chemotaxis with saturated walls: a depleted bulk, boundary layers at the walls, cells at the walls".into(),
+            measured: format!(
+                "mean c in the bulk {} against {} within 2 µm of the walls; centroids within 4 µm of a wall: {} of the cells (Fig. 2, no chemotaxis: {})",
+                list(&b),
+                list(&w),
+                list(&nf5),
+                list(&nf2)
+            ),
+            holds: b.iter().zip(&w).all(|(x, y)| x < y) && b.iter().all(|&x| x < 0.5),
+        });
+    }
+    let u = values(results, "fig6-chemotaxis-upper-wall", "cells_upper_wall");
+    let l = values(results, "fig6-chemotaxis-upper-wall", "cells_lower_wall");
+    if !u.is_empty() {
+        let nu = values(results, "fig6-chemotaxis-upper-wall", "near_upper_wall");
+        let nl = values(results, "fig6-chemotaxis-upper-wall", "near_lower_wall");
+        out.push(Check {
+            finding: "a saturated upper wall collects more cells than the insulated lower one".into(),
+            measured: format!(
+                "cells linked to the upper wall {} against the lower {}; centroids within 4 µm: upper {} against lower {}",
+                list(&u),
+                list(&l),
+                list(&nu),
+                list(&nl)
+            ),
+            holds: u.iter().zip(&l).all(|(a, b)| a > b),
+        });
+    }
+    let c = values(results, "fig7-expansion", "wall_linked_at_corners");
+    let e = values(results, "fig7-expansion", "corners_expected_if_uniform");
+    if !c.is_empty() {
+        out.push(Check {
+            finding: "the expansion collects cells at its corners".into(),
+            measured: format!(
+                "wall-linked cells within 5 µm of a corner {} against {} expected if attachment were uniform along the walls",
+                list(&c),
+                list(&e)
+            ),
+            holds: c.iter().zip(&e).all(|(a, b)| a > b),
+        });
+    }
+    out
+}
+
+/// Copies the first seed's panel pictures into `pics` (for the report) and
+/// returns their paths relative to the report's directory.
+fn panel_pictures(
+    results: &[RunResult],
+    e: &Experiment,
+    pics: &Path,
+    doc_dir: &Path,
+) -> Vec<(f64, String)> {
+    let Some(r) = results.iter().find(|r| r.preset == e.preset) else {
+        return Vec::new();
+    };
+    let Ok(sc) = Scenario::from_toml(
+        &std::fs::read_to_string(r.dir.join("scenario.toml")).unwrap_or_default(),
+        "scenario.toml",
+        &[],
+    ) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for &t in e.panels {
+        let step = (t / sc.time.dt_s).round() as u64;
+        let src = r.dir.join("frames").join(format!("frame_{step:09}.png"));
+        if !src.exists() {
+            continue;
+        }
+        let name = format!("{}-t{t:.3}.png", e.preset);
+        let dst = pics.join(&name);
+        if std::fs::create_dir_all(pics).is_ok() && std::fs::copy(&src, &dst).is_ok() {
+            let rel = dst
+                .strip_prefix(doc_dir)
+                .map(|p| p.display().to_string())
+                .unwrap_or_else(|_| dst.display().to_string());
+            out.push((t, rel));
+        }
+    }
+    out
+}
+
+/// `docs/REPRODUCTION.md`: every experiment's measurements per seed beside
+/// the paper's claim, the checks, pictures of the first seed at the paper's
+/// panel times (copied into `pics`), wall-clock times, and the convergence
+/// tables (`convergence_md`, the text of docs/CONVERGENCE.md, if present).
+pub fn markdown(
+    results: &[RunResult],
+    machine: &str,
+    shortened_to: Option<f64>,
+    pics: Option<(&Path, &Path)>,
+    convergence_md: Option<&str>,
+) -> String {
+    let mut s = String::from(
+        "# Reproduction of Dillon, Fauci, Fogelson & Gaver (1996)\n\nGenerated by `biofilm-ib reproduce --out DIR` (runs reused when complete); do not edit by hand.\n\n",
+    );
+    let seeds: Vec<u64> = {
+        let mut v: Vec<u64> = results.iter().map(|r| r.seed).collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    s.push_str(&format!(
+        "Machine: {machine}. Every experiment runs its preset (128×64, Δt = 1.25e-6 s, {}) with seeds {}; each run is one thread. Measurements are defined in `src/reproduce.rs`.\n\n",
+        match shortened_to {
+            Some(t) => format!("**shortened to {t} s**, so the findings below do not stand for the paper's runs"),
+            None => "the paper's durations".into(),
+        },
+        seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+    ));
+    s.push_str("## The paper's findings, seed by seed\n\n| finding (paper) | measured | holds in every seed |\n|---|---|---|\n");
+    for c in checks(results) {
+        s.push_str(&format!(
+            "| {} | {} | {} |\n",
+            c.finding,
+            c.measured,
+            if c.holds { "yes" } else { "**no**" }
+        ));
+    }
+    s.push_str("\n## Wall-clock time\n\nThe paper reports 29 hours for the Fig. 2 run (992,000 steps).\n\n| experiment | simulated s | steps | wall s per run (mean ± sd over seeds) | µs per step |\n|---|---|---|---|---|\n");
+    for e in &EXPERIMENTS {
+        let rs: Vec<&RunResult> = results.iter().filter(|r| r.preset == e.preset).collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let w: Vec<f64> = rs.iter().map(|r| r.wall_s).collect();
+        let (m, sd) = mean_sd(&w);
+        s.push_str(&format!(
+            "| {} {} | {:.3} | {} | {:.0} ± {:.0} | {:.0} |\n",
+            e.figure,
+            e.preset,
+            rs[0].time_s,
+            rs[0].steps,
+            m,
+            sd,
+            m * 1e6 / rs[0].steps.max(1) as f64
+        ));
+    }
+    for e in &EXPERIMENTS {
+        let rs: Vec<&RunResult> = results.iter().filter(|r| r.preset == e.preset).collect();
+        if rs.is_empty() {
+            continue;
+        }
+        s.push_str(&format!(
+            "\n## {} — `{}`\n\nThe paper: {}.\n\n| seed |",
+            e.figure, e.preset, e.claim
+        ));
+        let cols = shown(e.preset);
+        for (_, label) in cols {
+            s.push_str(&format!(" {label} |"));
+        }
+        s.push_str("\n|---|");
+        for _ in cols {
+            s.push_str("---|");
+        }
+        s.push('\n');
+        for r in &rs {
+            s.push_str(&format!("| {} |", r.seed));
+            for (k, _) in cols {
+                s.push_str(&format!(" {} |", fmt(r.get(k))));
+            }
+            s.push('\n');
+        }
+        s.push_str("| mean ± sd |");
+        for (k, _) in cols {
+            let v: Vec<f64> = rs.iter().map(|r| r.get(k)).collect();
+            let (m, sd) = mean_sd(&v);
+            s.push_str(&format!(" {} ± {} |", fmt(m), fmt(sd)));
+        }
+        s.push('\n');
+        if let Some((pics, doc_dir)) = pics {
+            let p = panel_pictures(results, e, pics, doc_dir);
+            if !p.is_empty() {
+                s.push_str(&format!(
+                    "\nSeed {} at the paper's panel times:\n\n|",
+                    rs[0].seed
+                ));
+                for (t, _) in &p {
+                    s.push_str(&format!(" t = {t} s |"));
+                }
+                s.push_str("\n|");
+                for _ in &p {
+                    s.push_str("---|");
+                }
+                s.push_str("\n|");
+                for (t, path) in &p {
+                    s.push_str(&format!(" ![t = {t} s]({path}) |"));
+                }
+                s.push('\n');
+            }
+        }
+    }
+    if let Some(c) = convergence_md {
+        s.push_str("\n## Appendix: convergence study (Tables I and II)\n\nFrom `biofilm-ib convergence` (docs/CONVERGENCE.md), included here:\n\n");
+        for line in c.lines() {
+            // Demote the included document's headings by one level.
+            if line.starts_with('#') {
+                s.push('#');
+            }
+            s.push_str(line);
+            s.push('\n');
+        }
+    }
+    s
+}

@@ -1,0 +1,70 @@
+//! `biofilm-ib reproduce` on a very short slice: every (experiment, seed)
+//! runs into its own directory, is measured, reused when complete, and the
+//! report sets the measurements beside the paper's claims.
+
+use biofilm_ib::reproduce::{self, Options};
+
+#[test]
+fn reproduce_runs_measures_reuses_and_reports() {
+    let out = tempfile::tempdir().unwrap();
+    let opts = Options {
+        seeds: vec![1, 2],
+        jobs: 2,
+        end_s: Some(0.002),
+        only: vec!["fig2-motile-strong".into(), "fig3-motile-weak".into()],
+        ..Default::default()
+    };
+    let r = reproduce::run(out.path(), &opts, &|_, _, _| {}).unwrap();
+    assert_eq!(r.len(), 4);
+    assert_eq!(
+        r.iter().map(|x| (x.preset, x.seed)).collect::<Vec<_>>(),
+        [
+            ("fig2-motile-strong", 1),
+            ("fig2-motile-strong", 2),
+            ("fig3-motile-weak", 1),
+            ("fig3-motile-weak", 2)
+        ]
+    );
+    for x in &r {
+        assert_eq!(x.steps, 1600, "{} seed {}", x.preset, x.seed);
+        // The seven initial cells of §4.1 are in the channel; flux is positive.
+        assert!(x.get("cells_end") >= 7.0);
+        assert!(x.get("flux_end_ratio") > 0.5 && x.get("flux_end_ratio") < 1.5);
+    }
+    // Different seeds are different runs (tumbles, orientations).
+    assert_ne!(
+        std::fs::read(out.path().join("fig2-motile-strong/seed1/cells.csv")).unwrap(),
+        std::fs::read(out.path().join("fig2-motile-strong/seed2/cells.csv")).unwrap()
+    );
+    // A rerun reuses the complete runs: their files are untouched.
+    let summary = out.path().join("fig3-motile-weak/seed2/summary.json");
+    let before = std::fs::read(&summary).unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let modified = std::fs::metadata(&summary).unwrap().modified().unwrap();
+    let again = reproduce::run(out.path(), &opts, &|_, _, _| {}).unwrap();
+    assert_eq!(std::fs::read(&summary).unwrap(), before);
+    assert_eq!(
+        std::fs::metadata(&summary).unwrap().modified().unwrap(),
+        modified
+    );
+    assert_eq!(again.len(), 4);
+    assert_eq!(again[3].get("links_formed"), r[3].get("links_formed"));
+    // The report: the checks, a table per experiment with a row per seed.
+    let md = reproduce::markdown(&r, "test machine", Some(0.002), None, None);
+    assert!(md.contains("shortened to 0.002 s"));
+    assert!(md.contains("## Fig. 2 (§4.1.1) — `fig2-motile-strong`"));
+    assert!(md.contains("## Fig. 3 (§4.1.2) — `fig3-motile-weak`"));
+    assert_eq!(md.matches("| mean ± sd |").count(), 2);
+    assert!(md.contains("strong links occlude the channel"));
+}
+
+#[test]
+fn an_unknown_experiment_is_refused() {
+    let out = tempfile::tempdir().unwrap();
+    let opts = Options {
+        only: vec!["fig9-nothing".into()],
+        ..Default::default()
+    };
+    let e = reproduce::run(out.path(), &opts, &|_, _, _| {}).unwrap_err();
+    assert!(e.to_string().contains("fig9-nothing"), "{e}");
+}
