@@ -20,9 +20,10 @@
 //! * substrate in the bulk (fluid nodes ≥ 5 µm from every wall) against the
 //!   substrate within 2 µm of a wall;
 //! * the expansion: wall-linked cells whose centroid lies within 5 µm of a
-//!   corner of the walls (an interior polyline vertex), against the number
-//!   expected if attachment were uniform along the walls (the fraction of
-//!   wall points within 5 µm of a corner).
+//!   corner of the walls (an interior polyline vertex; salient where more
+//!   than half of a 2 µm disc about it is fluid, re-entrant otherwise),
+//!   against the number expected if attachment were uniform along the walls
+//!   (the fraction of wall points within 5 µm of such corners).
 
 use crate::output::OutputError;
 use crate::scenario::{Scenario, ScenarioError};
@@ -354,8 +355,10 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
         m.insert("substrate_wall", wall / nw);
     }
 
-    // Corners: interior vertices of the wall polylines.
-    let corners: Vec<[f64; 2]> = sc
+    // Corners: interior vertices of the wall polylines, salient (the fluid
+    // wraps around them: more than half of a 2 µm disc about the vertex is
+    // fluid region) or re-entrant (less than half).
+    let corners: Vec<([f64; 2], bool)> = sc
         .walls
         .iter()
         .flat_map(|w| {
@@ -365,12 +368,25 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
                 .map(|v| [v[0] * UM, v[1] * UM])
                 .collect::<Vec<_>>()
         })
+        .map(|q| {
+            let (mut fluid, mut all) = (0usize, 0usize);
+            for j in 0..grid.ny {
+                for i in 0..grid.nx {
+                    let d = grid.min_image(q, [i as f64 * grid.hx, j as f64 * grid.hy]);
+                    if d[0] * d[0] + d[1] * d[1] < (2.0 * UM) * (2.0 * UM) {
+                        all += 1;
+                        fluid += usize::from(model.region[j * grid.nx + i]);
+                    }
+                }
+            }
+            (q, 2 * fluid > all)
+        })
         .collect();
     if !corners.is_empty() {
-        let near_corner = |p: [f64; 2]| {
-            corners.iter().any(|&q| {
+        let near = |p: [f64; 2], salient: bool| {
+            corners.iter().any(|&(q, s)| {
                 let d = grid.min_image(q, p);
-                (d[0] * d[0] + d[1] * d[1]).sqrt() < 5.0 * UM
+                s == salient && (d[0] * d[0] + d[1] * d[1]).sqrt() < 5.0 * UM
             })
         };
         let linked: Vec<[f64; 2]> = model
@@ -384,15 +400,28 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
             })
             .map(|c| c.ring.centroid())
             .collect();
-        let at_corners = linked.iter().filter(|&&p| near_corner(p)).count() as f64;
         let wall_pts: Vec<[f64; 2]> = walls
             .iter()
             .flat_map(|w| w.points.iter().copied())
             .collect();
-        let frac = wall_pts.iter().filter(|&&p| near_corner(p)).count() as f64
-            / wall_pts.len().max(1) as f64;
-        m.insert("wall_linked_at_corners", at_corners);
-        m.insert("corners_expected_if_uniform", frac * linked.len() as f64);
+        for (salient, name, expected) in [
+            (
+                true,
+                "wall_linked_at_salient_corners",
+                "salient_expected_if_uniform",
+            ),
+            (
+                false,
+                "wall_linked_at_reentrant_corners",
+                "reentrant_expected_if_uniform",
+            ),
+        ] {
+            let at = linked.iter().filter(|&&p| near(p, salient)).count() as f64;
+            let frac = wall_pts.iter().filter(|&&p| near(p, salient)).count() as f64
+                / wall_pts.len().max(1) as f64;
+            m.insert(name, at);
+            m.insert(expected, frac * linked.len() as f64);
+        }
     }
     Ok(RunResult {
         preset,
@@ -546,9 +575,16 @@ fn shown(preset: &str) -> &'static [(&'static str, &'static str)] {
             ("cells_inserted", "introduced"),
             ("cells_end", "in channel"),
             ("wall_linked_end", "wall-linked"),
-            ("wall_linked_at_corners", "wall-linked ≤ 5 µm from a corner"),
-            ("corners_expected_if_uniform", "expected if uniform"),
-            ("links_broken", "links broken"),
+            (
+                "wall_linked_at_salient_corners",
+                "wall-linked ≤ 5 µm from a salient corner",
+            ),
+            ("salient_expected_if_uniform", "expected if uniform"),
+            (
+                "wall_linked_at_reentrant_corners",
+                "≤ 5 µm from a re-entrant corner",
+            ),
+            ("reentrant_expected_if_uniform", "expected if uniform"),
             ("flux_end_ratio", "flux end / start"),
         ],
         "fig2-motile-strong" => &[
@@ -660,15 +696,23 @@ pub fn checks(results: &[RunResult]) -> Vec<Check> {
             holds: u.iter().zip(&l).all(|(a, b)| a > b),
         });
     }
-    let c = values(results, "fig7-expansion", "wall_linked_at_corners");
-    let e = values(results, "fig7-expansion", "corners_expected_if_uniform");
+    let c = values(results, "fig7-expansion", "wall_linked_at_salient_corners");
+    let e = values(results, "fig7-expansion", "salient_expected_if_uniform");
     if !c.is_empty() {
+        let rc = values(
+            results,
+            "fig7-expansion",
+            "wall_linked_at_reentrant_corners",
+        );
+        let re = values(results, "fig7-expansion", "reentrant_expected_if_uniform");
         out.push(Check {
             finding: "the expansion collects cells at its corners".into(),
             measured: format!(
-                "wall-linked cells within 5 µm of a corner {} against {} expected if attachment were uniform along the walls",
+                "wall-linked cells within 5 µm of the salient corners (where the channel opens and closes) {} against {} expected if attachment were uniform along the walls; at the re-entrant corners of the recess {} against {}",
                 list(&c),
-                list(&e)
+                list(&e),
+                list(&rc),
+                list(&re)
             ),
             holds: c.iter().zip(&e).all(|(a, b)| a > b),
         });
