@@ -149,9 +149,11 @@ enum Command {
         /// Only this experiment (preset name; repeatable).
         #[arg(long = "only", value_name = "PRESET")]
         only: Vec<String>,
-        /// Where to write the report (pictures go to `repro/` beside it).
-        #[arg(long, default_value = "docs/REPRODUCTION.md")]
-        doc: PathBuf,
+        /// Where to write the report (pictures go to `repro/` beside it);
+        /// default docs/REPRODUCTION.md for a full reproduction, none when
+        /// shortened (`--end-s`) or partial (`--only`).
+        #[arg(long)]
+        doc: Option<PathBuf>,
         /// Do not write the report.
         #[arg(long)]
         no_doc: bool,
@@ -313,7 +315,16 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             only,
             doc,
             no_doc,
-        } => reproduce(out, seeds, jobs, end_s, only, (!no_doc).then_some(doc)),
+        } => {
+            let doc = match doc {
+                Some(d) => Some(d),
+                None if end_s.is_none() && only.is_empty() => {
+                    Some(PathBuf::from("docs/REPRODUCTION.md"))
+                }
+                None => None,
+            };
+            reproduce(out, seeds, jobs, end_s, only, doc.filter(|_| !no_doc))
+        }
         Command::Sweep {
             file,
             out,
@@ -671,6 +682,9 @@ fn reproduce(
     if jobs == 0 {
         return Err(InputError("--jobs 0: at least one run at a time".into()).into());
     }
+    let mut only = only;
+    only.sort();
+    only.dedup();
     let opts = reproduce::Options {
         seeds: (1..=seeds).collect(),
         jobs,
@@ -705,6 +719,10 @@ fn reproduce(
     }) {
         Ok(r) => r,
         Err(ReproduceError::Scenario(e)) => return Err(e.into()),
+        Err(e @ (ReproduceError::Foreign(_) | ReproduceError::Output(_))) => {
+            bar.abandon();
+            return Err(InputError(e.to_string()).into());
+        }
         Err(e) => {
             bar.abandon();
             eprintln!("error: {e}");
@@ -844,7 +862,15 @@ fn bench(
     let mut extra = String::new();
     if let Some(dir) = full {
         let sc = biofilm_ib::scenario::Scenario::load("fig2-motile-strong", &[])?;
-        if dir.exists() {
+        let empty = std::fs::read_dir(&dir).map_or(true, |mut d| d.next().is_none());
+        if !empty {
+            if !(dir.join("scenario.toml").exists() && dir.join("summary.json").exists()) {
+                return Err(InputError(format!(
+                    "--full {}: not empty and not an earlier run; choose an empty or new directory",
+                    dir.display()
+                ))
+                .into());
+            }
             std::fs::remove_dir_all(&dir).with_context(|| format!("clearing {}", dir.display()))?;
         }
         eprintln!("… the full Fig. 2 run into {}", dir.display());

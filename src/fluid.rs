@@ -202,7 +202,8 @@ impl FluidSolver {
                     col[ky] = a;
                     col[my] = b;
                     dp[ky] = d;
-                    dp[my] = d.conj();
+                    // d₋ₖ = (s₋ₖ·ŵ₋ₖ)/|s|² = −conj(dₖ): s is odd, ŵ Hermitian.
+                    dp[my] = -d.conj();
                 }
             } else {
                 // Column kx pairs with column nx − kx (> kx): row ky with

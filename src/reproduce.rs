@@ -23,7 +23,8 @@
 //!   corner of the walls (an interior polyline vertex; salient where more
 //!   than half of a 2 µm disc about it is fluid, re-entrant otherwise),
 //!   against the number expected if attachment were uniform along the walls
-//!   (the fraction of wall points within 5 µm of such corners).
+//!   (the fraction of the fluid nodes 0.5–2 µm from a wall — where a linked
+//!   centroid sits — that lie within 5 µm of such corners).
 
 use crate::output::OutputError;
 use crate::scenario::{Scenario, ScenarioError};
@@ -101,6 +102,10 @@ pub enum ReproduceError {
     /// A run failed or its files could not be read.
     #[error("{0}")]
     Run(String),
+    /// A run directory holds something other than this run (another
+    /// scenario, e.g. a shortened run, or foreign files): never deleted.
+    #[error("{0} holds files that are not a run of this scenario (a different --end-s, an edited preset, or other files): choose another --out or remove it")]
+    Foreign(PathBuf),
 }
 
 /// How to run the reproduction.
@@ -183,18 +188,33 @@ fn is_done(dir: &Path, sc: &Scenario) -> bool {
 }
 
 /// Runs one (experiment, seed) into `dir` unless it is done; false if
-/// stopped.
+/// stopped. A run of the same scenario that was interrupted continues from
+/// its checkpoint (bit for bit, as `resume`); a directory holding anything
+/// else is refused, never deleted.
 fn ensure_run(sc: &Scenario, dir: &Path, stop: &Arc<AtomicBool>) -> Result<bool, ReproduceError> {
     if is_done(dir, sc) {
         return Ok(true);
     }
-    let _ = std::fs::remove_dir_all(dir);
-    std::fs::create_dir_all(dir).map_err(|e| OutputError {
-        path: dir.to_path_buf(),
-        source: e,
-    })?;
-    let mut sim = crate::simulation::Simulation::new(sc.clone(), Some(dir))
-        .map_err(|e| ReproduceError::Run(format!("{}: {e}", dir.display())))?;
+    let same_scenario = std::fs::read_to_string(dir.join("scenario.toml"))
+        .ok()
+        .and_then(|t| Scenario::from_toml(&t, "scenario.toml", &[]).ok())
+        .is_some_and(|done| done == sc.resolved());
+    let empty = std::fs::read_dir(dir).map_or(true, |mut d| d.next().is_none());
+    let resumable = same_scenario && dir.join("checkpoint.json").exists();
+    if !empty && !resumable {
+        return Err(ReproduceError::Foreign(dir.to_path_buf()));
+    }
+    let mut sim = if resumable {
+        tracing::info!("{}: continuing from its checkpoint", dir.display());
+        crate::simulation::Simulation::resume(dir, &[])
+    } else {
+        std::fs::create_dir_all(dir).map_err(|e| OutputError {
+            path: dir.to_path_buf(),
+            source: e,
+        })?;
+        crate::simulation::Simulation::new(sc.clone(), Some(dir))
+    }
+    .map_err(|e| ReproduceError::Run(format!("{}: {e}", dir.display())))?;
     sim.stop = stop.clone();
     let s = sim
         .run_until(sc.end_step(), &mut |_| {})
@@ -234,10 +254,12 @@ fn diagnostics(dir: &Path) -> Result<Vec<Vec<f64>>, ReproduceError> {
         .collect())
 }
 
-/// Column of `diagnostics.csv` in the row nearest to time `t`.
-fn at_time(rows: &[Vec<f64>], t: f64, col: usize) -> f64 {
+/// Column of `diagnostics.csv` in the row nearest to time `t`; NaN when no
+/// row lies within one output interval `every` (s) of it.
+fn at_time(rows: &[Vec<f64>], t: f64, every: f64, col: usize) -> f64 {
     rows.iter()
         .min_by(|a, b| (a[1] - t).abs().total_cmp(&(b[1] - t).abs()))
+        .filter(|r| (r[1] - t).abs() <= every)
         .map_or(f64::NAN, |r| r[col])
 }
 
@@ -278,7 +300,10 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
             r.iter().sum::<f64>() / r.len() as f64 / flux_ref
         }
     });
-    m.insert("wall_linked_at_0.547s", at_time(&rows, 0.547, 4));
+    m.insert(
+        "wall_linked_at_0.547s",
+        at_time(&rows, 0.547, sc.output.interval_s, 4),
+    );
     m.insert("max_cells", rows.iter().map(|r| r[2]).fold(0.0, f64::max));
 
     let grid = model.params.grid;
@@ -400,10 +425,24 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
             })
             .map(|c| c.ring.centroid())
             .collect();
-        let wall_pts: Vec<[f64; 2]> = walls
-            .iter()
-            .flat_map(|w| w.points.iter().copied())
-            .collect();
+        // Where a wall-linked centroid can sit: fluid nodes 0.5–2 µm from a
+        // wall (a cell radius off it), the baseline of uniform attachment.
+        let mut wall_pts: Vec<[f64; 2]> = Vec::new();
+        for j in 0..grid.ny {
+            for i in 0..grid.nx {
+                if !model.region[j * grid.nx + i] {
+                    continue;
+                }
+                let p = [i as f64 * grid.hx, j as f64 * grid.hy];
+                let d = walls
+                    .iter()
+                    .map(|w| crate::structure::distance_to_wall(&grid, w, p))
+                    .fold(f64::INFINITY, f64::min);
+                if (0.5 * UM..=2.0 * UM).contains(&d) {
+                    wall_pts.push(p);
+                }
+            }
+        }
         for (salient, name, expected) in [
             (
                 true,
@@ -653,13 +692,13 @@ pub fn checks(results: &[RunResult]) -> Vec<Check> {
         out.push(Check {
             finding: "motile cells form more wall links than nonmotile ones (Fig. 3 against Fig. 4, both weak links)".into(),
             measured: format!(
-                "wall-linked cells at 0.547 s: motile {} (mean {}), nonmotile {} (mean {})",
+                "wall-linked cells at 0.547 s, seed by seed: motile {} (mean {}), nonmotile {} (mean {})",
                 list(&w3),
                 fmt(m3),
                 list(&w4),
                 fmt(m4)
             ),
-            holds: m3 > m4,
+            holds: w3.len() == w4.len() && w3.iter().zip(&w4).all(|(a, b)| a > b),
         });
     }
     let b = values(results, "fig5-chemotaxis-both-walls", "substrate_bulk");
@@ -668,7 +707,7 @@ pub fn checks(results: &[RunResult]) -> Vec<Check> {
         let nf5 = values(results, "fig5-chemotaxis-both-walls", "near_wall_fraction");
         let nf2 = values(results, "fig2-motile-strong", "near_wall_fraction");
         out.push(Check {
-            finding: "chemotaxis with saturated walls: a depleted bulk, boundary layers at the walls, cells at the walls".into(),
+            finding: "chemotaxis with saturated walls: a depleted bulk (c < 0.5), boundary layers at the walls, more cells at the walls than without chemotaxis (Fig. 2)".into(),
             measured: format!(
                 "mean c in the bulk {} against {} within 2 µm of the walls; centroids within 4 µm of a wall: {} of the cells (Fig. 2, no chemotaxis: {})",
                 list(&b),
@@ -676,7 +715,9 @@ pub fn checks(results: &[RunResult]) -> Vec<Check> {
                 list(&nf5),
                 list(&nf2)
             ),
-            holds: b.iter().zip(&w).all(|(x, y)| x < y) && b.iter().all(|&x| x < 0.5),
+            holds: b.iter().zip(&w).all(|(x, y)| x < y)
+                && b.iter().all(|&x| x < 0.5)
+                && (nf2.len() != nf5.len() || nf5.iter().zip(&nf2).all(|(a, c)| a > c)),
         });
     }
     let u = values(results, "fig6-chemotaxis-upper-wall", "cells_upper_wall");

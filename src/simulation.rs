@@ -1248,6 +1248,17 @@ impl Simulation {
             .png_interval_s
             .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
         let png_steps = scenario.png_steps();
+        if let Some(t) = scenario
+            .output
+            .png_times_s
+            .iter()
+            .find(|&&t| t > scenario.time.end_s)
+        {
+            tracing::warn!(
+                "output.png_times_s: {t} s lies beyond time.end_s = {} s and is not drawn",
+                scenario.time.end_s
+            );
+        }
         Ok(Simulation {
             model,
             scenario: resolved,
@@ -1344,6 +1355,17 @@ impl Simulation {
             .png_interval_s
             .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
         let png_steps = scenario.png_steps();
+        if let Some(t) = scenario
+            .output
+            .png_times_s
+            .iter()
+            .find(|&&t| t > scenario.time.end_s)
+        {
+            tracing::warn!(
+                "output.png_times_s: {t} s lies beyond time.end_s = {} s and is not drawn",
+                scenario.time.end_s
+            );
+        }
         Ok(Simulation {
             model,
             scenario,

@@ -162,3 +162,50 @@ fn a_gradient_force_makes_pressure_not_flow() {
         assert!((pn - want).abs() < 1e-10, "p at {n}: {pn} vs {want}");
     }
 }
+
+#[test]
+fn a_discrete_gradient_in_any_direction_is_all_pressure() {
+    // f = D₀φ for a φ with x-only, y-only (the kx = 0 column), mixed and
+    // x-Nyquist (kx = nx/2, the other self-conjugate column) parts: from
+    // rest the step makes no flow and the pressure is φ (zero mean).
+    let g = Grid::new(32, 16, 1.0, 0.5);
+    let (rho, dt) = (1.0, 1e-3);
+    let mut s = FluidSolver::new(g, rho, 0.1, dt);
+    let (kx, ky) = (2.0 * std::f64::consts::PI, 4.0 * std::f64::consts::PI);
+    let phi = |i: usize, j: usize| {
+        let [x, y] = g.node(i % g.nx, j % g.ny);
+        let sign = if (i % g.nx) % 2 == 0 { 1.0 } else { -1.0 };
+        2.0 * (kx * x).sin() * (ky * y).cos()
+            + 0.5 * (ky * y).cos()
+            + 0.3 * sign * (ky * y).sin()
+            + 0.2 * (2.0 * kx * x).cos()
+    };
+    let (nx, ny) = (g.nx, g.ny);
+    let mut fx = vec![0.0; g.len()];
+    let mut fy = vec![0.0; g.len()];
+    for j in 0..ny {
+        for i in 0..nx {
+            fx[j * nx + i] = (phi(i + 1, j) - phi(i + nx - 1, j)) / (2.0 * g.hx);
+            fy[j * nx + i] = (phi(i, j + 1) - phi(i, j + ny - 1)) / (2.0 * g.hy);
+        }
+    }
+    let (mut u, mut v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    s.step(&mut u, &mut v, &fx, &fy);
+    let fmax = fx.iter().chain(&fy).fold(0.0f64, |m, x| m.max(x.abs()));
+    assert!(
+        u.iter().chain(&v).all(|x| x.abs() < 1e-12 * fmax),
+        "a gradient force makes no flow"
+    );
+    let mut p = vec![0.0; g.len()];
+    s.pressure(&mut p);
+    let mean = (0..g.len()).map(|n| phi(n % nx, n / nx)).sum::<f64>() / g.len() as f64;
+    for (n, pn) in p.iter().enumerate() {
+        let want = phi(n % nx, n / nx) - mean;
+        assert!(
+            (pn - want).abs() < 1e-10,
+            "p at ({}, {}): {pn} vs {want}",
+            n % nx,
+            n / nx
+        );
+    }
+}

@@ -27,9 +27,11 @@ fn reproduce_runs_measures_reuses_and_reports() {
     );
     for x in &r {
         assert_eq!(x.steps, 1600, "{} seed {}", x.preset, x.seed);
-        // The seven initial cells of §4.1 are in the channel; flux is positive.
+        // The seven initial cells of §4.1 are in the channel; the time
+        // measurements beyond the run's end are undefined, not made up.
         assert!(x.get("cells_end") >= 7.0);
-        assert!(x.get("flux_end_ratio") > 0.5 && x.get("flux_end_ratio") < 1.5);
+        assert!(x.get("wall_linked_at_0.547s").is_nan());
+        assert!(x.wall_s > 0.0);
     }
     // Different seeds are different runs (tumbles, orientations).
     assert_ne!(
@@ -49,6 +51,14 @@ fn reproduce_runs_measures_reuses_and_reports() {
     );
     assert_eq!(again.len(), 4);
     assert_eq!(again[3].get("links_formed"), r[3].get("links_formed"));
+    // A different scenario in the same place is refused, not deleted.
+    let other = Options {
+        end_s: Some(0.003),
+        ..opts.clone()
+    };
+    let e = reproduce::run(out.path(), &other, &|_, _, _| {}).unwrap_err();
+    assert!(e.to_string().contains("not a run of this scenario"), "{e}");
+    assert_eq!(std::fs::read(&summary).unwrap(), before);
     // The report: the checks, a table per experiment with a row per seed.
     let md = reproduce::markdown(&r, "test machine", Some(0.002), None, None);
     assert!(md.contains("shortened to 0.002 s"));
