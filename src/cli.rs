@@ -750,6 +750,7 @@ fn reproduce(
             .unwrap_or(std::path::Path::new("."))
             .to_path_buf();
         let conv = std::fs::read_to_string(doc_dir.join("CONVERGENCE.md")).ok();
+        let notes = std::fs::read_to_string(doc_dir.join("REPRODUCTION_NOTES.md")).ok();
         let machine = machine().replace(
             &format!("{cores} cores available, one thread used"),
             &format!("{cores} cores available, {jobs} runs at a time"),
@@ -760,6 +761,7 @@ fn reproduce(
             end_s,
             Some((&doc_dir.join("repro"), &doc_dir)),
             conv.as_deref(),
+            notes.as_deref(),
         );
         write_doc(&doc, &md)?;
     }

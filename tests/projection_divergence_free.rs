@@ -174,7 +174,11 @@ fn a_discrete_gradient_in_any_direction_is_all_pressure() {
     let (kx, ky) = (2.0 * std::f64::consts::PI, 4.0 * std::f64::consts::PI);
     let phi = |i: usize, j: usize| {
         let [x, y] = g.node(i % g.nx, j % g.ny);
-        let sign = if (i % g.nx).is_multiple_of(2) { 1.0 } else { -1.0 };
+        let sign = if (i % g.nx).is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        };
         2.0 * (kx * x).sin() * (ky * y).cos()
             + 0.5 * (ky * y).cos()
             + 0.3 * sign * (ky * y).sin()

@@ -60,7 +60,7 @@ fn reproduce_runs_measures_reuses_and_reports() {
     assert!(e.to_string().contains("not a run of this scenario"), "{e}");
     assert_eq!(std::fs::read(&summary).unwrap(), before);
     // The report: the checks, a table per experiment with a row per seed.
-    let md = reproduce::markdown(&r, "test machine", Some(0.002), None, None);
+    let md = reproduce::markdown(&r, "test machine", Some(0.002), None, None, None);
     assert!(md.contains("shortened to 0.002 s"));
     assert!(md.contains("## Fig. 2 (§4.1.1) — `fig2-motile-strong`"));
     assert!(md.contains("## Fig. 3 (§4.1.2) — `fig3-motile-weak`"));
