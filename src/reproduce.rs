@@ -153,6 +153,10 @@ pub struct RunResult {
     pub steps: u64,
     /// Named measurements (see the module documentation).
     pub m: BTreeMap<&'static str, f64>,
+    /// Over time, at the figure's panel times: `[t (s), cells in the
+    /// channel, wall-linked cells, flux / flux at the start]` (NaN where the
+    /// run has no output row within one interval of `t`).
+    pub over_time: Vec<[f64; 4]>,
 }
 
 impl RunResult {
@@ -462,7 +466,24 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
             m.insert(expected, frac * linked.len() as f64);
         }
     }
+    let panels = EXPERIMENTS
+        .iter()
+        .find(|e| e.preset == preset)
+        .map_or(&[][..], |e| e.panels);
+    let every = sc.output.interval_s;
+    let over_time = panels
+        .iter()
+        .map(|&t| {
+            [
+                t,
+                at_time(&rows, t, every, 2),
+                at_time(&rows, t, every, 4),
+                at_time(&rows, t, every, 12) / flux_ref,
+            ]
+        })
+        .collect();
     Ok(RunResult {
+        over_time,
         preset,
         seed,
         dir: dir.to_path_buf(),
@@ -904,7 +925,39 @@ pub fn markdown(
             s.push_str(&format!(" {} ± {} |", fmt(m), fmt(sd)));
         }
         s.push('\n');
+        s.push_str("\nOver time, at the paper's panel times (cells in the channel / wall-linked / flux over its start):\n\n| seed |");
+        for &t in e.panels {
+            s.push_str(&format!(" t = {t} s |"));
+        }
+        s.push_str("\n|---|");
+        for _ in e.panels {
+            s.push_str("---|");
+        }
+        s.push('\n');
+        for r in &rs {
+            s.push_str(&format!("| {} |", r.seed));
+            for v in &r.over_time {
+                s.push_str(&format!(" {} / {} / {} |", fmt(v[1]), fmt(v[2]), fmt(v[3])));
+            }
+            s.push('\n');
+        }
         if let Some((pics, doc_dir)) = pics {
+            if let Ok(csv) = std::fs::read_to_string(rs[0].dir.join("diagnostics.csv")) {
+                let name = format!("{}-diagnostics.png", e.preset);
+                if std::fs::create_dir_all(pics).is_ok()
+                    && crate::render::diagnostics_plot(&csv)
+                        .save_png(&pics.join(&name))
+                        .is_ok()
+                {
+                    let rel = pics.join(&name);
+                    let rel = rel.strip_prefix(doc_dir).unwrap_or(&rel);
+                    s.push_str(&format!(
+                        "\nSeed {} over the whole run (diagnostics.csv): ![diagnostics]({})\n",
+                        rs[0].seed,
+                        rel.display()
+                    ));
+                }
+            }
             let p = panel_pictures(results, e, pics, doc_dir);
             if !p.is_empty() {
                 s.push_str(&format!(

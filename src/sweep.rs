@@ -662,6 +662,7 @@ fn run_one(
         if sweep.file.keep == Keep::Summary {
             sc.output.vtk_interval_s = None;
             sc.output.png_interval_s = None;
+            sc.output.png_times_s.clear();
             sc.output.checkpoint_interval_s = None;
         }
         let mut sim =
