@@ -77,6 +77,37 @@ impl CsvWriter {
 /// Header of `diagnostics.csv` (SPEC §9).
 pub const DIAGNOSTICS_HEADER: &str = "step,time_s,n_cells,n_motile,n_wall_linked,n_cc_links,n_cw_links,links_formed,links_broken,cells_inserted,cells_removed,max_speed_um_s,flow_rate_um2_s,mean_substrate,min_substrate";
 
+/// Rows of a `diagnostics.csv` text as numbers (header dropped; rows with
+/// fewer than the 15 columns of [`DIAGNOSTICS_HEADER`] skipped; an
+/// unreadable number is NaN). Columns as the header: 1 `time_s`,
+/// 2 `n_cells`, 4 `n_wall_linked`, 12 `flow_rate_um2_s`, …
+pub fn diagnostics_rows(csv: &str) -> Vec<Vec<f64>> {
+    csv.lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .filter(|r: &Vec<f64>| r.len() >= 15)
+        .collect()
+}
+
+/// The volume flux of a run (µm²/s) from its diagnostics rows:
+/// `(flux at the first row after t = 0, mean flux over the last 5 % of the
+/// run)`; NaN where there are no such rows. Their ratio is the occlusion
+/// measure of the reproduction and the sweeps.
+pub fn flux_start_end(rows: &[Vec<f64>]) -> (f64, f64) {
+    let t_end = rows.last().map_or(f64::NAN, |r| r[1]);
+    let start = rows.iter().find(|r| r[0] > 0.0).map_or(f64::NAN, |r| r[12]);
+    let tail: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[1] >= 0.95 * t_end)
+        .map(|r| r[12])
+        .collect();
+    (start, tail.iter().sum::<f64>() / tail.len() as f64)
+}
+
 /// Header of `cells.csv` (SPEC §9).
 pub const CELLS_HEADER: &str = "step,time_s,id,x_um,y_um,motile,n_links,wall_links";
 

@@ -27,15 +27,12 @@
 //!   centroid sits — that lie within 5 µm of such corners).
 
 use crate::output::OutputError;
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{Scenario, ScenarioError, UM};
 use crate::simulation::Model;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
-
-/// µm in cm.
-const UM: f64 = 1e-4;
 
 /// One of the paper's experiments.
 #[derive(Clone, Copy, Debug)]
@@ -241,21 +238,12 @@ pub fn final_model(dir: &Path) -> Result<(Scenario, Model), ReproduceError> {
     Ok((sc, model))
 }
 
-/// `diagnostics.csv` rows as numbers (header dropped).
+/// `diagnostics.csv` rows as numbers.
 fn diagnostics(dir: &Path) -> Result<Vec<Vec<f64>>, ReproduceError> {
     let p = dir.join("diagnostics.csv");
     let text = std::fs::read_to_string(&p)
         .map_err(|e| ReproduceError::Run(format!("{}: {e}", p.display())))?;
-    Ok(text
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .filter(|r: &Vec<f64>| r.len() >= 15)
-        .collect())
+    Ok(crate::output::diagnostics_rows(&text))
 }
 
 /// Column of `diagnostics.csv` in the row nearest to time `t`; NaN when no
@@ -277,13 +265,7 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
         .unwrap_or_default();
     let last = rows.last().cloned().unwrap_or_else(|| vec![f64::NAN; 15]);
     let t_end = last[1];
-    let flux_ref = rows.iter().find(|r| r[0] > 0.0).map_or(f64::NAN, |r| r[12]);
-    let tail: Vec<f64> = rows
-        .iter()
-        .filter(|r| r[1] >= 0.95 * t_end)
-        .map(|r| r[12])
-        .collect();
-    let flux_end = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
+    let (flux_ref, flux_end) = crate::output::flux_start_end(&rows);
     let mut m = BTreeMap::new();
     m.insert("cells_inserted", last[9]);
     m.insert("cells_removed", last[10]);
@@ -312,30 +294,11 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
 
     let grid = model.params.grid;
     let walls = &model.state.walls;
-    let cy = sc
-        .fluid
-        .channel_point_um
-        .map_or(0.5 * sc.domain.length_y_um, |p| p[1]);
-    let upper: Vec<bool> = sc
-        .walls
-        .iter()
-        .map(|w| w.vertices_um.iter().map(|v| v[1]).sum::<f64>() / w.vertices_um.len() as f64 > cy)
-        .collect();
+    let upper = sc.upper_walls();
     // Wall-linked cells per wall, and centroids near each wall.
-    let (mut up, mut low, mut near_up, mut near_low) = (0.0, 0.0, 0.0, 0.0);
+    let (up, low) = model.wall_linked_by_side(&upper);
+    let (mut near_up, mut near_low) = (0.0, 0.0);
     for c in &model.state.cells {
-        let (mut u, mut l) = (false, false);
-        for link in model.state.links.iter().filter(|k| k.cell == c.id) {
-            if let crate::links::Target::Wall { wall, .. } = link.target {
-                if upper.get(wall as usize).copied().unwrap_or(false) {
-                    u = true;
-                } else {
-                    l = true;
-                }
-            }
-        }
-        up += f64::from(u8::from(u));
-        low += f64::from(u8::from(l));
         let p = c.ring.centroid();
         for (w, &is_up) in walls.iter().zip(&upper) {
             if crate::structure::distance_to_wall(&grid, w, p) < 4.0 * UM {
@@ -347,8 +310,8 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
             }
         }
     }
-    m.insert("cells_upper_wall", up);
-    m.insert("cells_lower_wall", low);
+    m.insert("cells_upper_wall", up as f64);
+    m.insert("cells_lower_wall", low as f64);
     m.insert("near_upper_wall", near_up);
     m.insert("near_lower_wall", near_low);
     let n_cells = model.state.cells.len() as f64;

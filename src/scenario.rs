@@ -886,6 +886,21 @@ impl Scenario {
         r
     }
 
+    /// For each wall, whether it lies above the channel point (by the mean y
+    /// of its vertices): the "upper" and "lower" walls of the reports.
+    pub fn upper_walls(&self) -> Vec<bool> {
+        let cy = self
+            .fluid
+            .channel_point_um
+            .map_or(0.5 * self.domain.length_y_um, |p| p[1]);
+        self.walls
+            .iter()
+            .map(|w| {
+                w.vertices_um.iter().map(|v| v[1]).sum::<f64>() / w.vertices_um.len() as f64 > cy
+            })
+            .collect()
+    }
+
     /// The steps of `output.png_times_s` (nearest step to each time),
     /// sorted and without repeats.
     pub fn png_steps(&self) -> Vec<u64> {

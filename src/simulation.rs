@@ -1058,6 +1058,28 @@ impl Model {
         Ok(())
     }
 
+    /// Cells holding a link to a wall marked `true` in `side`, and cells
+    /// holding one to a wall marked `false` (a cell linked to both counts in
+    /// both); `side` as [`Scenario::upper_walls`].
+    pub fn wall_linked_by_side(&self, side: &[bool]) -> (usize, usize) {
+        let (mut yes, mut no) = (0, 0);
+        for c in &self.state.cells {
+            let (mut y, mut n) = (false, false);
+            for l in self.state.links.iter().filter(|l| l.cell == c.id) {
+                if let links::Target::Wall { wall, .. } = l.target {
+                    if side.get(wall as usize).copied().unwrap_or(false) {
+                        y = true;
+                    } else {
+                        n = true;
+                    }
+                }
+            }
+            yes += usize::from(y);
+            no += usize::from(n);
+        }
+        (yes, no)
+    }
+
     /// Which structure the flat point index `k` belongs to.
     pub fn describe_point(&self, mut k: usize) -> String {
         for (i, w) in self.state.walls.iter().enumerate() {
@@ -1200,6 +1222,29 @@ pub struct Summary {
     pub stage_us_per_step: std::collections::BTreeMap<String, f64>,
 }
 
+/// Steps between pictures (`output.png_interval_s`) and the steps of the
+/// explicit picture times (`output.png_times_s`); warns about times past
+/// the end of the run.
+fn picture_schedule(scenario: &Scenario) -> (Option<u64>, Vec<u64>) {
+    let dt = scenario.time.dt_s;
+    let every = scenario
+        .output
+        .png_interval_s
+        .map(|c| ((c / dt).round() as u64).max(1));
+    if let Some(t) = scenario
+        .output
+        .png_times_s
+        .iter()
+        .find(|&&t| t > scenario.time.end_s)
+    {
+        tracing::warn!(
+            "output.png_times_s: {t} s lies beyond time.end_s = {} s and is not drawn",
+            scenario.time.end_s
+        );
+    }
+    (every, scenario.png_steps())
+}
+
 /// A model with its output schedule and files: the run loop.
 pub struct Simulation {
     /// The model.
@@ -1243,22 +1288,7 @@ impl Simulation {
             )),
             _ => None,
         };
-        let png_every = scenario
-            .output
-            .png_interval_s
-            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
-        let png_steps = scenario.png_steps();
-        if let Some(t) = scenario
-            .output
-            .png_times_s
-            .iter()
-            .find(|&&t| t > scenario.time.end_s)
-        {
-            tracing::warn!(
-                "output.png_times_s: {t} s lies beyond time.end_s = {} s and is not drawn",
-                scenario.time.end_s
-            );
-        }
+        let (png_every, png_steps) = picture_schedule(&scenario);
         Ok(Simulation {
             model,
             scenario: resolved,
@@ -1350,22 +1380,7 @@ impl Simulation {
             )),
             None => None,
         };
-        let png_every = scenario
-            .output
-            .png_interval_s
-            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
-        let png_steps = scenario.png_steps();
-        if let Some(t) = scenario
-            .output
-            .png_times_s
-            .iter()
-            .find(|&&t| t > scenario.time.end_s)
-        {
-            tracing::warn!(
-                "output.png_times_s: {t} s lies beyond time.end_s = {} s and is not drawn",
-                scenario.time.end_s
-            );
-        }
+        let (png_every, png_steps) = picture_schedule(&scenario);
         Ok(Simulation {
             model,
             scenario,

@@ -542,26 +542,10 @@ fn metrics_of(
     scenario: &Scenario,
     occlusion_fraction: f64,
 ) -> BTreeMap<String, Option<f64>> {
-    let rows: Vec<Vec<f64>> = diag
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .filter(|r: &Vec<f64>| r.len() >= 15)
-        .collect();
+    let rows = crate::output::diagnostics_rows(diag);
     let mut m = BTreeMap::new();
     let last = rows.last().cloned().unwrap_or_else(|| vec![f64::NAN; 15]);
-    let t_end = last[1];
-    let flux_ref = rows.iter().find(|r| r[0] > 0.0).map_or(f64::NAN, |r| r[12]);
-    let tail: Vec<f64> = rows
-        .iter()
-        .filter(|r| r[1] >= 0.95 * t_end)
-        .map(|r| r[12])
-        .collect();
-    let flux_end = tail.iter().sum::<f64>() / tail.len() as f64;
+    let (flux_ref, flux_end) = crate::output::flux_start_end(&rows);
     let occluded = if flux_ref.is_finite() && flux_ref > 0.0 {
         rows.iter()
             .find(|r| r[0] > 0.0 && r[12] < occlusion_fraction * flux_ref)
@@ -571,31 +555,8 @@ fn metrics_of(
     };
     // per-wall counts: a wall is above or below the channel point by the
     // mean y of its vertices
-    let cy = scenario
-        .fluid
-        .channel_point_um
-        .map_or(0.5 * scenario.domain.length_y_um, |p| p[1]);
-    let upper: Vec<bool> = scenario
-        .walls
-        .iter()
-        .map(|w| w.vertices_um.iter().map(|v| v[1]).sum::<f64>() / w.vertices_um.len() as f64 > cy)
-        .collect();
-    let (mut n_up, mut n_low) = (0.0, 0.0);
-    for c in &model.state.cells {
-        let mut up = false;
-        let mut low = false;
-        for l in model.state.links.iter().filter(|l| l.cell == c.id) {
-            if let crate::links::Target::Wall { wall, .. } = l.target {
-                if upper.get(wall as usize).copied().unwrap_or(false) {
-                    up = true;
-                } else {
-                    low = true;
-                }
-            }
-        }
-        n_up += f64::from(u8::from(up));
-        n_low += f64::from(u8::from(low));
-    }
+    let (n_up, n_low) = model.wall_linked_by_side(&scenario.upper_walls());
+    let (n_up, n_low) = (n_up as f64, n_low as f64);
     let values = [
         ("cells_end", last[2]),
         ("wall_linked_end", last[4]),

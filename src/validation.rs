@@ -891,26 +891,12 @@ pub fn study_run(
             source: e,
         }
     })?;
-    let rows: Vec<Vec<f64>> = diag
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    let t_end = rows.last().map_or(0.0, |r| r[1]);
+    let rows = crate::output::diagnostics_rows(&diag);
     let flux_at = rows
         .iter()
         .find(|r| r[1] >= 5e-3)
         .map_or(f64::NAN, |r| r[12]);
-    let tail: Vec<f64> = rows
-        .iter()
-        .filter(|r| r[1] >= 0.95 * t_end)
-        .map(|r| r[12])
-        .collect();
-    let end_flux = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
+    let (_, end_flux) = crate::output::flux_start_end(&rows);
     let events = std::fs::read_to_string(dir.join("events.csv")).unwrap_or_default();
     let ever: std::collections::BTreeSet<&str> = events
         .lines()
