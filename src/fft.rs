@@ -161,6 +161,25 @@ impl Fft2 {
         self.fwd_y.process_with_scratch(spec, &mut self.scratch);
     }
 
+    /// Forward (or, with `inverse`, unnormalised inverse) complex transforms
+    /// along x of the consecutive rows of length `nx` in `rows`, in place:
+    /// the first half of [`Fft2::forward_complex`] for a block of rows.
+    pub fn rows_complex(&mut self, rows: &mut [Complex64], inverse: bool) {
+        assert_eq!(rows.len() % self.nx, 0);
+        let plan = if inverse { &self.inv_x } else { &self.fwd_x };
+        plan.process_with_scratch(rows, &mut self.scratch);
+    }
+
+    /// Forward (or unnormalised inverse) complex transforms along y of the
+    /// consecutive columns of length `ny` in `cols` (each column contiguous),
+    /// in place: the second half of [`Fft2::forward_complex`] for a strip of
+    /// columns.
+    pub fn columns_complex(&mut self, cols: &mut [Complex64], inverse: bool) {
+        assert_eq!(cols.len() % self.ny, 0);
+        let plan = if inverse { &self.inv_y } else { &self.fwd_y };
+        plan.process_with_scratch(cols, &mut self.scratch);
+    }
+
     /// Inverse of [`Fft2::forward_complex`], unnormalised:
     /// `inverse_complex(forward_complex(z)) = nx·ny·z`. `spec` is destroyed.
     pub fn inverse_complex(&mut self, spec: &mut [Complex64], z: &mut [Complex64]) {

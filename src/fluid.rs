@@ -39,26 +39,29 @@ pub struct FluidSolver {
     /// Advect momentum (Navier–Stokes) or not (unsteady Stokes).
     advect: bool,
     fft: Fft2,
-    /// `w = u + i v` packed (grid order), then the new velocity.
+    /// `w = u + i v` packed (grid order `j·nx + i`), transformed in place:
+    /// along x (rows), then along y column strip by column strip, and back.
     z: Vec<Complex64>,
-    /// Full spectrum of `z`, layout `kx·ny + ky`, `kx ∈ [0, nx)`.
-    spec: Vec<Complex64>,
+    /// A strip of columns of `z` and the strip of their mirror columns
+    /// `nx − kx`, each column contiguous (`c·ny + j`), small enough for L1.
+    strip_a: Vec<Complex64>,
+    strip_b: Vec<Complex64>,
+    /// The strips: first column and width, covering `kx ∈ [1, ⌈nx/2⌉)`.
+    strips: Vec<(usize, usize)>,
+    /// Rows per block of the x transforms (one block in L1).
+    block_rows: usize,
     /// `(s·ŵ)/|s|²` of the last step (half spectrum, `kx ∈ [0, nx/2]`),
     /// for the pressure.
     spec_p: Vec<Complex64>,
     /// Scratch half spectrum for the pressure transform.
     spec_tmp: Vec<Complex64>,
-    /// `sin(2πkx/nx)/hx` for `kx ∈ [0, nx/2]`, exact zero at 0 and Nyquist.
-    sym_x: Vec<f64>,
-    /// `sin(2πky/ny)/hy` for `ky ∈ [0, ny)`, exact zero at 0 and Nyquist.
-    sym_y: Vec<f64>,
-    /// `1/|s|²` per mode of the half spectrum (`kx·ny + ky`), 0 where
-    /// `s = 0` (those modes are not projected).
-    inv_s2: Vec<f64>,
-    /// `1 / ((1 + μΔtλ/ρ)·nx·ny)` per mode of the half spectrum.
-    inv_denom: Vec<f64>,
+    /// The per-mode factors of the projection and viscosity.
+    modes: ModeTables,
     xp: Vec<usize>,
     xm: Vec<usize>,
+    /// One row of `S(u)` (cm/s²), scratch of the advection pass.
+    row_su: Vec<f64>,
+    row_sv: Vec<f64>,
 }
 
 /// Centred-difference symbol `sin(2πk/n)/h`, exactly zero where it vanishes.
@@ -98,22 +101,40 @@ impl FluidSolver {
                 inv_s2[kx * ny + ky] = if s2 > 0.0 { 1.0 / s2 } else { 0.0 };
             }
         }
+        // Strips of up to 8 columns, fewer on tall grids: two strips of
+        // ≤ 1024 modes (16 KB each) stay in L1 through the y transforms.
+        let width = (2048 / ny).clamp(1, 16);
+        let paired_end = nx.div_ceil(2);
+        let strips: Vec<(usize, usize)> = (1..paired_end)
+            .step_by(width)
+            .map(|a| (a, width.min(paired_end - a)))
+            .collect();
+        let zero = Complex64::new(0.0, 0.0);
         FluidSolver {
             grid,
             rho,
             dt,
             advect: true,
-            z: vec![Complex64::new(0.0, 0.0); nx * ny],
-            spec: vec![Complex64::new(0.0, 0.0); nx * ny],
+            z: vec![zero; nx * ny],
+            strip_a: vec![zero; width * ny],
+            strip_b: vec![zero; width * ny],
+            strips,
+            block_rows: (1024 / nx).clamp(1, ny),
             spec_p: fft.make_spectrum(),
             spec_tmp: fft.make_spectrum(),
             fft,
-            sym_x,
-            sym_y,
-            inv_s2,
-            inv_denom,
+            modes: ModeTables {
+                ny,
+                norm: 1.0 / norm,
+                sym_x,
+                sym_y,
+                inv_s2,
+                inv_denom,
+            },
             xp: (0..nx).map(|i| (i + 1) % nx).collect(),
             xm: (0..nx).map(|i| (i + nx - 1) % nx).collect(),
+            row_su: vec![0.0; nx],
+            row_sv: vec![0.0; nx],
         }
     }
 
@@ -139,89 +160,113 @@ impl FluidSolver {
     pub fn step(&mut self, u: &mut [f64], v: &mut [f64], fx: &[f64], fy: &[f64]) {
         let dt = self.dt;
         let dt_rho = dt / self.rho;
-        let z = &mut self.z;
+        let nx = self.grid.nx;
+        let rows = self.block_rows;
+        // w row by row, each block of rows transformed along x while in L1.
+        let (z, fft) = (&mut self.z, &mut self.fft);
         if self.advect {
-            advection_with(&self.grid, &self.xp, &self.xm, u, v, |k, su, sv| {
-                z[k] = Complex64::new(
-                    u[k] + dt_rho * fx[k] - dt * su,
-                    v[k] + dt_rho * fy[k] - dt * sv,
-                );
+            let (su, sv) = (&mut self.row_su, &mut self.row_sv);
+            let ny = self.grid.ny;
+            advection_rows(&self.grid, &self.xp, &self.xm, u, v, su, sv, |j, su, sv| {
+                let h = j * nx..(j + 1) * nx;
+                let (zr, ur, vr) = (&mut z[h.clone()], &u[h.clone()], &v[h.clone()]);
+                let (fxr, fyr) = (&fx[h.clone()], &fy[h]);
+                for i in 0..nx {
+                    zr[i] = Complex64::new(
+                        ur[i] + dt_rho * fxr[i] - dt * su[i],
+                        vr[i] + dt_rho * fyr[i] - dt * sv[i],
+                    );
+                }
+                if (j + 1) % rows == 0 || j + 1 == ny {
+                    let first = j - j % rows;
+                    fft.rows_complex(&mut z[first * nx..(j + 1) * nx], false);
+                }
             });
         } else {
-            for k in 0..u.len() {
-                z[k] = Complex64::new(u[k] + dt_rho * fx[k], v[k] + dt_rho * fy[k]);
+            for (b, zb) in z.chunks_mut(rows * nx).enumerate() {
+                let o = b * rows * nx;
+                for (k, zk) in zb.iter_mut().enumerate() {
+                    let k = o + k;
+                    *zk = Complex64::new(u[k] + dt_rho * fx[k], v[k] + dt_rho * fy[k]);
+                }
+                fft.rows_complex(zb, false);
             }
         }
         self.transform(true, u, v);
     }
 
+    /// The velocity of the last [`FluidSolver::step`] or
+    /// [`FluidSolver::project`] packed as `(u, v)` per node (cm/s, grid
+    /// order): the same numbers as the `u, v` it wrote.
+    pub fn packed_velocity(&self) -> &[[f64; 2]] {
+        complex_as_pairs(&self.z)
+    }
+
     /// Projects `(u, v)` onto the discretely divergence-free fields
     /// (`D₀·u = 0`) without any time stepping.
     pub fn project(&mut self, u: &mut [f64], v: &mut [f64]) {
-        for (z, (&a, &b)) in self.z.iter_mut().zip(u.iter().zip(v.iter())) {
-            *z = Complex64::new(a, b);
+        let block = self.block_rows * self.grid.nx;
+        for (b, zb) in self.z.chunks_mut(block).enumerate() {
+            let (ub, vb) = (&u[b * block..], &v[b * block..]);
+            for (z, (&a, &c)) in zb.iter_mut().zip(ub.iter().zip(vb)) {
+                *z = Complex64::new(a, c);
+            }
+            self.fft.rows_complex(zb, false);
         }
         self.transform(false, u, v);
     }
 
-    /// Forward transform of `self.z`, projection (and viscosity), inverse,
-    /// unpacked into `(u, v)`.
+    /// From `z` transformed along x: the y transforms, projection (and
+    /// viscosity) and inverse y transforms strip by strip, then the inverse x
+    /// transforms block by block, unpacked into `(u, v)`. The same
+    /// transforms, in the same order per row and column, as
+    /// [`Fft2::forward_complex`] and [`Fft2::inverse_complex`].
     fn transform(&mut self, diffuse: bool, u: &mut [f64], v: &mut [f64]) {
-        self.fft.forward_complex(&mut self.z, &mut self.spec);
-        self.project_and_diffuse(diffuse);
-        self.fft.inverse_complex(&mut self.spec, &mut self.z);
-        for ((z, a), b) in self.z.iter().zip(u.iter_mut()).zip(v.iter_mut()) {
-            *a = z.re;
-            *b = z.im;
-        }
-    }
-
-    /// Per mode pair `(k, −k)` of the packed spectrum `Z = Û + i V̂`:
-    /// `Û = (Z_k + Z̄_{−k})/2`, `V̂ = (Z_k − Z̄_{−k})/2i`, projected with
-    /// `d = (s·ŵ)/|s|²` (where `s ≠ 0`), scaled by the viscous factor, and
-    /// packed back (`Z_{−k} = conj(Û) + i conj(V̂)`). `d` of the half
-    /// spectrum is kept for [`FluidSolver::pressure`].
-    fn project_and_diffuse(&mut self, diffuse: bool) {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
-        let norm = 1.0 / (self.grid.len() as f64);
-        let sym_y = &self.sym_y[..];
-        for (kx, &sx) in self.sym_x.iter().enumerate() {
-            let h = kx * ny..(kx + 1) * ny;
-            let (inv_s2, inv_denom) = (&self.inv_s2[h.clone()], &self.inv_denom[h.clone()]);
-            let dp = &mut self.spec_p[h];
-            let mx = (nx - kx) % nx;
-            let factor = |ky: usize| if diffuse { inv_denom[ky] } else { norm };
-            if mx == kx {
-                // Self-conjugate column (kx = 0, or the Nyquist column): the
-                // pairs (ky, ny − ky) lie within it.
-                let col = &mut self.spec[kx * ny..(kx + 1) * ny];
-                for ky in 0..ny / 2 + 1 {
-                    let my = (ny - ky) % ny;
-                    let (a, b, d) =
-                        mode_pair(col[ky], col[my], sx, sym_y[ky], inv_s2[ky], factor(ky));
-                    col[ky] = a;
-                    col[my] = b;
-                    dp[ky] = d;
-                    // d₋ₖ = (s₋ₖ·ŵ₋ₖ)/|s|² = −conj(dₖ): s is odd, ŵ Hermitian.
-                    dp[my] = -d.conj();
-                }
-            } else {
-                // Column kx pairs with column nx − kx (> kx): row ky with
-                // row (ny − ky) mod ny.
-                let (lo, hi) = self.spec.split_at_mut(mx * ny);
-                let (ca, cb) = (&mut lo[kx * ny..(kx + 1) * ny], &mut hi[..ny]);
-                let (a, b, d) = mode_pair(ca[0], cb[0], sx, sym_y[0], inv_s2[0], factor(0));
-                (ca[0], cb[0], dp[0]) = (a, b, d);
-                let pairs = ca[1..]
-                    .iter_mut()
-                    .zip(cb[1..].iter_mut().rev())
-                    .zip(dp[1..].iter_mut())
-                    .zip(sym_y[1..].iter().zip(&inv_s2[1..]))
-                    .zip(&inv_denom[1..]);
-                for ((((za, zb), dk), (&sy, &is2)), &fd) in pairs {
-                    let f = if diffuse { fd } else { norm };
-                    (*za, *zb, *dk) = mode_pair(*za, *zb, sx, sy, is2, f);
-                }
+        // The self-conjugate columns kx = 0 (and nx/2 for even nx).
+        let mut selfs = [Some(0), (nx % 2 == 0).then_some(nx / 2)];
+        if nx == 1 {
+            selfs[1] = None;
+        }
+        for kx in selfs.into_iter().flatten() {
+            let col = &mut self.strip_a[..ny];
+            gather_columns(&self.z, nx, kx, col);
+            self.fft.columns_complex(col, false);
+            let dp = &mut self.spec_p[kx * ny..(kx + 1) * ny];
+            self.modes.self_column(kx, col, dp, diffuse);
+            self.fft.columns_complex(col, true);
+            scatter_columns(col, nx, kx, &mut self.z);
+        }
+        // Column kx with column nx − kx: strip [a, a + w) with the mirror
+        // strip [nx − a − w + 1, nx − a + 1), where column kx is at
+        // a + w − 1 − kx.
+        for &(a, w) in &self.strips {
+            let m0 = nx + 1 - a - w;
+            let (sa, sb) = (&mut self.strip_a[..w * ny], &mut self.strip_b[..w * ny]);
+            gather_columns(&self.z, nx, a, sa);
+            gather_columns(&self.z, nx, m0, sb);
+            self.fft.columns_complex(sa, false);
+            self.fft.columns_complex(sb, false);
+            for c in 0..w {
+                let kx = a + c;
+                let ca = &mut sa[c * ny..(c + 1) * ny];
+                let cb = &mut sb[(w - 1 - c) * ny..(w - c) * ny];
+                let dp = &mut self.spec_p[kx * ny..(kx + 1) * ny];
+                self.modes.column_pair(kx, ca, cb, dp, diffuse);
+            }
+            self.fft.columns_complex(sa, true);
+            self.fft.columns_complex(sb, true);
+            scatter_columns(sa, nx, a, &mut self.z);
+            scatter_columns(sb, nx, m0, &mut self.z);
+        }
+        let block = self.block_rows * nx;
+        for (b, zb) in self.z.chunks_mut(block).enumerate() {
+            self.fft.rows_complex(zb, true);
+            let o = b * block;
+            let (ub, vb) = (&mut u[o..o + zb.len()], &mut v[o..o + zb.len()]);
+            for ((z, a), c) in zb.iter().zip(ub.iter_mut()).zip(vb.iter_mut()) {
+                *a = z.re;
+                *c = z.im;
             }
         }
     }
@@ -235,6 +280,198 @@ impl FluidSolver {
             *dst = Complex64::new(d.im, -d.re) * scale;
         }
         self.fft.inverse(&mut self.spec_tmp, p);
+    }
+}
+
+/// The precomputed factors of the projection and implicit viscosity per
+/// mode, and the projection of the columns of the packed spectrum.
+#[derive(Debug)]
+struct ModeTables {
+    ny: usize,
+    /// `1/(nx·ny)`, the factor of the modes when there is no viscous step.
+    norm: f64,
+    /// `sin(2πkx/nx)/hx` for `kx ∈ [0, nx/2]`, exact zero at 0 and Nyquist.
+    sym_x: Vec<f64>,
+    /// `sin(2πky/ny)/hy` for `ky ∈ [0, ny)`, exact zero at 0 and Nyquist.
+    sym_y: Vec<f64>,
+    /// `1/|s|²` per mode of the half spectrum (`kx·ny + ky`), 0 where
+    /// `s = 0` (those modes are not projected).
+    inv_s2: Vec<f64>,
+    /// `1 / ((1 + μΔtλ/ρ)·nx·ny)` per mode of the half spectrum.
+    inv_denom: Vec<f64>,
+}
+
+impl ModeTables {
+    /// Per mode pair `(k, −k)` of the packed spectrum `Z = Û + i V̂`:
+    /// `Û = (Z_k + Z̄_{−k})/2`, `V̂ = (Z_k − Z̄_{−k})/2i`, projected with
+    /// `d = (s·ŵ)/|s|²` (where `s ≠ 0`), scaled by the viscous factor (or
+    /// by `1/(nx·ny)` alone without `diffuse`), and packed back
+    /// (`Z_{−k} = conj(Û) + i conj(V̂)`); `d` goes to `dp` for
+    /// [`FluidSolver::pressure`].
+    ///
+    /// This one: the self-conjugate column `kx` (0, or the Nyquist column
+    /// of even `nx`), whose pairs `(ky, ny − ky)` lie within it.
+    fn self_column(&self, kx: usize, col: &mut [Complex64], dp: &mut [Complex64], diffuse: bool) {
+        let ny = self.ny;
+        let h = kx * ny..(kx + 1) * ny;
+        let (inv_s2, inv_denom) = (&self.inv_s2[h.clone()], &self.inv_denom[h]);
+        let factor = |ky: usize| if diffuse { inv_denom[ky] } else { self.norm };
+        let (sx, sym_y) = (self.sym_x[kx], &self.sym_y[..]);
+        for ky in 0..ny / 2 + 1 {
+            let my = (ny - ky) % ny;
+            let (a, b, d) = mode_pair(col[ky], col[my], sx, sym_y[ky], inv_s2[ky], factor(ky));
+            col[ky] = a;
+            col[my] = b;
+            dp[ky] = d;
+            // d₋ₖ = (s₋ₖ·ŵ₋ₖ)/|s|² = −conj(dₖ): s is odd, ŵ Hermitian.
+            dp[my] = -d.conj();
+        }
+    }
+
+    /// As [`ModeTables::self_column`], for column `kx ∈ [1, ⌈nx/2⌉)` in
+    /// `ca` and its partner `nx − kx` in `cb`: row `ky` pairs with row
+    /// `(ny − ky) mod ny`.
+    fn column_pair(
+        &self,
+        kx: usize,
+        ca: &mut [Complex64],
+        cb: &mut [Complex64],
+        dp: &mut [Complex64],
+        diffuse: bool,
+    ) {
+        let ny = self.ny;
+        let (ca, cb, dp) = (&mut ca[..ny], &mut cb[..ny], &mut dp[..ny]);
+        let h = kx * ny..(kx + 1) * ny;
+        let (inv_s2, inv_denom) = (&self.inv_s2[h.clone()], &self.inv_denom[h]);
+        let norm = self.norm;
+        let factor = |ky: usize| if diffuse { inv_denom[ky] } else { norm };
+        let (sx, sym_y) = (self.sym_x[kx], &self.sym_y[..]);
+        let (a, b, d) = mode_pair(ca[0], cb[0], sx, sym_y[0], inv_s2[0], factor(0));
+        (ca[0], cb[0], dp[0]) = (a, b, d);
+        // Rows 1.. of column kx against rows ny−1.. (reversed) of column
+        // nx − kx, four modes at a time.
+        let mut ky = 1;
+        while ky + LANES <= ny {
+            let fk: [f64; LANES] = if diffuse {
+                inv_denom[ky..ky + LANES].try_into().expect("LANES")
+            } else {
+                [norm; LANES]
+            };
+            let mb = ny + 1 - ky - LANES; // lowest row of the partner block
+            let (za, zb) = (&mut ca[ky..ky + LANES], &mut cb[mb..mb + LANES]);
+            mode_block(
+                za.try_into().expect("LANES"),
+                zb.try_into().expect("LANES"),
+                (&mut dp[ky..ky + LANES]).try_into().expect("LANES"),
+                sx,
+                sym_y[ky..ky + LANES].try_into().expect("LANES"),
+                inv_s2[ky..ky + LANES].try_into().expect("LANES"),
+                fk,
+            );
+            ky += LANES;
+        }
+        for ky in ky..ny {
+            let my = ny - ky;
+            (ca[ky], cb[my], dp[ky]) =
+                mode_pair(ca[ky], cb[my], sx, sym_y[ky], inv_s2[ky], factor(ky));
+        }
+    }
+}
+
+/// Copies the columns `first ..` of the row-major `z` (rows of `nx`) into
+/// `cols`, column after column (`c·ny + j`; `cols.len()/ny` columns), four
+/// rows at a time so that each column gets a 64-byte run.
+fn gather_columns(z: &[Complex64], nx: usize, first: usize, cols: &mut [Complex64]) {
+    let ny = z.len() / nx;
+    let w = cols.len() / ny;
+    let mut j = 0;
+    while j + 4 <= ny {
+        let r = |k: usize| &z[(j + k) * nx + first..][..w];
+        let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+        for c in 0..w {
+            let o = &mut cols[c * ny + j..][..4];
+            o.copy_from_slice(&[r0[c], r1[c], r2[c], r3[c]]);
+        }
+        j += 4;
+    }
+    for j in j..ny {
+        for (c, &x) in z[j * nx + first..][..w].iter().enumerate() {
+            cols[c * ny + j] = x;
+        }
+    }
+}
+
+/// The inverse of [`gather_columns`]: writes `cols` back into `z`.
+fn scatter_columns(cols: &[Complex64], nx: usize, first: usize, z: &mut [Complex64]) {
+    let ny = z.len() / nx;
+    let w = cols.len() / ny;
+    let mut j = 0;
+    while j + 4 <= ny {
+        let rows = &mut z[j * nx..(j + 4) * nx];
+        let (r0, rest) = rows.split_at_mut(nx);
+        let (r1, rest) = rest.split_at_mut(nx);
+        let (r2, r3) = rest.split_at_mut(nx);
+        let (r0, r1) = (&mut r0[first..first + w], &mut r1[first..first + w]);
+        let (r2, r3) = (&mut r2[first..first + w], &mut r3[first..first + w]);
+        for c in 0..w {
+            let x = &cols[c * ny + j..][..4];
+            (r0[c], r1[c], r2[c], r3[c]) = (x[0], x[1], x[2], x[3]);
+        }
+        j += 4;
+    }
+    for j in j..ny {
+        for (c, x) in z[j * nx + first..][..w].iter_mut().enumerate() {
+            *x = cols[c * ny + j];
+        }
+    }
+}
+
+/// `Complex64` is `#[repr(C)] { re, im }` (num-complex guarantees the
+/// layout), so a slice of them is a slice of `[re, im]` pairs.
+fn complex_as_pairs(z: &[Complex64]) -> &[[f64; 2]] {
+    // SAFETY: same size, alignment and field order; the lifetime is kept.
+    unsafe { std::slice::from_raw_parts(z.as_ptr().cast::<[f64; 2]>(), z.len()) }
+}
+
+/// Modes per block of [`mode_block`].
+const LANES: usize = 4;
+
+/// [`mode_pair`] for `LANES` modes at once, written lane by lane on
+/// separate real and imaginary parts so that the compiler keeps them in SIMD
+/// registers: `za[l]` is `Z_k` of row `ky + l` and pairs with `zb[LANES−1−l]`
+/// (the rows `ny − ky − l` of the mirrored column, stored upwards). The
+/// arithmetic is that of [`mode_pair`], operation for operation, so the
+/// results are bit for bit the same.
+#[inline(always)]
+fn mode_block(
+    za: &mut [Complex64; LANES],
+    zb: &mut [Complex64; LANES],
+    dk: &mut [Complex64; LANES],
+    sx: f64,
+    sy: [f64; LANES],
+    inv_s2: [f64; LANES],
+    f: [f64; LANES],
+) {
+    let mut o = [[0.0f64; LANES]; 6];
+    for l in 0..LANES {
+        let (a, b) = (za[l], zb[LANES - 1 - l]);
+        let (uhr, uhi) = (0.5 * (a.re + b.re), 0.5 * (a.im - b.im));
+        let (vhr, vhi) = (0.5 * (a.im + b.im), -0.5 * (a.re - b.re));
+        let dr = (uhr * sx + vhr * sy[l]) * inv_s2[l];
+        let di = (uhi * sx + vhi * sy[l]) * inv_s2[l];
+        let (uhr, uhi) = ((uhr - dr * sx) * f[l], (uhi - di * sx) * f[l]);
+        let (vhr, vhi) = ((vhr - dr * sy[l]) * f[l], (vhi - di * sy[l]) * f[l]);
+        o[0][l] = uhr - vhi;
+        o[1][l] = uhi + vhr;
+        o[2][l] = uhr + vhi;
+        o[3][l] = vhr - uhi;
+        o[4][l] = dr;
+        o[5][l] = di;
+    }
+    for l in 0..LANES {
+        za[l] = Complex64::new(o[0][l], o[1][l]);
+        zb[LANES - 1 - l] = Complex64::new(o[2][l], o[3][l]);
+        dk[l] = Complex64::new(o[4][l], o[5][l]);
     }
 }
 
@@ -275,22 +512,29 @@ pub fn advection(
     su: &mut [f64],
     sv: &mut [f64],
 ) {
-    advection_with(grid, xp, xm, u, v, |k, a, b| {
-        su[k] = a;
-        sv[k] = b;
+    let nx = grid.nx;
+    let (mut ru, mut rv) = (vec![0.0; nx], vec![0.0; nx]);
+    advection_rows(grid, xp, xm, u, v, &mut ru, &mut rv, |j, a, b| {
+        su[j * nx..(j + 1) * nx].copy_from_slice(a);
+        sv[j * nx..(j + 1) * nx].copy_from_slice(b);
     });
 }
 
-/// [`advection`] handing `(k, S_u, S_v)` of every node `k` to `emit`, so the
-/// fluid step writes `w` in the same pass.
+/// [`advection`] one row at a time: `S_u, S_v` of row `j` into `su, sv`
+/// (length `nx`), then `emit(j, su, sv)`, so the fluid step writes `w` from
+/// the row while it is in L1, in a loop over contiguous slices that the
+/// compiler vectorises.
 #[inline(always)]
-fn advection_with(
+#[allow(clippy::too_many_arguments)]
+fn advection_rows(
     grid: &Grid,
     xp: &[usize],
     xm: &[usize],
     u: &[f64],
     v: &[f64],
-    mut emit: impl FnMut(usize, f64, f64),
+    su: &mut [f64],
+    sv: &mut [f64],
+    mut emit: impl FnMut(usize, &[f64], &[f64]),
 ) {
     let (nx, ny) = (grid.nx, grid.ny);
     let cx = 0.25 / grid.hx; // ½ · 1/(2h)
@@ -319,6 +563,7 @@ fn advection_with(
                 + cy * (vk * (vn - vs) + (vn * vn - vs * vs)),
         )
     }
+    let (su, sv) = (&mut su[..nx], &mut sv[..nx]);
     for j in 0..ny {
         let r = j * nx;
         let rn = ((j + 1) % ny) * nx;
@@ -327,28 +572,27 @@ fn advection_with(
         let (vc, vn, vs) = (&v[r..r + nx], &v[rn..rn + nx], &v[rs..rs + nx]);
         for i in [0, nx - 1] {
             let (e, w) = (xp[i], xm[i]);
-            let (a, b) = point(
+            (su[i], sv[i]) = point(
                 cx, cy, uc[i], vc[i], uc[e], uc[w], un[i], us[i], vc[e], vc[w], vn[i], vs[i],
             );
-            emit(r + i, a, b);
         }
-        for i in 1..nx - 1 {
-            let (a, b) = point(
-                cx,
-                cy,
-                uc[i],
-                vc[i],
-                uc[i + 1],
-                uc[i - 1],
-                un[i],
-                us[i],
-                vc[i + 1],
-                vc[i - 1],
-                vn[i],
-                vs[i],
+        // Interior: the east and west neighbours as shifted slices.
+        let m = nx - 2;
+        let (ue, uw, uk) = (&uc[2..], &uc[..m], &uc[1..nx - 1]);
+        let (ve, vw, vk) = (&vc[2..], &vc[..m], &vc[1..nx - 1]);
+        let (un, us, vn, vs) = (
+            &un[1..nx - 1],
+            &us[1..nx - 1],
+            &vn[1..nx - 1],
+            &vs[1..nx - 1],
+        );
+        let (sui, svi) = (&mut su[1..nx - 1], &mut sv[1..nx - 1]);
+        for i in 0..m {
+            (sui[i], svi[i]) = point(
+                cx, cy, uk[i], vk[i], ue[i], uw[i], un[i], us[i], ve[i], vw[i], vn[i], vs[i],
             );
-            emit(r + i, a, b);
         }
+        emit(j, su, sv);
     }
 }
 
@@ -374,4 +618,83 @@ pub fn neighbour_tables(nx: usize) -> (Vec<usize>, Vec<usize>) {
         (0..nx).map(|i| (i + 1) % nx).collect(),
         (0..nx).map(|i| (i + nx - 1) % nx).collect(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fluid step the plain way: `w` over the whole grid, the whole-array
+    /// complex 2D FFT of [`Fft2::forward_complex`], the projection column by
+    /// column, [`Fft2::inverse_complex`]. The solver's strip-by-strip step
+    /// must give the same numbers bit for bit, on even and odd grids.
+    fn reference_step(s: &mut FluidSolver, u: &mut [f64], v: &mut [f64], fx: &[f64], fy: &[f64]) {
+        let (nx, ny) = (s.grid.nx, s.grid.ny);
+        let (dt, dt_rho) = (s.dt, s.dt / s.rho);
+        let (mut su, mut sv) = (vec![0.0; nx * ny], vec![0.0; nx * ny]);
+        advection(&s.grid, &s.xp, &s.xm, u, v, &mut su, &mut sv);
+        let mut z: Vec<Complex64> = (0..nx * ny)
+            .map(|k| {
+                Complex64::new(
+                    u[k] + dt_rho * fx[k] - dt * su[k],
+                    v[k] + dt_rho * fy[k] - dt * sv[k],
+                )
+            })
+            .collect();
+        let mut spec = vec![Complex64::new(0.0, 0.0); nx * ny];
+        s.fft.forward_complex(&mut z, &mut spec);
+        let mut dp = vec![Complex64::new(0.0, 0.0); ny];
+        for kx in 0..nx / 2 + 1 {
+            let mx = (nx - kx) % nx;
+            if mx == kx {
+                let col = &mut spec[kx * ny..(kx + 1) * ny];
+                s.modes.self_column(kx, col, &mut dp, true);
+            } else {
+                let (lo, hi) = spec.split_at_mut(mx * ny);
+                let (ca, cb) = (&mut lo[kx * ny..(kx + 1) * ny], &mut hi[..ny]);
+                s.modes.column_pair(kx, ca, cb, &mut dp, true);
+            }
+        }
+        s.fft.inverse_complex(&mut spec, &mut z);
+        for k in 0..nx * ny {
+            (u[k], v[k]) = (z[k].re, z[k].im);
+        }
+    }
+
+    #[test]
+    fn strip_step_equals_whole_array_step_bit_for_bit() {
+        for (nx, ny) in [
+            (128, 64),
+            (64, 32),
+            (9, 5),
+            (30, 18),
+            (8, 4),
+            (7, 6),
+            (16, 3),
+            (40, 200),
+        ] {
+            let grid = Grid::new(nx, ny, 80e-4, 40e-4);
+            let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+            let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+            let f = |k: usize, c: f64| ((k as f64) * c).sin();
+            let u0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
+            let v0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
+            let fx: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.05)).collect();
+            let fy: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.07)).collect();
+            let (mut ua, mut va, mut ub, mut vb) = (u0.clone(), v0.clone(), u0, v0);
+            for _ in 0..3 {
+                a.step(&mut ua, &mut va, &fx, &fy);
+                reference_step(&mut b, &mut ub, &mut vb, &fx, &fy);
+            }
+            for k in 0..nx * ny {
+                assert_eq!(ua[k].to_bits(), ub[k].to_bits(), "{nx}×{ny} u at {k}");
+                assert_eq!(va[k].to_bits(), vb[k].to_bits(), "{nx}×{ny} v at {k}");
+                let p = a.packed_velocity()[k];
+                assert_eq!(
+                    (p[0].to_bits(), p[1].to_bits()),
+                    (ua[k].to_bits(), va[k].to_bits())
+                );
+            }
+        }
+    }
 }

@@ -133,12 +133,19 @@ fn axis_nodes(x: f64, inv_h: f64, n: usize) -> ([u32; 4], f64) {
     let t = s as i64;
     let f = if (t as f64) > s { t - 1 } else { t };
     let r = s - f as f64;
+    (axis_indices(f, n), r)
+}
+
+/// The four wrapped node indices about the node `f − 1` (`f` the node at or
+/// below the point), as in [`axis_nodes`].
+#[inline(always)]
+fn axis_indices(f: i64, n: usize) -> [u32; 4] {
     let mut base = f - 1;
     if base < 0 || base >= n as i64 {
         base = base.rem_euclid(n as i64);
     }
     let base = base as usize;
-    let idx = if base + 3 < n {
+    if base + 3 < n {
         let b = base as u32;
         [b, b + 1, b + 2, b + 3]
     } else {
@@ -150,8 +157,7 @@ fn axis_nodes(x: f64, inv_h: f64, n: usize) -> ([u32; 4], f64) {
             }) as u32
         };
         [w(0), w(1), w(2), w(3)]
-    };
-    (idx, r)
+    }
 }
 
 /// The cosine kernel's four weights from `(sin(πr/2), cos(πr/2))`:
@@ -211,14 +217,27 @@ pub fn compute_weights<'a>(
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
     let mut points = points.into_iter();
     for chunk in weights.chunks_mut(B) {
-        let mut r = [0.0f64; 2 * B];
+        // Coordinates in mesh units, x and y interleaved.
+        let mut sc = [0.0f64; 2 * B];
         let mut m = 0;
-        for (w, p) in chunk.iter_mut().zip(points.by_ref()) {
-            let (ix, rx) = axis_nodes(p[0], inv[0], n[0]);
-            let (jy, ry) = axis_nodes(p[1], inv[1], n[1]);
-            (w.ix, w.jy) = (ix, jy);
-            (r[2 * m], r[2 * m + 1]) = (rx, ry);
+        for (l, p) in chunk
+            .iter()
+            .zip(points.by_ref())
+            .map(|(_, p)| p)
+            .enumerate()
+        {
+            (sc[2 * l], sc[2 * l + 1]) = (p[0] * inv[0], p[1] * inv[1]);
             m += 1;
+        }
+        // floor and offset in SIMD lanes: the same numbers as axis_nodes.
+        let (mut fl, mut r) = ([0.0f64; 2 * B], [0.0f64; 2 * B]);
+        for l in 0..2 * B {
+            fl[l] = sc[l].floor();
+            r[l] = sc[l] - fl[l];
+        }
+        for (k, w) in chunk[..m].iter_mut().enumerate() {
+            w.ix = axis_indices(fl[2 * k] as i64, n[0]);
+            w.jy = axis_indices(fl[2 * k + 1] as i64, n[1]);
         }
         match kernel {
             DeltaKernel::Cosine => {
@@ -337,6 +356,49 @@ pub fn interpolate(
         for a in 0..4 {
             s[0] += cu[a] * w.wx[a];
             s[1] += cv[a] * w.wx[a];
+        }
+        *out = s;
+    }
+}
+
+/// [`interpolate`] from the velocity packed as `uv[k] = (u[k], v[k])`
+/// (grid order), as the fluid solver leaves it: one cache line holds both
+/// components of four nodes. The same sums in the same order, so the same
+/// numbers bit for bit.
+#[allow(clippy::needless_range_loop)] // a indexes the row, the sums and the weights alike
+pub fn interpolate_packed(
+    grid: &Grid,
+    weights: &[KernelWeights],
+    uv: &[[f64; 2]],
+    vel: &mut [[f64; 2]],
+) {
+    let nx = grid.nx;
+    for (w, out) in weights.iter().zip(vel.iter_mut()) {
+        let i0 = w.ix[0] as usize;
+        // c[a] = (Σ_b φ_b u[j_b, i_a], Σ_b φ_b v[j_b, i_a])
+        let mut c = [[0.0; 2]; 4];
+        if w.ix[3] as usize == i0 + 3 {
+            for b in 0..4 {
+                let row = &uv[w.jy[b] as usize * nx + i0..][..4];
+                for a in 0..4 {
+                    c[a][0] += row[a][0] * w.wy[b];
+                    c[a][1] += row[a][1] * w.wy[b];
+                }
+            }
+        } else {
+            for b in 0..4 {
+                let row = w.jy[b] as usize * nx;
+                for a in 0..4 {
+                    let k = row + w.ix[a] as usize;
+                    c[a][0] += uv[k][0] * w.wy[b];
+                    c[a][1] += uv[k][1] * w.wy[b];
+                }
+            }
+        }
+        let mut s = [0.0; 2];
+        for a in 0..4 {
+            s[0] += c[a][0] * w.wx[a];
+            s[1] += c[a][1] * w.wx[a];
         }
         *out = s;
     }

@@ -717,11 +717,10 @@ impl Model {
         let t5 = w.timers.lap(Stage::Fluid, t4);
         // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
         let np = w.vel.len();
-        ib::interpolate(
+        ib::interpolate_packed(
             &self.params.grid,
             &w.weights[..np],
-            &self.state.u,
-            &self.state.v,
+            w.fluid.packed_velocity(),
             &mut w.vel,
         );
         let t6 = w.timers.lap(Stage::Interpolate, t5);

@@ -107,3 +107,34 @@ fn batched_weights_equal_point_by_point_weights() {
         }
     }
 }
+
+#[test]
+fn packed_interpolation_equals_interpolation_bit_for_bit() {
+    // The step interpolates from the fluid solver's packed (u, v) pairs; it
+    // must give the numbers of `interpolate` from separate fields exactly,
+    // also for points whose stencil wraps across the periodic seam.
+    let g = Grid::new(64, 32, 80e-4, 40e-4);
+    let n = g.nx * g.ny;
+    let u: Vec<f64> = (0..n).map(|k| (k as f64 * 0.37).sin() * 1e3).collect();
+    let v: Vec<f64> = (0..n).map(|k| (k as f64 * 0.11).cos() * 1e3).collect();
+    let uv: Vec<[f64; 2]> = u.iter().zip(&v).map(|(&a, &b)| [a, b]).collect();
+    let pts: Vec<[f64; 2]> = (0..41)
+        .map(|k| {
+            let t = k as f64 * 0.713;
+            [t.sin() * 90e-4 + 40e-4, t.cos() * 30e-4 - 2e-4]
+        })
+        .collect();
+    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+        let w: Vec<KernelWeights> = pts
+            .iter()
+            .map(|&p| KernelWeights::compute(kernel, &g, p))
+            .collect();
+        let (mut a, mut b) = (vec![[0.0; 2]; pts.len()], vec![[0.0; 2]; pts.len()]);
+        biofilm_ib::ib::interpolate(&g, &w, &u, &v, &mut a);
+        biofilm_ib::ib::interpolate_packed(&g, &w, &uv, &mut b);
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x[0].to_bits(), y[0].to_bits());
+            assert_eq!(x[1].to_bits(), y[1].to_bits());
+        }
+    }
+}
