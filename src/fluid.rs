@@ -64,6 +64,15 @@ pub struct FluidSolver {
     row_sv: Vec<f64>,
 }
 
+/// The force density handed to the step (dyn/cm³, grid order).
+#[derive(Clone, Copy)]
+enum Forcing<'a> {
+    /// `fx`, `fy` as two fields.
+    Split(&'a [f64], &'a [f64]),
+    /// `(fx, fy)` per node.
+    Packed(&'a [[f64; 2]]),
+}
+
 /// Centred-difference symbol `sin(2πk/n)/h`, exactly zero where it vanishes.
 fn centred_symbol(k: usize, n: usize, h: f64) -> f64 {
     if k == 0 || 2 * k == n {
@@ -158,6 +167,16 @@ impl FluidSolver {
     /// forward and one inverse complex 2D FFT (the two pairs of real
     /// transforms), projection and implicit viscosity per mode. No allocation.
     pub fn step(&mut self, u: &mut [f64], v: &mut [f64], fx: &[f64], fy: &[f64]) {
+        self.advance(u, v, Forcing::Split(fx, fy));
+    }
+
+    /// [`FluidSolver::step`] with the force density packed as
+    /// `f[k] = (fx[k], fy[k])` (as the model spreads it): the same numbers.
+    pub fn step_packed(&mut self, u: &mut [f64], v: &mut [f64], f: &[[f64; 2]]) {
+        self.advance(u, v, Forcing::Packed(f));
+    }
+
+    fn advance(&mut self, u: &mut [f64], v: &mut [f64], force: Forcing<'_>) {
         let dt = self.dt;
         let dt_rho = dt / self.rho;
         let nx = self.grid.nx;
@@ -170,12 +189,25 @@ impl FluidSolver {
             advection_rows(&self.grid, &self.xp, &self.xm, u, v, su, sv, |j, su, sv| {
                 let h = j * nx..(j + 1) * nx;
                 let (zr, ur, vr) = (&mut z[h.clone()], &u[h.clone()], &v[h.clone()]);
-                let (fxr, fyr) = (&fx[h.clone()], &fy[h]);
-                for i in 0..nx {
-                    zr[i] = Complex64::new(
-                        ur[i] + dt_rho * fxr[i] - dt * su[i],
-                        vr[i] + dt_rho * fyr[i] - dt * sv[i],
-                    );
+                match force {
+                    Forcing::Split(fx, fy) => {
+                        let (fxr, fyr) = (&fx[h.clone()], &fy[h]);
+                        for i in 0..nx {
+                            zr[i] = Complex64::new(
+                                ur[i] + dt_rho * fxr[i] - dt * su[i],
+                                vr[i] + dt_rho * fyr[i] - dt * sv[i],
+                            );
+                        }
+                    }
+                    Forcing::Packed(f) => {
+                        let fr = &f[h];
+                        for i in 0..nx {
+                            zr[i] = Complex64::new(
+                                ur[i] + dt_rho * fr[i][0] - dt * su[i],
+                                vr[i] + dt_rho * fr[i][1] - dt * sv[i],
+                            );
+                        }
+                    }
                 }
                 if (j + 1) % rows == 0 || j + 1 == ny {
                     let first = j - j % rows;
@@ -187,7 +219,11 @@ impl FluidSolver {
                 let o = b * rows * nx;
                 for (k, zk) in zb.iter_mut().enumerate() {
                     let k = o + k;
-                    *zk = Complex64::new(u[k] + dt_rho * fx[k], v[k] + dt_rho * fy[k]);
+                    let (fxk, fyk) = match force {
+                        Forcing::Split(fx, fy) => (fx[k], fy[k]),
+                        Forcing::Packed(f) => (f[k][0], f[k][1]),
+                    };
+                    *zk = Complex64::new(u[k] + dt_rho * fxk, v[k] + dt_rho * fyk);
                 }
                 fft.rows_complex(zb, false);
             }
@@ -264,8 +300,10 @@ impl FluidSolver {
             self.fft.rows_complex(zb, true);
             let o = b * block;
             let (ub, vb) = (&mut u[o..o + zb.len()], &mut v[o..o + zb.len()]);
-            for ((z, a), c) in zb.iter().zip(ub.iter_mut()).zip(vb.iter_mut()) {
+            for (z, a) in zb.iter().zip(ub.iter_mut()) {
                 *a = z.re;
+            }
+            for (z, c) in zb.iter().zip(vb.iter_mut()) {
                 *c = z.im;
             }
         }

@@ -301,6 +301,42 @@ pub fn spread(
     }
 }
 
+/// [`spread`] onto the force density packed as `f[k] = (fx[k], fy[k])`
+/// (dyn/cm³, grid order), **adding** to what is there: one cache line
+/// holds both components of four nodes. The same products and sums in the
+/// same order as [`spread`], so the same numbers bit for bit.
+pub fn spread_packed(
+    grid: &Grid,
+    weights: &[KernelWeights],
+    forces: &[[f64; 2]],
+    f: &mut [[f64; 2]],
+) {
+    let nx = grid.nx;
+    let inv_area = 1.0 / grid.cell_area();
+    for (w, p) in weights.iter().zip(forces) {
+        let (gx, gy) = (p[0] * inv_area, p[1] * inv_area);
+        let i0 = w.ix[0] as usize;
+        let contiguous = w.ix[3] as usize == i0 + 3;
+        for b in 0..4 {
+            let row = w.jy[b] as usize * nx;
+            let (ax, ay) = (gx * w.wy[b], gy * w.wy[b]);
+            if contiguous {
+                let r = &mut f[row + i0..row + i0 + 4];
+                for (node, &wa) in r.iter_mut().zip(&w.wx) {
+                    node[0] += ax * wa;
+                    node[1] += ay * wa;
+                }
+            } else {
+                for (&i, &wa) in w.ix.iter().zip(&w.wx) {
+                    let node = &mut f[row + i as usize];
+                    node[0] += ax * wa;
+                    node[1] += ay * wa;
+                }
+            }
+        }
+    }
+}
+
 /// Spreads a scalar point source `q[l]` onto the field `c`, adding
 /// `q δ_h` (units of `q` per cm²).
 pub fn spread_scalar(grid: &Grid, weights: &[KernelWeights], q: &[f64], c: &mut [f64]) {

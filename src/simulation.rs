@@ -322,9 +322,10 @@ impl StageTimers {
 #[derive(Debug)]
 pub struct Workspace {
     fluid: FluidSolver,
-    fx: Vec<f64>,
-    fy: Vec<f64>,
-    /// Background body force on each node (dyn/cm³): G on the channel region.
+    /// Force density `(fx, fy)` per node (dyn/cm³, grid order).
+    force_density: Vec<[f64; 2]>,
+    /// Background body force along x on each node (dyn/cm³): G on the
+    /// channel region.
     body: Vec<f64>,
     /// Point forces: the structures' points, then two swimming points per
     /// motile cell (dyn/cm).
@@ -574,8 +575,7 @@ impl Model {
         let np = state.n_points();
         let work = Workspace {
             fluid,
-            fx: vec![0.0; grid.len()],
-            fy: vec![0.0; grid.len()],
+            force_density: vec![[0.0; 2]; grid.len()],
             body,
             force: vec![[0.0; 2]; np],
             swim_points: Vec::new(),
@@ -599,9 +599,9 @@ impl Model {
     }
 
     /// The force density spread in the last step, background body force
-    /// included (dyn/cm³, grid order).
-    pub fn force_density(&self) -> (&[f64], &[f64]) {
-        (&self.work.fx, &self.work.fy)
+    /// included: `(fx, fy)` per node (dyn/cm³, grid order).
+    pub fn force_density(&self) -> &[[f64; 2]] {
+        &self.work.force_density
     }
 
     /// Rough explicit-coupling limits on Δt (s), one per mechanism, from
@@ -713,7 +713,7 @@ impl Model {
         // 5. Solve Navier–Stokes for uⁿ⁺¹.
         let w = &mut self.work;
         w.fluid
-            .step(&mut self.state.u, &mut self.state.v, &w.fx, &w.fy);
+            .step_packed(&mut self.state.u, &mut self.state.v, &w.force_density);
         let t5 = w.timers.lap(Stage::Fluid, t4);
         // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
         let np = w.vel.len();
@@ -993,9 +993,10 @@ impl Model {
             self.state.points().chain(w.swim_points.iter()),
             &mut w.weights,
         );
-        w.fx.copy_from_slice(&w.body);
-        w.fy.fill(0.0);
-        ib::spread(grid, &w.weights, &w.force, &mut w.fx, &mut w.fy);
+        for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
+            *f = [g, 0.0];
+        }
+        ib::spread_packed(grid, &w.weights, &w.force, &mut w.force_density);
     }
 
     /// Step 6: `Xⁿ⁺¹ = Xⁿ + Δt U`, with the blow-up check on `U`.

@@ -109,9 +109,10 @@ fn batched_weights_equal_point_by_point_weights() {
 }
 
 #[test]
-fn packed_interpolation_equals_interpolation_bit_for_bit() {
-    // The step interpolates from the fluid solver's packed (u, v) pairs; it
-    // must give the numbers of `interpolate` from separate fields exactly,
+fn packed_interpolation_and_spreading_equal_the_split_ones_bit_for_bit() {
+    // The step interpolates from the fluid solver's packed (u, v) pairs and
+    // spreads onto packed (fx, fy); both must give the numbers of the
+    // split-field versions exactly,
     // also for points whose stencil wraps across the periodic seam.
     let g = Grid::new(64, 32, 80e-4, 40e-4);
     let n = g.nx * g.ny;
@@ -135,6 +136,18 @@ fn packed_interpolation_equals_interpolation_bit_for_bit() {
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x[0].to_bits(), y[0].to_bits());
             assert_eq!(x[1].to_bits(), y[1].to_bits());
+        }
+        // Spreading onto the packed force density, on top of a background.
+        let forces: Vec<[f64; 2]> = (0..pts.len())
+            .map(|k| [(k as f64).sin(), (k as f64 * 1.3).cos()])
+            .collect();
+        let (mut fx, mut fy) = (u.clone(), v.clone());
+        let mut f = uv.clone();
+        biofilm_ib::ib::spread(&g, &w, &forces, &mut fx, &mut fy);
+        biofilm_ib::ib::spread_packed(&g, &w, &forces, &mut f);
+        for k in 0..n {
+            assert_eq!(fx[k].to_bits(), f[k][0].to_bits());
+            assert_eq!(fy[k].to_bits(), f[k][1].to_bits());
         }
     }
 }

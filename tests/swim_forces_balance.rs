@@ -46,7 +46,7 @@ fn the_model_spreads_exactly_the_swimming_forces_and_no_net_force() {
         .collect();
     let f: Vec<[f64; 2]> = expected.iter().map(|(_, f)| *f).collect();
     spread(&g, &w, &f, &mut ex, &mut ey);
-    let (fx, fy) = m.force_density();
+    let (fx, fy): (Vec<f64>, Vec<f64>) = m.force_density().iter().map(|f| (f[0], f[1])).unzip();
     let scale = ex.iter().chain(&ey).fold(0.0f64, |a, b| a.max(b.abs()));
     let diff = (0..g.len())
         .map(|k| (fx[k] - ex[k]).abs().max((fy[k] - ey[k]).abs()))
