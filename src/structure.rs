@@ -70,10 +70,6 @@ pub fn polygon_spacing(r: f64, n: usize) -> f64 {
     2.0 * r * (std::f64::consts::PI / n as f64).sin()
 }
 
-/// Rings of up to this many points take the two-pass force evaluation
-/// (a stack buffer per segment); larger ones the one-pass loop.
-const MAX_GATHERED: usize = 64;
-
 /// `a × b` (z component).
 #[inline]
 fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -174,88 +170,6 @@ impl Ring {
     /// Elastic point forces (dyn/cm) of stretching and bending, written into
     /// `out` (length `N`). The forces sum to zero and exert no net torque.
     pub fn elastic_forces(&self, out: &mut [[f64; 2]]) {
-        if self.points.len() <= MAX_GATHERED {
-            self.elastic_forces_gathered(out);
-        } else {
-            self.elastic_forces_scattered(out);
-        }
-    }
-
-    /// [`Ring::elastic_forces`] in two passes: every segment's tension and
-    /// bending factor first (independent, so their square roots and
-    /// divisions overlap), then each point's force summed in a register, in
-    /// exactly the order in which [`Ring::elastic_forces_scattered`] adds
-    /// into memory — the same numbers bit for bit, without its chain of
-    /// stores and reloads from one point to the next.
-    fn elastic_forces_gathered(&self, out: &mut [[f64; 2]]) {
-        let p = &self.points;
-        let n = p.len();
-        let (st, sb) = (self.k.stretch, self.k.bend);
-        // Per vertex m: a = Xₘ − Xₘ₋₁, b = Xₘ₊₁ − Xₘ, the tension t·b of
-        // segment m (None where it has zero length) and the bending factor d.
-        let mut seg = [([0.0; 2], [0.0; 2], None::<[f64; 2]>, 0.0); MAX_GATHERED];
-        for (m, s) in seg[..n].iter_mut().enumerate() {
-            let mp = if m + 1 == n { 0 } else { m + 1 };
-            let mm = if m == 0 { n - 1 } else { m - 1 };
-            let b = sub(p[mp], p[m]);
-            let len = (b[0] * b[0] + b[1] * b[1]).sqrt();
-            let tb = (len > 0.0).then(|| {
-                let t = st * (len - self.rest_length[m]) / len;
-                [t * b[0], t * b[1]]
-            });
-            let a = sub(p[m], p[mm]);
-            let d = sb * (cross(a, b) - self.rest_cross[m]);
-            *s = (a, b, tb, d);
-        }
-        // What vertex k's terms add to its successor, itself and its
-        // predecessor.
-        let as_next = |f: &mut [f64; 2], k: usize| {
-            let (a, _, tb, d) = seg[k];
-            if let Some(tb) = tb {
-                f[0] -= tb[0];
-                f[1] -= tb[1];
-            }
-            f[0] += d * a[1];
-            f[1] -= d * a[0];
-        };
-        let as_self = |f: &mut [f64; 2], k: usize| {
-            let (a, b, tb, d) = seg[k];
-            if let Some(tb) = tb {
-                f[0] += tb[0];
-                f[1] += tb[1];
-            }
-            f[0] -= d * (a[1] + b[1]);
-            f[1] += d * (a[0] + b[0]);
-        };
-        let as_prev = |f: &mut [f64; 2], k: usize| {
-            let (_, b, _, d) = seg[k];
-            f[0] += d * b[1];
-            f[1] -= d * b[0];
-        };
-        // The scattered loop visits vertices 0, 1, …, n − 1; each point
-        // takes its three contributions in that order.
-        for (m, o) in out[..n].iter_mut().enumerate() {
-            let mut f = [0.0, 0.0];
-            if m == 0 {
-                as_self(&mut f, 0);
-                as_prev(&mut f, 1);
-                as_next(&mut f, n - 1);
-            } else if m + 1 == n {
-                as_prev(&mut f, 0);
-                as_next(&mut f, n - 2);
-                as_self(&mut f, n - 1);
-            } else {
-                as_next(&mut f, m - 1);
-                as_self(&mut f, m);
-                as_prev(&mut f, m + 1);
-            }
-            *o = f;
-        }
-    }
-
-    /// [`Ring::elastic_forces`] as one loop over the vertices adding each
-    /// term into the points it acts on (any number of points).
-    fn elastic_forces_scattered(&self, out: &mut [[f64; 2]]) {
         let p = &self.points;
         let n = p.len();
         for f in out.iter_mut() {
@@ -664,41 +578,4 @@ pub fn channel_region(
         }
     }
     Some(inside)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn gathered_ring_forces_equal_scattered_ones_bit_for_bit() {
-        for n in [3, 4, 5, 12, 17, 64] {
-            let reference: Vec<[f64; 2]> = (0..n)
-                .map(|m| {
-                    let t = std::f64::consts::TAU * m as f64 / n as f64;
-                    [1e-4 * t.cos(), 1e-4 * t.sin()]
-                })
-                .collect();
-            let current: Vec<[f64; 2]> = reference
-                .iter()
-                .enumerate()
-                .map(|(m, p)| {
-                    let e = 1e-5 * ((m as f64) * 1.7).sin();
-                    [1.3 * p[0] + e, 0.8 * p[1] - e]
-                })
-                .collect();
-            let k = RingConstants {
-                stretch: 3.0,
-                bend: 7.0,
-            };
-            let ring = Ring::new(&reference, current, 0.9, k);
-            let (mut a, mut b) = (vec![[9.0; 2]; n], vec![[9.0; 2]; n]);
-            ring.elastic_forces_gathered(&mut a);
-            ring.elastic_forces_scattered(&mut b);
-            for (x, y) in a.iter().zip(&b) {
-                assert_eq!(x[0].to_bits(), y[0].to_bits(), "n = {n}");
-                assert_eq!(x[1].to_bits(), y[1].to_bits(), "n = {n}");
-            }
-        }
-    }
 }
