@@ -210,7 +210,7 @@ pub fn markdown(rows: &[BenchRow], cell_rows: &[BenchRow], machine: &str, extra:
             ));
         }
     }
-    s.push_str("\nStages: `elastic` ring and wall forces; `spread` kernel weights of every point (once per step) and spreading, body force; `fluid` advection, the forward and inverse complex 2D FFT of u + iv (the two pairs of real transforms), projection and implicit viscosity; `interpolate` velocity to the points; `move` the points and the blow-up check.\n");
+    s.push_str("\nStages: `elastic` ring and wall forces; `spread` kernel weights of every point (once per step) and spreading, body force; `fluid` advection, the forward and inverse complex 2D FFT of u + iv (the two pairs of real transforms, done block by block of rows and strip by strip of columns), projection and implicit viscosity; `interpolate` velocity to the points; `move` the points and the blow-up check.\n");
     s.push_str(extra);
     s
 }
