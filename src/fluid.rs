@@ -29,8 +29,9 @@ use crate::fft::Fft2;
 use crate::grid::Grid;
 use num_complex::Complex64;
 
-/// The workspace of the fluid step: FFT plans, spectra, scratch and the
-/// precomputed mode factors for one `(grid, ρ, μ, Δt)`.
+/// The workspace of the fluid step: FFT plans, the packed field and its
+/// strip buffers, the pressure's half spectrum and the precomputed mode
+/// factors for one `(grid, ρ, μ, Δt)`.
 #[derive(Debug)]
 pub struct FluidSolver {
     grid: Grid,
@@ -110,8 +111,8 @@ impl FluidSolver {
                 inv_s2[kx * ny + ky] = if s2 > 0.0 { 1.0 / s2 } else { 0.0 };
             }
         }
-        // Strips of up to 8 columns, fewer on tall grids: two strips of
-        // ≤ 1024 modes (16 KB each) stay in L1 through the y transforms.
+        // Strips of up to 16 columns, fewer on tall grids (≤ 2048 modes,
+        // 32 KB per strip): the fastest of 8, 16 and 32 columns at 128×64.
         let width = (2048 / ny).clamp(1, 16);
         let paired_end = nx.div_ceil(2);
         let strips: Vec<(usize, usize)> = (1..paired_end)
@@ -260,10 +261,7 @@ impl FluidSolver {
     fn transform(&mut self, diffuse: bool, u: &mut [f64], v: &mut [f64]) {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
         // The self-conjugate columns kx = 0 (and nx/2 for even nx).
-        let mut selfs = [Some(0), (nx % 2 == 0).then_some(nx / 2)];
-        if nx == 1 {
-            selfs[1] = None;
-        }
+        let selfs = [Some(0), (nx % 2 == 0).then_some(nx / 2)];
         for kx in selfs.into_iter().flatten() {
             let col = &mut self.strip_a[..ny];
             gather_columns(&self.z, nx, kx, col);
@@ -274,8 +272,8 @@ impl FluidSolver {
             scatter_columns(col, nx, kx, &mut self.z);
         }
         // Column kx with column nx − kx: strip [a, a + w) with the mirror
-        // strip [nx − a − w + 1, nx − a + 1), where column kx is at
-        // a + w − 1 − kx.
+        // strip [nx − a − w + 1, nx − a + 1), in which the partner of
+        // column a + c is column w − 1 − c. The two never overlap.
         for &(a, w) in &self.strips {
             let m0 = nx + 1 - a - w;
             let (sa, sb) = (&mut self.strip_a[..w * ny], &mut self.strip_b[..w * ny]);
