@@ -8,10 +8,14 @@
 //! `inverse(forward(f)) = nx·ny·f`.
 //!
 //! Two real fields that are always transformed together (the velocity
-//! components) go through one complex 2D transform of `u + i v`
-//! ([`Fft2::forward_complex`] / [`Fft2::inverse_complex`], full spectrum
-//! `kx ∈ [0, nx)`), split by Hermitian symmetry where the modes are used:
-//! the same flops as two real transforms, and no split or merge passes.
+//! components) go through one complex 2D transform of `u + i v` (full
+//! spectrum `kx ∈ [0, nx)`), split by Hermitian symmetry where the modes are
+//! used: the same flops as two real transforms, and no split or merge
+//! passes. [`Fft2::forward_complex`] / [`Fft2::inverse_complex`] do it over
+//! the whole array (rows, transpose, columns); the fluid solver does the
+//! same transforms in L1-sized pieces with [`Fft2::rows_complex`] (a block
+//! of rows) and [`Fft2::columns_complex`] (a strip of columns), which give
+//! the same numbers bit for bit.
 //!
 //! Plans and all scratch buffers are built once in [`Fft2::new`]; no
 //! transform allocates.
@@ -149,8 +153,8 @@ impl Fft2 {
     /// destroyed) into `spec`, the full spectrum in layout `kx·ny + ky` with
     /// `kx ∈ [0, nx)`.
     ///
-    /// The fluid solver transforms the velocity pair as `z = u + i v`: one
-    /// complex transform instead of two real ones, and `Û, V̂` follow from
+    /// For the velocity pair `z = u + i v` this is one complex transform
+    /// instead of two real ones, and `Û, V̂` follow from
     /// `Z_k` and `Z_{−k}` by Hermitian symmetry (`Û_k = (Z_k + Z̄_{−k})/2`,
     /// `V̂_k = (Z_k − Z̄_{−k})/2i`).
     pub fn forward_complex(&mut self, z: &mut [Complex64], spec: &mut [Complex64]) {

@@ -44,7 +44,8 @@ pub struct FluidSolver {
     /// along x (rows), then along y column strip by column strip, and back.
     z: Vec<Complex64>,
     /// A strip of columns of `z` and the strip of their mirror columns
-    /// `nx − kx`, each column contiguous (`c·ny + j`), small enough for L1.
+    /// `nx − kx`, each column contiguous (`c·ny + j`); `strip_a` also takes
+    /// the self-conjugate columns one at a time.
     strip_a: Vec<Complex64>,
     strip_b: Vec<Complex64>,
     /// The strips: first column and width, covering `kx ∈ [1, ⌈nx/2⌉)`.
@@ -111,8 +112,9 @@ impl FluidSolver {
                 inv_s2[kx * ny + ky] = if s2 > 0.0 { 1.0 / s2 } else { 0.0 };
             }
         }
-        // Strips of up to 16 columns, fewer on tall grids (≤ 2048 modes,
-        // 32 KB per strip): the fastest of 8, 16 and 32 columns at 128×64.
+        // Strips of up to 16 columns, fewer on tall grids (about 2048 modes,
+        // 32 KB, per strip, one column at least): of 8, 16 and 32 columns,
+        // 16 measured fastest at 128×64.
         let width = (2048 / ny).clamp(1, 16);
         let paired_end = nx.div_ceil(2);
         let strips: Vec<(usize, usize)> = (1..paired_end)
@@ -536,7 +538,8 @@ fn mode_pair(
 }
 
 /// The skew-symmetric advection term `S(u) = ½[(u·D₀)u + D₀·(uu)]`
-/// (cm/s²) of the velocity `(u, v)`, written into `(su, sv)`.
+/// (cm/s²) of the velocity `(u, v)`, written into `(su, sv)` (allocates two
+/// row buffers; the fluid step uses its own).
 ///
 /// `xp[i] = (i+1) mod nx`, `xm[i] = (i−1) mod nx`.
 pub fn advection(
@@ -661,34 +664,55 @@ mod tests {
     use super::*;
 
     /// The fluid step the plain way: `w` over the whole grid, the whole-array
-    /// complex 2D FFT of [`Fft2::forward_complex`], the projection column by
-    /// column, [`Fft2::inverse_complex`]. The solver's strip-by-strip step
-    /// must give the same numbers bit for bit, on even and odd grids.
-    fn reference_step(s: &mut FluidSolver, u: &mut [f64], v: &mut [f64], fx: &[f64], fy: &[f64]) {
+    /// complex 2D FFT of [`Fft2::forward_complex`], the projection mode pair
+    /// by mode pair with [`mode_pair`] alone (no four-mode blocks),
+    /// [`Fft2::inverse_complex`]. The solver's strip-by-strip step must give
+    /// the same numbers bit for bit, on even and odd grids.
+    fn reference_step(
+        s: &mut FluidSolver,
+        u: &mut [f64],
+        v: &mut [f64],
+        f: Option<(&[f64], &[f64])>,
+        advect: bool,
+    ) {
         let (nx, ny) = (s.grid.nx, s.grid.ny);
         let (dt, dt_rho) = (s.dt, s.dt / s.rho);
         let (mut su, mut sv) = (vec![0.0; nx * ny], vec![0.0; nx * ny]);
-        advection(&s.grid, &s.xp, &s.xm, u, v, &mut su, &mut sv);
+        if advect {
+            advection(&s.grid, &s.xp, &s.xm, u, v, &mut su, &mut sv);
+        }
         let mut z: Vec<Complex64> = (0..nx * ny)
-            .map(|k| {
-                Complex64::new(
+            .map(|k| match f {
+                None => Complex64::new(u[k], v[k]),
+                Some((fx, fy)) if advect => Complex64::new(
                     u[k] + dt_rho * fx[k] - dt * su[k],
                     v[k] + dt_rho * fy[k] - dt * sv[k],
-                )
+                ),
+                Some((fx, fy)) => Complex64::new(u[k] + dt_rho * fx[k], v[k] + dt_rho * fy[k]),
             })
             .collect();
         let mut spec = vec![Complex64::new(0.0, 0.0); nx * ny];
         s.fft.forward_complex(&mut z, &mut spec);
-        let mut dp = vec![Complex64::new(0.0, 0.0); ny];
+        let m = &s.modes;
         for kx in 0..nx / 2 + 1 {
             let mx = (nx - kx) % nx;
-            if mx == kx {
-                let col = &mut spec[kx * ny..(kx + 1) * ny];
-                s.modes.self_column(kx, col, &mut dp, true);
-            } else {
-                let (lo, hi) = spec.split_at_mut(mx * ny);
-                let (ca, cb) = (&mut lo[kx * ny..(kx + 1) * ny], &mut hi[..ny]);
-                s.modes.column_pair(kx, ca, cb, &mut dp, true);
+            for ky in 0..ny {
+                let my = (ny - ky) % ny;
+                if (mx, my) < (kx, ky) || (mx == kx && my < ky) {
+                    continue; // visited as the partner
+                }
+                let i = kx * ny + ky;
+                let factor = if f.is_some() { m.inv_denom[i] } else { m.norm };
+                let (a, b, _) = mode_pair(
+                    spec[i],
+                    spec[mx * ny + my],
+                    m.sym_x[kx],
+                    m.sym_y[ky],
+                    m.inv_s2[i],
+                    factor,
+                );
+                spec[i] = a;
+                spec[mx * ny + my] = b;
             }
         }
         s.fft.inverse_complex(&mut spec, &mut z);
@@ -699,7 +723,7 @@ mod tests {
 
     #[test]
     fn strip_step_equals_whole_array_step_bit_for_bit() {
-        for (nx, ny) in [
+        let grids = [
             (128, 64),
             (64, 32),
             (9, 5),
@@ -708,28 +732,41 @@ mod tests {
             (7, 6),
             (16, 3),
             (40, 200),
-        ] {
+        ];
+        for (nx, ny) in grids {
             let grid = Grid::new(nx, ny, 80e-4, 40e-4);
-            let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
-            let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
             let f = |k: usize, c: f64| ((k as f64) * c).sin();
             let u0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
             let v0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
             let fx: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.05)).collect();
             let fy: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.07)).collect();
-            let (mut ua, mut va, mut ub, mut vb) = (u0.clone(), v0.clone(), u0, v0);
-            for _ in 0..3 {
-                a.step(&mut ua, &mut va, &fx, &fy);
-                reference_step(&mut b, &mut ub, &mut vb, &fx, &fy);
-            }
-            for k in 0..nx * ny {
-                assert_eq!(ua[k].to_bits(), ub[k].to_bits(), "{nx}×{ny} u at {k}");
-                assert_eq!(va[k].to_bits(), vb[k].to_bits(), "{nx}×{ny} v at {k}");
-                let p = a.packed_velocity()[k];
-                assert_eq!(
-                    (p[0].to_bits(), p[1].to_bits()),
-                    (ua[k].to_bits(), va[k].to_bits())
-                );
+            let fp: Vec<[f64; 2]> = fx.iter().zip(&fy).map(|(&a, &b)| [a, b]).collect();
+            // Navier–Stokes with split and packed forces, Stokes, projection.
+            for case in 0..4 {
+                let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+                let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+                a.set_advection(case != 2);
+                let (mut ua, mut va, mut ub, mut vb) =
+                    (u0.clone(), v0.clone(), u0.clone(), v0.clone());
+                for _ in 0..3 {
+                    match case {
+                        0 | 2 => a.step(&mut ua, &mut va, &fx, &fy),
+                        1 => a.step_packed(&mut ua, &mut va, &fp),
+                        _ => a.project(&mut ua, &mut va),
+                    }
+                    let forces = (case != 3).then_some((&fx[..], &fy[..]));
+                    reference_step(&mut b, &mut ub, &mut vb, forces, case != 2);
+                }
+                for k in 0..nx * ny {
+                    let at = format!("{nx}×{ny} case {case} at {k}");
+                    assert_eq!(ua[k].to_bits(), ub[k].to_bits(), "u {at}");
+                    assert_eq!(va[k].to_bits(), vb[k].to_bits(), "v {at}");
+                    let p = a.packed_velocity()[k];
+                    assert_eq!(
+                        (p[0].to_bits(), p[1].to_bits()),
+                        (ua[k].to_bits(), va[k].to_bits())
+                    );
+                }
             }
         }
     }

@@ -136,8 +136,8 @@ fn axis_nodes(x: f64, inv_h: f64, n: usize) -> ([u32; 4], f64) {
     (axis_indices(f, n), r)
 }
 
-/// The four wrapped node indices about the node `f − 1` (`f` the node at or
-/// below the point), as in [`axis_nodes`].
+/// The four wrapped node indices `f − 1 … f + 2` (`f` the node at or below
+/// the point), as in [`axis_nodes`].
 #[inline(always)]
 fn axis_indices(f: i64, n: usize) -> [u32; 4] {
     let mut base = f - 1;
@@ -229,7 +229,9 @@ pub fn compute_weights<'a>(
             (sc[2 * l], sc[2 * l + 1]) = (p[0] * inv[0], p[1] * inv[1]);
             m += 1;
         }
-        // floor and offset in SIMD lanes: the same numbers as axis_nodes.
+        // floor and offset in SIMD lanes: the same numbers as axis_nodes
+        // (for |x/h| < 2⁶³; beyond, a run has long stopped at the blow-up
+        // check).
         let (mut fl, mut r) = ([0.0f64; 2 * B], [0.0f64; 2 * B]);
         for l in 0..2 * B {
             fl[l] = sc[l].floor();

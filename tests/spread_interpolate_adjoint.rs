@@ -89,12 +89,21 @@ fn batched_weights_equal_point_by_point_weights() {
     // must give exactly the numbers of `KernelWeights::compute` (also for a
     // count that is not a multiple of eight, and points off the box).
     let g = Grid::new(64, 32, 80e-4, 40e-4);
-    let pts: Vec<[f64; 2]> = (0..29)
+    let mut pts: Vec<[f64; 2]> = (0..29)
         .map(|k| {
             let t = k as f64 * 0.713;
             [t.sin() * 90e-4 + 40e-4, t.cos() * 30e-4 - 2e-4]
         })
         .collect();
+    // Points on nodes (also negative ones and the seam) and −0.
+    let (hx, hy) = (g.hx, g.hy);
+    pts.extend([
+        [0.0, 0.0],
+        [-0.0, -0.0],
+        [3.0 * hx, 5.0 * hy],
+        [-2.0 * hx, -7.0 * hy],
+    ]);
+    pts.extend([[64.0 * hx, 32.0 * hy], [63.0 * hx, 31.0 * hy]]);
     for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
         let mut w = vec![KernelWeights::default(); pts.len()];
         biofilm_ib::ib::compute_weights(kernel, &g, &pts, &mut w);
