@@ -213,10 +213,23 @@ pub fn compute_weights<'a>(
     points: impl IntoIterator<Item = &'a [f64; 2]>,
     weights: &mut [KernelWeights],
 ) {
+    compute_weights_then(kernel, grid, points, weights, |_, _| {});
+}
+
+/// [`compute_weights`], handing each batch of finished weights (its first
+/// point's index and the batch) to `then` while they are still in L1: the
+/// step spreads each batch's forces at once.
+pub fn compute_weights_then<'a>(
+    kernel: DeltaKernel,
+    grid: &Grid,
+    points: impl IntoIterator<Item = &'a [f64; 2]>,
+    weights: &mut [KernelWeights],
+    mut then: impl FnMut(usize, &[KernelWeights]),
+) {
     const B: usize = 8;
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
     let mut points = points.into_iter();
-    for chunk in weights.chunks_mut(B) {
+    for (b, chunk) in weights.chunks_mut(B).enumerate() {
         // Coordinates in mesh units, x and y interleaved.
         let mut sc = [0.0f64; 2 * B];
         let mut m = 0;
@@ -259,6 +272,7 @@ pub fn compute_weights<'a>(
                 }
             }
         }
+        then(b * B, &chunk[..m]);
         if m < chunk.len() {
             return;
         }

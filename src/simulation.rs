@@ -987,16 +987,20 @@ impl Model {
     fn spread_forces(&mut self) {
         let grid = &self.params.grid;
         let w = &mut self.work;
-        ib::compute_weights(
+        for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
+            *f = [g, 0.0];
+        }
+        let (forces, density) = (&w.force, &mut w.force_density);
+        ib::compute_weights_then(
             self.params.kernel,
             grid,
             self.state.points().chain(w.swim_points.iter()),
             &mut w.weights,
+            |first, batch| {
+                let f = &forces[first..first + batch.len()];
+                ib::spread_packed(grid, batch, f, density);
+            },
         );
-        for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
-            *f = [g, 0.0];
-        }
-        ib::spread_packed(grid, &w.weights, &w.force, &mut w.force_density);
     }
 
     /// Step 6: `Xⁿ⁺¹ = Xⁿ + Δt U`, with the blow-up check on `U`.
