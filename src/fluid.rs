@@ -66,15 +66,6 @@ pub struct FluidSolver {
     row_sv: Vec<f64>,
 }
 
-/// The force density handed to the step (dyn/cm³, grid order).
-#[derive(Clone, Copy)]
-enum Forcing<'a> {
-    /// `fx`, `fy` as two fields.
-    Split(&'a [f64], &'a [f64]),
-    /// `(fx, fy)` per node.
-    Packed(&'a [[f64; 2]]),
-}
-
 /// Centred-difference symbol `sin(2πk/n)/h`, exactly zero where it vanishes.
 fn centred_symbol(k: usize, n: usize, h: f64) -> f64 {
     if k == 0 || 2 * k == n {
@@ -168,18 +159,10 @@ impl FluidSolver {
     /// Advances `(u, v)` (cm/s) one step under the force density `(fx, fy)`
     /// (dyn/cm³): `w = u + Δt(F/ρ − S(u))` packed as `w_u + i w_v`, one
     /// forward and one inverse complex 2D FFT (the two pairs of real
-    /// transforms), projection and implicit viscosity per mode. No allocation.
-    pub fn step(&mut self, u: &mut [f64], v: &mut [f64], fx: &[f64], fy: &[f64]) {
-        self.advance(u, v, Forcing::Split(fx, fy));
-    }
-
-    /// [`FluidSolver::step`] with the force density packed as
-    /// `f[k] = (fx[k], fy[k])` (as the model spreads it): the same numbers.
-    pub fn step_packed(&mut self, u: &mut [f64], v: &mut [f64], f: &[[f64; 2]]) {
-        self.advance(u, v, Forcing::Packed(f));
-    }
-
-    fn advance(&mut self, u: &mut [f64], v: &mut [f64], force: Forcing<'_>) {
+    /// transforms), projection and implicit viscosity per mode. The force
+    /// density comes as `f[k] = (fx[k], fy[k])`, as the model spreads it.
+    /// No allocation.
+    pub fn step(&mut self, u: &mut [f64], v: &mut [f64], f: &[[f64; 2]]) {
         let dt = self.dt;
         let dt_rho = dt / self.rho;
         let nx = self.grid.nx;
@@ -192,25 +175,12 @@ impl FluidSolver {
             advection_rows(&self.grid, &self.xp, &self.xm, u, v, su, sv, |j, su, sv| {
                 let h = j * nx..(j + 1) * nx;
                 let (zr, ur, vr) = (&mut z[h.clone()], &u[h.clone()], &v[h.clone()]);
-                match force {
-                    Forcing::Split(fx, fy) => {
-                        let (fxr, fyr) = (&fx[h.clone()], &fy[h]);
-                        for i in 0..nx {
-                            zr[i] = Complex64::new(
-                                ur[i] + dt_rho * fxr[i] - dt * su[i],
-                                vr[i] + dt_rho * fyr[i] - dt * sv[i],
-                            );
-                        }
-                    }
-                    Forcing::Packed(f) => {
-                        let fr = &f[h];
-                        for i in 0..nx {
-                            zr[i] = Complex64::new(
-                                ur[i] + dt_rho * fr[i][0] - dt * su[i],
-                                vr[i] + dt_rho * fr[i][1] - dt * sv[i],
-                            );
-                        }
-                    }
+                let fr = &f[h];
+                for i in 0..nx {
+                    zr[i] = Complex64::new(
+                        ur[i] + dt_rho * fr[i][0] - dt * su[i],
+                        vr[i] + dt_rho * fr[i][1] - dt * sv[i],
+                    );
                 }
                 if (j + 1) % rows == 0 || j + 1 == ny {
                     let first = j - j % rows;
@@ -222,11 +192,7 @@ impl FluidSolver {
                 let o = b * rows * nx;
                 for (k, zk) in zb.iter_mut().enumerate() {
                     let k = o + k;
-                    let (fxk, fyk) = match force {
-                        Forcing::Split(fx, fy) => (fx[k], fy[k]),
-                        Forcing::Packed(f) => (f[k][0], f[k][1]),
-                    };
-                    *zk = Complex64::new(u[k] + dt_rho * fxk, v[k] + dt_rho * fyk);
+                    *zk = Complex64::new(u[k] + dt_rho * f[k][0], v[k] + dt_rho * f[k][1]);
                 }
                 fft.rows_complex(zb, false);
             }
@@ -741,21 +707,21 @@ mod tests {
             let fx: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.05)).collect();
             let fy: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.07)).collect();
             let fp: Vec<[f64; 2]> = fx.iter().zip(&fy).map(|(&a, &b)| [a, b]).collect();
-            // Navier–Stokes with split and packed forces, Stokes, projection.
-            for case in 0..4 {
+            // Navier–Stokes (0), Stokes (1), projection (2).
+            for case in 0..3 {
                 let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
                 let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
-                a.set_advection(case != 2);
+                a.set_advection(case == 0);
                 let (mut ua, mut va, mut ub, mut vb) =
                     (u0.clone(), v0.clone(), u0.clone(), v0.clone());
                 for _ in 0..3 {
-                    match case {
-                        0 | 2 => a.step(&mut ua, &mut va, &fx, &fy),
-                        1 => a.step_packed(&mut ua, &mut va, &fp),
-                        _ => a.project(&mut ua, &mut va),
+                    if case == 2 {
+                        a.project(&mut ua, &mut va);
+                    } else {
+                        a.step(&mut ua, &mut va, &fp);
                     }
-                    let forces = (case != 3).then_some((&fx[..], &fy[..]));
-                    reference_step(&mut b, &mut ub, &mut vb, forces, case != 2);
+                    let forces = (case != 2).then_some((&fx[..], &fy[..]));
+                    reference_step(&mut b, &mut ub, &mut vb, forces, case == 0);
                 }
                 for k in 0..nx * ny {
                     let at = format!("{nx}×{ny} case {case} at {k}");

@@ -280,53 +280,10 @@ pub fn compute_weights_then<'a>(
 }
 
 /// Spreads point forces `forces[l]` (dyn/cm) onto the force density
-/// `(fx, fy)` (dyn/cm³), **adding** to what is there.
-pub fn spread(
-    grid: &Grid,
-    weights: &[KernelWeights],
-    forces: &[[f64; 2]],
-    fx: &mut [f64],
-    fy: &mut [f64],
-) {
-    let nx = grid.nx;
-    let inv_area = 1.0 / grid.cell_area();
-    for (w, f) in weights.iter().zip(forces) {
-        let (gx, gy) = (f[0] * inv_area, f[1] * inv_area);
-        let i0 = w.ix[0] as usize;
-        let contiguous = w.ix[3] as usize == i0 + 3;
-        for b in 0..4 {
-            let row = w.jy[b] as usize * nx;
-            let (ax, ay) = (gx * w.wy[b], gy * w.wy[b]);
-            if contiguous {
-                let (rx, ry) = (
-                    &mut fx[row + i0..row + i0 + 4],
-                    &mut fy[row + i0..row + i0 + 4],
-                );
-                for a in 0..4 {
-                    rx[a] += ax * w.wx[a];
-                    ry[a] += ay * w.wx[a];
-                }
-            } else {
-                for a in 0..4 {
-                    let k = row + w.ix[a] as usize;
-                    fx[k] += ax * w.wx[a];
-                    fy[k] += ay * w.wx[a];
-                }
-            }
-        }
-    }
-}
-
-/// [`spread`] onto the force density packed as `f[k] = (fx[k], fy[k])`
-/// (dyn/cm³, grid order), **adding** to what is there: one cache line
-/// holds both components of four nodes. The same products and sums in the
-/// same order as [`spread`], so the same numbers bit for bit.
-pub fn spread_packed(
-    grid: &Grid,
-    weights: &[KernelWeights],
-    forces: &[[f64; 2]],
-    f: &mut [[f64; 2]],
-) {
+/// `f[k] = (fx[k], fy[k])` (dyn/cm³, grid order), **adding** to what is
+/// there. The two components sit side by side, so one cache line holds both
+/// for four nodes.
+pub fn spread(grid: &Grid, weights: &[KernelWeights], forces: &[[f64; 2]], f: &mut [[f64; 2]]) {
     let nx = grid.nx;
     let inv_area = 1.0 / grid.cell_area();
     for (w, p) in weights.iter().zip(forces) {
@@ -370,60 +327,11 @@ pub fn spread_scalar(grid: &Grid, weights: &[KernelWeights], q: &[f64], c: &mut 
     }
 }
 
-/// Interpolates the grid velocity `(u, v)` to every point:
-/// `vel[l] = Σᵢⱼ u(xᵢⱼ) φφ` (cm/s).
-pub fn interpolate(
-    grid: &Grid,
-    weights: &[KernelWeights],
-    u: &[f64],
-    v: &[f64],
-    vel: &mut [[f64; 2]],
-) {
-    let nx = grid.nx;
-    for (w, out) in weights.iter().zip(vel.iter_mut()) {
-        let i0 = w.ix[0] as usize;
-        // Sum the four rows first (Σ_b φ_b u[j_b, i]), four x nodes side by
-        // side, then weigh the x nodes: one horizontal sum per component.
-        let (mut cu, mut cv) = ([0.0; 4], [0.0; 4]);
-        if w.ix[3] as usize == i0 + 3 {
-            for b in 0..4 {
-                let row = w.jy[b] as usize * nx + i0;
-                let (ru, rv) = (&u[row..row + 4], &v[row..row + 4]);
-                for a in 0..4 {
-                    cu[a] += ru[a] * w.wy[b];
-                    cv[a] += rv[a] * w.wy[b];
-                }
-            }
-        } else {
-            for b in 0..4 {
-                let row = w.jy[b] as usize * nx;
-                for a in 0..4 {
-                    let k = row + w.ix[a] as usize;
-                    cu[a] += u[k] * w.wy[b];
-                    cv[a] += v[k] * w.wy[b];
-                }
-            }
-        }
-        let mut s = [0.0; 2];
-        for a in 0..4 {
-            s[0] += cu[a] * w.wx[a];
-            s[1] += cv[a] * w.wx[a];
-        }
-        *out = s;
-    }
-}
-
-/// [`interpolate`] from the velocity packed as `uv[k] = (u[k], v[k])`
-/// (grid order), as the fluid solver leaves it: one cache line holds both
-/// components of four nodes. The same sums in the same order, so the same
-/// numbers bit for bit.
+/// Interpolates the grid velocity `uv[k] = (u[k], v[k])` (grid order, as
+/// the fluid solver leaves it) to every point:
+/// `vel[l] = Σᵢⱼ u(xᵢⱼ) φφ` (cm/s), rows summed first, then the x nodes.
 #[allow(clippy::needless_range_loop)] // a indexes the row, the sums and the weights alike
-pub fn interpolate_packed(
-    grid: &Grid,
-    weights: &[KernelWeights],
-    uv: &[[f64; 2]],
-    vel: &mut [[f64; 2]],
-) {
+pub fn interpolate(grid: &Grid, weights: &[KernelWeights], uv: &[[f64; 2]], vel: &mut [[f64; 2]]) {
     let nx = grid.nx;
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
         let i0 = w.ix[0] as usize;

@@ -713,11 +713,11 @@ impl Model {
         // 5. Solve Navier–Stokes for uⁿ⁺¹.
         let w = &mut self.work;
         w.fluid
-            .step_packed(&mut self.state.u, &mut self.state.v, &w.force_density);
+            .step(&mut self.state.u, &mut self.state.v, &w.force_density);
         let t5 = w.timers.lap(Stage::Fluid, t4);
         // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
         let np = w.vel.len();
-        ib::interpolate_packed(
+        ib::interpolate(
             &self.params.grid,
             &w.weights[..np],
             w.fluid.packed_velocity(),
@@ -998,7 +998,7 @@ impl Model {
             &mut w.weights,
             |first, batch| {
                 let f = &forces[first..first + batch.len()];
-                ib::spread_packed(grid, batch, f, density);
+                ib::spread(grid, batch, f, density);
             },
         );
     }

@@ -41,9 +41,9 @@ pub fn taylor_green_error(n: usize) -> f64 {
         }
     };
     exact(0.0, &mut u, &mut v);
-    let zero = vec![0.0; grid.len()];
+    let zero = vec![[0.0; 2]; grid.len()];
     for _ in 0..steps {
-        solver.step(&mut u, &mut v, &zero, &zero);
+        solver.step(&mut u, &mut v, &zero);
     }
     let mut ue = vec![0.0; grid.len()];
     let mut ve = vec![0.0; grid.len()];
@@ -90,20 +90,23 @@ pub fn spread_interpolate_identities(kernel: DeltaKernel, seed: u64) -> (f64, f6
         .collect();
     let mut w = vec![KernelWeights::default(); np];
     ib::compute_weights(kernel, &grid, &pts, &mut w);
-    let mut fx = vec![0.0; grid.len()];
-    let mut fy = vec![0.0; grid.len()];
-    ib::spread(&grid, &w, &f, &mut fx, &mut fy);
+    let mut fd = vec![[0.0; 2]; grid.len()];
+    ib::spread(&grid, &w, &f, &mut fd);
     let a = grid.cell_area();
-    let total = [fx.iter().sum::<f64>() * a, fy.iter().sum::<f64>() * a];
+    let total = [
+        fd.iter().map(|g| g[0]).sum::<f64>() * a,
+        fd.iter().map(|g| g[1]).sum::<f64>() * a,
+    ];
     let want = f.iter().fold([0.0, 0.0], |s, g| [s[0] + g[0], s[1] + g[1]]);
     let scale = f.iter().map(|g| g[0].abs() + g[1].abs()).sum::<f64>();
     let cons = ((total[0] - want[0]).abs() + (total[1] - want[1]).abs()) / scale;
     let u: Vec<f64> = (0..grid.len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
     let v: Vec<f64> = (0..grid.len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let uv: Vec<[f64; 2]> = u.iter().zip(&v).map(|(&a, &b)| [a, b]).collect();
     let mut vel = vec![[0.0; 2]; np];
-    ib::interpolate(&grid, &w, &u, &v, &mut vel);
+    ib::interpolate(&grid, &w, &uv, &mut vel);
     let lhs: f64 = (0..grid.len())
-        .map(|k| fx[k] * u[k] + fy[k] * v[k])
+        .map(|k| fd[k][0] * u[k] + fd[k][1] * v[k])
         .sum::<f64>()
         * a;
     let rhs: f64 = f

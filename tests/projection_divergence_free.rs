@@ -5,6 +5,11 @@ use biofilm_ib::fluid::FluidSolver;
 use biofilm_ib::grid::Grid;
 use biofilm_ib::validation::projection_divergence;
 
+/// The force density as the solver takes it: `(fx, fy)` per node.
+fn pack(fx: &[f64], fy: &[f64]) -> Vec<[f64; 2]> {
+    fx.iter().zip(fy).map(|(&a, &b)| [a, b]).collect()
+}
+
 #[test]
 fn projected_random_fields_are_divergence_free() {
     // Even and odd sizes (odd ones have no Nyquist mode), non-square.
@@ -23,7 +28,7 @@ fn mean_mode_is_moved_by_the_net_force_alone() {
     let mut v = vec![-0.25; g.len()];
     let fx = vec![3.0; g.len()];
     let fy = vec![1.0; g.len()];
-    s.step(&mut u, &mut v, &fx, &fy);
+    s.step(&mut u, &mut v, &pack(&fx, &fy));
     for k in 0..g.len() {
         assert!((u[k] - (0.5 + dt * 3.0 / rho)).abs() < 1e-14);
         assert!((v[k] - (-0.25 + dt * 1.0 / rho)).abs() < 1e-14);
@@ -57,7 +62,7 @@ fn nyquist_modes_are_not_projected_but_are_diffused() {
         };
     }
     let zero = vec![0.0; g.len()];
-    s.step(&mut u, &mut v, &zero, &zero);
+    s.step(&mut u, &mut v, &pack(&zero, &zero));
     let damp_x = 1.0 / (1.0 + mu / rho * dt * 4.0 / (g.hx * g.hx));
     let damp_y = 1.0 / (1.0 + mu / rho * dt * 4.0 / (g.hy * g.hy));
     for k in 0..g.len() {
@@ -149,7 +154,7 @@ fn a_gradient_force_makes_pressure_not_flow() {
         .collect();
     let fy = vec![0.0; g.len()];
     let (mut u, mut v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
-    s.step(&mut u, &mut v, &fx, &fy);
+    s.step(&mut u, &mut v, &pack(&fx, &fy));
     assert!(
         u.iter().chain(&v).all(|x| x.abs() < 1e-12),
         "the force is a gradient: no flow"
@@ -194,7 +199,7 @@ fn a_discrete_gradient_in_any_direction_is_all_pressure() {
         }
     }
     let (mut u, mut v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
-    s.step(&mut u, &mut v, &fx, &fy);
+    s.step(&mut u, &mut v, &pack(&fx, &fy));
     let fmax = fx.iter().chain(&fy).fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(
         u.iter().chain(&v).all(|x| x.abs() < 1e-12 * fmax),

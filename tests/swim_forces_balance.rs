@@ -39,13 +39,14 @@ fn the_model_spreads_exactly_the_swimming_forces_and_no_net_force() {
     );
     m.step().unwrap();
     let g: Grid = m.params.grid;
-    let (mut ex, mut ey) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    let mut e = vec![[0.0; 2]; g.len()];
     let w: Vec<KernelWeights> = expected
         .iter()
         .map(|(x, _)| KernelWeights::compute(m.params.kernel, &g, *x))
         .collect();
     let f: Vec<[f64; 2]> = expected.iter().map(|(_, f)| *f).collect();
-    spread(&g, &w, &f, &mut ex, &mut ey);
+    spread(&g, &w, &f, &mut e);
+    let (ex, ey): (Vec<f64>, Vec<f64>) = e.iter().map(|f| (f[0], f[1])).unzip();
     let (fx, fy): (Vec<f64>, Vec<f64>) = m.force_density().iter().map(|f| (f[0], f[1])).unzip();
     let scale = ex.iter().chain(&ey).fold(0.0f64, |a, b| a.max(b.abs()));
     let diff = (0..g.len())
