@@ -66,6 +66,95 @@ pub struct BenchRow {
     pub fft_pair_us: f64,
     /// The fastest FFT pair (µs).
     pub fastest_fft_pair_us: f64,
+    /// Step / FFT pair, the median over the blocks of each block's time per
+    /// step over the median FFT pair timed right after it (the two under
+    /// the same load).
+    pub step_per_fft_pair: f64,
+}
+
+/// The threaded fluid step against the serial one on one grid.
+#[derive(Clone, Debug)]
+pub struct ThreadRow {
+    /// Grid.
+    pub nx: usize,
+    /// Grid.
+    pub ny: usize,
+    /// Threads of the threaded model.
+    pub threads: usize,
+    /// Steps timed per model.
+    pub steps: u64,
+    /// Serial step (µs): median and fastest block.
+    pub serial_us: (f64, f64),
+    /// Threaded step (µs): median and fastest block.
+    pub threaded_us: (f64, f64),
+    /// Speed-up, the median over block pairs of serial / threaded.
+    pub speedup: f64,
+    /// Whether the two models were bit for bit the same at the end.
+    pub identical: bool,
+}
+
+/// Times the benchmark scenario on one thread and on `threads` threads,
+/// block by block in turn (twenty blocks each, `steps` steps in all per
+/// model, after `warmup`): the two models see the same load, and their
+/// velocity fields are compared bit for bit at the end.
+pub fn run_thread_comparison(
+    nx: usize,
+    ny: usize,
+    threads: usize,
+    warmup: u64,
+    steps: u64,
+) -> ThreadRow {
+    let sc = bench_scenario(nx, ny, 64, 12);
+    let mut serial = Model::from_scenario(&sc).expect("benchmark scenario is valid");
+    let mut par = Model::from_scenario(&sc).expect("benchmark scenario is valid");
+    par.set_threads(threads);
+    let time = |m: &mut Model, n: u64| {
+        let t = Instant::now();
+        for _ in 0..n {
+            m.step().expect("benchmark run is stable");
+        }
+        t.elapsed().as_secs_f64() * 1e6 / n.max(1) as f64
+    };
+    time(&mut serial, warmup);
+    time(&mut par, warmup);
+    let blocks = 20;
+    let per_block = (steps / blocks).max(1);
+    let (mut a, mut b, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..blocks {
+        let ta = time(&mut serial, per_block);
+        let tb = time(&mut par, per_block);
+        a.push(ta);
+        b.push(tb);
+        ratio.push(ta / tb);
+    }
+    let identical = serial
+        .state
+        .u
+        .iter()
+        .zip(&par.state.u)
+        .all(|(x, y)| x.to_bits() == y.to_bits())
+        && serial
+            .state
+            .v
+            .iter()
+            .zip(&par.state.v)
+            .all(|(x, y)| x.to_bits() == y.to_bits());
+    ThreadRow {
+        nx,
+        ny,
+        threads: par.threads(),
+        steps: per_block * blocks,
+        serial_us: median_min(&mut a),
+        threaded_us: median_min(&mut b),
+        speedup: median_min(&mut ratio).0,
+        identical,
+    }
+}
+
+/// Median and smallest of `v` (sorted in place; `v` not empty).
+fn median_min(v: &mut [f64]) -> (f64, f64) {
+    v.sort_by(|a, b| a.total_cmp(b));
+    (v[v.len() / 2], v[0])
 }
 
 /// Median and fastest time of one forward + inverse 2D FFT pair (µs).
@@ -109,6 +198,11 @@ pub fn run_bench_scenario(sc: &Scenario, warmup: u64, steps: u64) -> BenchRow {
     let blocks = 20;
     let per_block = (steps / blocks).max(1);
     let mut results: Vec<(f64, Vec<(&'static str, f64)>)> = Vec::new();
+    // The FFT pair is timed after every block, under the same load.
+    let mut fft = Fft2::new(nx, ny);
+    let field: Vec<f64> = (0..nx * ny).map(|k| (k as f64 * 0.37).sin()).collect();
+    let (mut out, mut spec) = (vec![0.0; nx * ny], fft.make_spectrum());
+    let (mut pairs, mut ratios) = (Vec::new(), Vec::new());
     for _ in 0..blocks {
         model.work.timers = Default::default();
         let t = Instant::now();
@@ -124,11 +218,20 @@ pub fn run_bench_scenario(sc: &Scenario, warmup: u64, steps: u64) -> BenchRow {
             .filter(|(name, _)| *name != Stage::Output.name())
             .collect();
         results.push((total, stages));
+        let mut block_pairs = [0.0; 20];
+        for p in &mut block_pairs {
+            let t = Instant::now();
+            fft.forward(&field, &mut spec);
+            fft.inverse(&mut spec, &mut out);
+            *p = t.elapsed().as_secs_f64() * 1e6;
+        }
+        pairs.extend_from_slice(&block_pairs);
+        ratios.push(total / median_min(&mut block_pairs).0);
     }
     results.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (us_per_step, stages) = results[results.len() / 2].clone();
     let fastest_us_per_step = results[0].0;
-    let (fft_pair_us, fastest_fft_pair_us) = fft_pair_us(nx, ny, 400);
+    let (fft_pair_us, fastest_fft_pair_us) = median_min(&mut pairs);
     BenchRow {
         nx,
         ny,
@@ -140,15 +243,22 @@ pub fn run_bench_scenario(sc: &Scenario, warmup: u64, steps: u64) -> BenchRow {
         stages,
         fft_pair_us,
         fastest_fft_pair_us,
+        step_per_fft_pair: median_min(&mut ratios).0,
     }
 }
 
 /// `docs/PERFORMANCE.md` from benchmark rows.
-pub fn markdown(rows: &[BenchRow], cell_rows: &[BenchRow], machine: &str, extra: &str) -> String {
+pub fn markdown(
+    rows: &[BenchRow],
+    cell_rows: &[BenchRow],
+    thread_rows: &[ThreadRow],
+    machine: &str,
+    extra: &str,
+) -> String {
     let mut s =
         String::from("# Performance\n\nGenerated by `biofilm-ib bench`; do not edit by hand.\n\n");
     s.push_str(&format!("Machine: {machine}. Release build.\n\n"));
-    s.push_str("Scenario: the paper's channel (two tethered walls at y = 10 and 30 µm, spacing h/2, body force on), 64 cells of 12 points on a lattice in the channel, Δt = 1.25e-6 s. Times are those of the median of twenty blocks of steps after 20 warm-up steps, with the fastest block beside it (the machine is shared and timings vary by ±30 % between runs; the fastest block is the least disturbed); the FFT pair is the median (and fastest) of 400 forward + inverse 2D real transforms of one field on the same grid, measured in the same run. A step needs two such pairs (done as one complex transform of u + iv forward and back).\n\n");
+    s.push_str("Scenario: the paper's channel (two tethered walls at y = 10 and 30 µm, spacing h/2, body force on), 64 cells of 12 points on a lattice in the channel, Δt = 1.25e-6 s. Times are those of the median of twenty blocks of steps after 20 warm-up steps, with the fastest block beside it (the machine is shared and timings vary by ±30 % between runs; the fastest block is the least disturbed); the FFT pair is the median (and fastest) of 400 forward + inverse 2D real transforms of one field on the same grid, twenty after each block of steps; step / FFT pair is the median over the blocks of the block's time per step over the median of the twenty FFT pairs after it, so that both were timed under the same load. A step needs two such pairs (done as one complex transform of u + iv forward and back).\n\n");
     let names: Vec<&str> = rows
         .first()
         .map(|r| r.stages.iter().map(|s| s.0).collect())
@@ -172,11 +282,26 @@ pub fn markdown(rows: &[BenchRow], cell_rows: &[BenchRow], machine: &str, extra:
         }
         s.push_str(&format!(
             " {:.1} | {:.2} | {:.1} | {:.1} |\n",
-            r.fft_pair_us,
-            r.us_per_step / r.fft_pair_us,
-            r.fastest_us_per_step,
-            r.fastest_fft_pair_us
+            r.fft_pair_us, r.step_per_fft_pair, r.fastest_us_per_step, r.fastest_fft_pair_us
         ));
+    }
+    if !thread_rows.is_empty() {
+        s.push_str("\n## Threads\n\nThe same scenario with the fluid step on one thread and on several (`--threads`; the rest of the step stays serial), twenty blocks of each in turn so that both see the same load; speed-up is the median over the block pairs. The threaded step does the same arithmetic: the velocity fields are compared bit for bit at the end. `run` uses two threads by default from 256×128 nodes when two cores are available (`AUTO_THREADS_MIN_NODES`).\n\n| grid | threads | steps each | one thread µs/step (median / fastest) | threaded µs/step (median / fastest) | speed-up | bit for bit |\n|---|---|---|---|---|---|---|\n");
+        for r in thread_rows {
+            s.push_str(&format!(
+                "| {}×{} | {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.2} | {} |\n",
+                r.nx,
+                r.ny,
+                r.threads,
+                r.steps,
+                r.serial_us.0,
+                r.serial_us.1,
+                r.threaded_us.0,
+                r.threaded_us.1,
+                r.speedup,
+                if r.identical { "yes" } else { "**no**" }
+            ));
+        }
     }
     if !cell_rows.is_empty() {
         let r0 = &cell_rows[0];

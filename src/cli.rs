@@ -53,6 +53,11 @@ enum Command {
         /// (otherwise a warning).
         #[arg(long)]
         strict: bool,
+        /// Threads of the fluid step (the results are the same bit for
+        /// bit); default 2 on grids of 256×128 nodes and more when 2 cores
+        /// are available, else 1.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Continue a run from its checkpoint (bit for bit), appending outputs.
     Resume {
@@ -64,6 +69,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Threads of the fluid step, as for `run`.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Redraw the pictures of a finished run from its ParaView files
     /// (frames/*.png) and write animation.gif and diagnostics.png.
@@ -218,6 +226,10 @@ enum Command {
         /// steps, outputs into this directory) and report its wall time.
         #[arg(long, value_name = "DIR")]
         full: Option<PathBuf>,
+        /// Threads of the threaded fluid step timed against the serial one
+        /// on each grid (the "Threads" table); 1 skips the table.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
     },
 }
 
@@ -265,6 +277,35 @@ pub fn main() -> i32 {
     }
 }
 
+/// `--threads N` is 1 to `MAX_THREADS` (checked before any output is written).
+fn check_threads(threads: Option<usize>) -> Result<(), InputError> {
+    match threads {
+        Some(n) if n == 0 || n > biofilm_ib::pool::MAX_THREADS => Err(InputError(format!(
+            "--threads {n}: the fluid step runs on 1 to {} threads",
+            biofilm_ib::pool::MAX_THREADS
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The fluid-step threads of a run: `--threads` (checked by
+/// [`check_threads`]), or [`biofilm_ib::simulation::Model::auto_threads`].
+fn set_threads(sim: &mut Simulation, threads: Option<usize>) -> anyhow::Result<()> {
+    check_threads(threads)?;
+    let n = match threads {
+        Some(n) => n,
+        None => {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            biofilm_ib::simulation::Model::auto_threads(&sim.model.params.grid, cores)
+        }
+    };
+    sim.model.set_threads(n);
+    if n > 1 {
+        tracing::info!("fluid step on {n} threads");
+    }
+    Ok(())
+}
+
 fn dispatch(cmd: Command) -> anyhow::Result<i32> {
     match cmd {
         Command::Run {
@@ -277,15 +318,22 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             quiet,
             force,
             strict,
+            threads,
         } => run(
-            &scenario, out, &sets, end_s, steps, seed, quiet, force, strict,
+            &scenario, out, &sets, end_s, steps, seed, quiet, force, strict, threads,
         ),
-        Command::Resume { dir, end_s, quiet } => {
+        Command::Resume {
+            dir,
+            end_s,
+            quiet,
+            threads,
+        } => {
+            check_threads(threads)?;
             let sets: Vec<String> = end_s
                 .map(|t| format!("time.end_s={t:e}"))
                 .into_iter()
                 .collect();
-            let sim = match Simulation::resume(&dir, &sets) {
+            let mut sim = match Simulation::resume(&dir, &sets) {
                 Ok(s) => s,
                 Err(RunError::Scenario(e)) => return Err(e.into()),
                 Err(e) => {
@@ -298,6 +346,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
                 sim.model.state.step,
                 sim.model.time()
             );
+            set_threads(&mut sim, threads)?;
             let end = sim.scenario.end_step();
             drive(sim, end, &dir, quiet)
         }
@@ -381,7 +430,8 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             grids,
             no_cells,
             full,
-        } => bench(doc, no_doc, steps, &grids, no_cells, full),
+            threads,
+        } => bench(doc, no_doc, steps, &grids, no_cells, full, threads),
     }
 }
 
@@ -396,7 +446,9 @@ fn run(
     quiet: bool,
     force: bool,
     strict: bool,
+    threads: Option<usize>,
 ) -> anyhow::Result<i32> {
+    check_threads(threads)?;
     let mut sets = sets.to_vec();
     if let Some(t) = end_s {
         sets.push(format!("time.end_s={t:e}"));
@@ -451,7 +503,7 @@ fn run(
         ))
         .into());
     }
-    let sim = match Simulation::new(scenario, Some(&out)) {
+    let mut sim = match Simulation::new(scenario, Some(&out)) {
         Ok(s) => s,
         Err(RunError::Scenario(e)) => return Err(e.into()),
         Err(RunError::Output(e)) => {
@@ -459,6 +511,7 @@ fn run(
         }
         Err(e) => return Err(e.into()),
     };
+    set_threads(&mut sim, threads)?;
     let g = sim.model.params.grid;
     tracing::info!(
         "{}: {}×{} grid, Δt = {:e} s, {} steps to t = {:e} s, {} cells, {} walls → {}",
@@ -820,7 +873,9 @@ fn bench(
     grid_args: &[String],
     no_cells: bool,
     full: Option<PathBuf>,
+    threads: usize,
 ) -> anyhow::Result<i32> {
+    check_threads(Some(threads))?;
     let mut grids = vec![(64, 32), (128, 64), (256, 128), (512, 256)];
     if !grid_args.is_empty() {
         grids = parse_grids(grid_args, 8)?
@@ -839,11 +894,24 @@ fn bench(
             r.us_per_step,
             r.n_points,
             r.fft_pair_us,
-            r.us_per_step / r.fft_pair_us,
+            r.step_per_fft_pair,
             r.fastest_us_per_step,
             r.fastest_fft_pair_us
         );
         rows.push(r);
+    }
+    let mut thread_rows = Vec::new();
+    if threads > 1 {
+        for r in &rows {
+            let (nx, ny) = (r.nx, r.ny);
+            eprintln!("… {nx}×{ny}, one thread against {threads}");
+            let t = biofilm_ib::bench::run_thread_comparison(nx, ny, threads, 20, r.steps);
+            println!(
+                "{nx}×{ny}: one thread {:.1} µs/step (fastest {:.1}), {} threads {:.1} (fastest {:.1}), speed-up {:.2}, bit for bit: {}",
+                t.serial_us.0, t.serial_us.1, t.threads, t.threaded_us.0, t.threaded_us.1, t.speedup, t.identical
+            );
+            thread_rows.push(t);
+        }
     }
     let mut cell_rows = Vec::new();
     if !no_cells {
@@ -914,7 +982,7 @@ fn bench(
     if !no_doc {
         write_doc(
             &doc,
-            &biofilm_ib::bench::markdown(&rows, &cell_rows, &machine(), &extra),
+            &biofilm_ib::bench::markdown(&rows, &cell_rows, &thread_rows, &machine(), &extra),
         )?;
     }
     Ok(0)

@@ -89,6 +89,23 @@ impl Fft2 {
         }
     }
 
+    /// A second handle on the same plans with its own scratch buffers, for
+    /// another thread (allocates; call once per thread).
+    pub fn fork(&self) -> Self {
+        Fft2 {
+            r2c: Arc::clone(&self.r2c),
+            c2r: Arc::clone(&self.c2r),
+            fwd_x: Arc::clone(&self.fwd_x),
+            inv_x: Arc::clone(&self.inv_x),
+            fwd_y: Arc::clone(&self.fwd_y),
+            inv_y: Arc::clone(&self.inv_y),
+            rows_a: vec![ZERO; self.rows_a.len()],
+            row: vec![0.0; self.row.len()],
+            scratch: vec![ZERO; self.scratch.len()],
+            ..*self
+        }
+    }
+
     /// Number of non-negative x wavenumbers, `nx/2 + 1`.
     pub fn nkx(&self) -> usize {
         self.nkx

@@ -22,11 +22,21 @@
 //! which keeps `D₀·uⁿ⁺¹ = 0` exactly. The mean mode evolves by the net force
 //! alone. Those symbols are set to exact zeros rather than `sin(π) ≈ 1e-16`.
 //!
+//! The serial step works in L1-sized pieces: blocks of rows along x, strips
+//! of columns along y. [`FluidSolver::set_threads`] splits the same work
+//! over a [`Pool`] of threads in three fork–join phases: rows (advection,
+//! `w`, x transforms), columns (y transforms, projection, inverse y
+//! transforms, in a column-major copy), rows again (copy back, inverse x
+//! transforms, unpacking). Every row, column and mode gets the same
+//! operations either way, so the threaded step gives the serial step's
+//! numbers bit for bit (tested); it is faster from about 256×128 on.
+//!
 //! Units: CGS. `u, v` in cm/s, force density `F` in dyn/cm³, `ρ` in g/cm³,
 //! `μ` in g/(cm·s), pressure in dyn/cm².
 
 use crate::fft::Fft2;
 use crate::grid::Grid;
+use crate::pool::{Pool, MAX_THREADS};
 use num_complex::Complex64;
 
 /// The workspace of the fluid step: FFT plans, the packed field and its
@@ -64,6 +74,8 @@ pub struct FluidSolver {
     /// One row of `S(u)` (cm/s²), scratch of the advection pass.
     row_su: Vec<f64>,
     row_sv: Vec<f64>,
+    /// The workspace of the threaded step; `None`: the serial step.
+    par: Option<Parallel>,
 }
 
 /// Centred-difference symbol `sin(2πk/n)/h`, exactly zero where it vanishes.
@@ -138,7 +150,22 @@ impl FluidSolver {
             xm: (0..nx).map(|i| (i + nx - 1) % nx).collect(),
             row_su: vec![0.0; nx],
             row_sv: vec![0.0; nx],
+            par: None,
         }
+    }
+
+    /// Runs the step on `threads` threads (1: the serial step, the
+    /// default). The threaded step does the same transforms and the same
+    /// arithmetic on every row, column and mode, so the results are bit for
+    /// bit those of the serial step; it pays off on large grids only (see
+    /// docs/PERFORMANCE.md). Allocates the per-thread workspace.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.par = (threads > 1).then(|| Parallel::new(self, threads));
+    }
+
+    /// Threads of the step.
+    pub fn threads(&self) -> usize {
+        self.par.as_ref().map_or(1, |p| p.shares.len())
     }
 
     /// Switches the explicit advection term on (default) or off (Stokes).
@@ -163,6 +190,11 @@ impl FluidSolver {
     /// density comes as `f[k] = (fx[k], fy[k])`, as the model spreads it.
     /// No allocation.
     pub fn step(&mut self, u: &mut [f64], v: &mut [f64], f: &[[f64; 2]]) {
+        if let Some(mut par) = self.par.take() {
+            par.step(self, u, v, Some(f), true);
+            self.par = Some(par);
+            return;
+        }
         let dt = self.dt;
         let dt_rho = dt / self.rho;
         let nx = self.grid.nx;
@@ -172,21 +204,32 @@ impl FluidSolver {
         if self.advect {
             let (su, sv) = (&mut self.row_su, &mut self.row_sv);
             let ny = self.grid.ny;
-            advection_rows(&self.grid, &self.xp, &self.xm, u, v, su, sv, |j, su, sv| {
-                let h = j * nx..(j + 1) * nx;
-                let (zr, ur, vr) = (&mut z[h.clone()], &u[h.clone()], &v[h.clone()]);
-                let fr = &f[h];
-                for i in 0..nx {
-                    zr[i] = Complex64::new(
-                        ur[i] + dt_rho * fr[i][0] - dt * su[i],
-                        vr[i] + dt_rho * fr[i][1] - dt * sv[i],
-                    );
-                }
-                if (j + 1) % rows == 0 || j + 1 == ny {
-                    let first = j - j % rows;
-                    fft.rows_complex(&mut z[first * nx..(j + 1) * nx], false);
-                }
-            });
+            let all = 0..self.grid.ny;
+            advection_rows(
+                &self.grid,
+                &self.xp,
+                &self.xm,
+                u,
+                v,
+                all,
+                su,
+                sv,
+                |j, su, sv| {
+                    let h = j * nx..(j + 1) * nx;
+                    let (zr, ur, vr) = (&mut z[h.clone()], &u[h.clone()], &v[h.clone()]);
+                    let fr = &f[h];
+                    for i in 0..nx {
+                        zr[i] = Complex64::new(
+                            ur[i] + dt_rho * fr[i][0] - dt * su[i],
+                            vr[i] + dt_rho * fr[i][1] - dt * sv[i],
+                        );
+                    }
+                    if (j + 1) % rows == 0 || j + 1 == ny {
+                        let first = j - j % rows;
+                        fft.rows_complex(&mut z[first * nx..(j + 1) * nx], false);
+                    }
+                },
+            );
         } else {
             for (b, zb) in z.chunks_mut(rows * nx).enumerate() {
                 let o = b * rows * nx;
@@ -210,6 +253,11 @@ impl FluidSolver {
     /// Projects `(u, v)` onto the discretely divergence-free fields
     /// (`D₀·u = 0`) without any time stepping.
     pub fn project(&mut self, u: &mut [f64], v: &mut [f64]) {
+        if let Some(mut par) = self.par.take() {
+            par.step(self, u, v, None, false);
+            self.par = Some(par);
+            return;
+        }
         let block = self.block_rows * self.grid.nx;
         for (b, zb) in self.z.chunks_mut(block).enumerate() {
             let (ub, vb) = (&u[b * block..], &v[b * block..]);
@@ -285,6 +333,336 @@ impl FluidSolver {
         }
         self.fft.inverse(&mut self.spec_tmp, p);
     }
+}
+
+/// One thread's share of the threaded step.
+#[derive(Debug)]
+struct Share {
+    /// Rows `[j0, j1)` of the two row phases (whole blocks of rows).
+    rows: (usize, usize),
+    /// Takes the self-conjugate column 0 (the first share) and the Nyquist
+    /// column `nx/2` of even grids (the last share).
+    col0: bool,
+    nyquist: bool,
+    /// Its strips (indices into `FluidSolver::strips`).
+    strips: std::ops::Range<usize>,
+    /// Its region of `Parallel::zt` and its columns `kx` of the pressure's
+    /// half spectrum.
+    zt: (usize, usize),
+    kx: (usize, usize),
+    fft: Fft2,
+    row_su: Vec<f64>,
+    row_sv: Vec<f64>,
+}
+
+/// The workspace of the threaded step: each share of rows, then of columns,
+/// goes to a thread of its own. The columns are copied whole into `zt`
+/// (column-major, share after share) and transformed, projected and
+/// transformed back there; the rows then copy them back. The same
+/// transforms on the same rows and columns as the serial step.
+#[derive(Debug)]
+struct Parallel {
+    pool: Pool,
+    shares: Vec<Share>,
+    zt: Vec<Complex64>,
+    /// Offset of column `kx` in `zt`.
+    col_off: Vec<usize>,
+}
+
+impl Parallel {
+    fn new(s: &FluidSolver, threads: usize) -> Self {
+        let threads = threads.min(MAX_THREADS);
+        let (nx, ny) = (s.grid.nx, s.grid.ny);
+        let br = s.block_rows;
+        let blocks = ny.div_ceil(br);
+        let n_strips = s.strips.len();
+        let paired_end = nx.div_ceil(2);
+        let nkx = nx / 2 + 1;
+        let even = nx % 2 == 0;
+        let mut col_off = vec![0; nx];
+        let mut shares = Vec::with_capacity(threads);
+        let mut off = 0;
+        for t in 0..threads {
+            let (b0, b1) = (t * blocks / threads, (t + 1) * blocks / threads);
+            let strips = t * n_strips / threads..(t + 1) * n_strips / threads;
+            let (col0, nyquist) = (t == 0, t + 1 == threads && even);
+            let start = off;
+            if col0 {
+                col_off[0] = off;
+                off += ny;
+            }
+            for &(a, w) in &s.strips[strips.clone()] {
+                let m0 = nx + 1 - a - w;
+                for c in 0..w {
+                    col_off[a + c] = off + c * ny;
+                    col_off[m0 + c] = off + (w + c) * ny;
+                }
+                off += 2 * w * ny;
+            }
+            if nyquist {
+                col_off[nx / 2] = off;
+                off += ny;
+            }
+            let k_lo = if t == 0 {
+                0
+            } else {
+                s.strips.get(strips.start).map_or(paired_end, |st| st.0)
+            };
+            shares.push(Share {
+                rows: ((b0 * br).min(ny), (b1 * br).min(ny)),
+                col0,
+                nyquist,
+                strips,
+                zt: (start, off),
+                kx: (k_lo, 0),
+                fft: s.fft.fork(),
+                row_su: vec![0.0; nx],
+                row_sv: vec![0.0; nx],
+            });
+        }
+        // Each share's columns of the half spectrum end where the next begin.
+        for t in 0..threads {
+            shares[t].kx.1 = shares.get(t + 1).map_or(nkx, |n| n.kx.0);
+        }
+        debug_assert_eq!(off, nx * ny);
+        Parallel {
+            pool: Pool::new(threads),
+            shares,
+            zt: vec![Complex64::new(0.0, 0.0); nx * ny],
+            col_off,
+        }
+    }
+
+    /// The threaded [`FluidSolver::step`] (`f` given; `advect` as set) or
+    /// [`FluidSolver::project`] (`f = None`, no viscosity).
+    fn step(
+        &mut self,
+        s: &mut FluidSolver,
+        u: &mut [f64],
+        v: &mut [f64],
+        f: Option<&[[f64; 2]]>,
+        diffuse: bool,
+    ) {
+        let (nx, ny) = (s.grid.nx, s.grid.ny);
+        let (grid, xp, xm) = (&s.grid, &s.xp[..], &s.xm[..]);
+        let (dt, dt_rho, br, advect) = (s.dt, s.dt / s.rho, s.block_rows, s.advect);
+        // Rows: w, transformed along x.
+        {
+            let (u, v) = (&*u, &*v);
+            let rows = |sh: &mut Share, z: &mut [Complex64]| {
+                let (j0, j1) = sh.rows;
+                match f {
+                    Some(f) if advect => {
+                        let (su, sv) = (&mut sh.row_su, &mut sh.row_sv);
+                        let fft = &mut sh.fft;
+                        advection_rows(grid, xp, xm, u, v, j0..j1, su, sv, |j, su, sv| {
+                            let (h, o) = (j * nx..(j + 1) * nx, (j - j0) * nx);
+                            let zr = &mut z[o..o + nx];
+                            let (ur, vr, fr) = (&u[h.clone()], &v[h.clone()], &f[h]);
+                            for i in 0..nx {
+                                zr[i] = Complex64::new(
+                                    ur[i] + dt_rho * fr[i][0] - dt * su[i],
+                                    vr[i] + dt_rho * fr[i][1] - dt * sv[i],
+                                );
+                            }
+                            if (j + 1) % br == 0 || j + 1 == ny {
+                                let first = j - j % br - j0;
+                                fft.rows_complex(&mut z[first * nx..o + nx], false);
+                            }
+                        });
+                    }
+                    _ => {
+                        for (b, zb) in z.chunks_mut(br * nx).enumerate() {
+                            let o = j0 * nx + b * br * nx;
+                            for (k, zk) in zb.iter_mut().enumerate() {
+                                let k = o + k;
+                                *zk = match f {
+                                    Some(f) => Complex64::new(
+                                        u[k] + dt_rho * f[k][0],
+                                        v[k] + dt_rho * f[k][1],
+                                    ),
+                                    None => Complex64::new(u[k], v[k]),
+                                };
+                            }
+                            sh.fft.rows_complex(zb, false);
+                        }
+                    }
+                }
+            };
+            let len = |sh: &Share| (sh.rows.1 - sh.rows.0) * nx;
+            fork_join(&self.pool, &mut self.shares, len, &mut s.z, &rows);
+        }
+        // Columns: transformed along y, projected, transformed back, in zt.
+        {
+            let (z, modes, strips) = (&s.z[..], &s.modes, &s.strips[..]);
+            let cols = |sh: &mut Share, zt: &mut [Complex64], dp: &mut [Complex64]| {
+                let k_lo = sh.kx.0;
+                let mut o = 0;
+                let single =
+                    |fft: &mut Fft2, kx: usize, col: &mut [Complex64], dp: &mut [Complex64]| {
+                        gather_columns(z, nx, kx, col);
+                        fft.columns_complex(col, false);
+                        let d = &mut dp[(kx - k_lo) * ny..(kx - k_lo + 1) * ny];
+                        modes.self_column(kx, col, d, diffuse);
+                        fft.columns_complex(col, true);
+                    };
+                if sh.col0 {
+                    single(&mut sh.fft, 0, &mut zt[..ny], dp);
+                    o += ny;
+                }
+                for &(a, w) in &strips[sh.strips.clone()] {
+                    let m0 = nx + 1 - a - w;
+                    let (sa, sb) = zt[o..o + 2 * w * ny].split_at_mut(w * ny);
+                    gather_columns(z, nx, a, sa);
+                    gather_columns(z, nx, m0, sb);
+                    sh.fft.columns_complex(sa, false);
+                    sh.fft.columns_complex(sb, false);
+                    for c in 0..w {
+                        let kx = a + c;
+                        let ca = &mut sa[c * ny..(c + 1) * ny];
+                        let cb = &mut sb[(w - 1 - c) * ny..(w - c) * ny];
+                        let d = &mut dp[(kx - k_lo) * ny..(kx - k_lo + 1) * ny];
+                        modes.column_pair(kx, ca, cb, d, diffuse);
+                    }
+                    sh.fft.columns_complex(sa, true);
+                    sh.fft.columns_complex(sb, true);
+                    o += 2 * w * ny;
+                }
+                if sh.nyquist {
+                    single(&mut sh.fft, nx / 2, &mut zt[o..o + ny], dp);
+                }
+            };
+            fork_join2(
+                &self.pool,
+                &mut self.shares,
+                &mut self.zt,
+                &mut s.spec_p,
+                ny,
+                &cols,
+            );
+        }
+        // Rows: copied back from zt, transformed back along x, unpacked.
+        {
+            let (zt, col_off) = (&self.zt[..], &self.col_off[..]);
+            let back = |sh: &mut Share, z: &mut [Complex64], uv: (&mut [f64], &mut [f64])| {
+                let j0 = sh.rows.0;
+                let (uc, vc) = uv;
+                for (b, zb) in z.chunks_mut(br * nx).enumerate() {
+                    let (jb, nb) = (j0 + b * br, zb.len() / nx);
+                    for (kx, &off) in col_off.iter().enumerate() {
+                        for (r, &x) in zt[off + jb..off + jb + nb].iter().enumerate() {
+                            zb[r * nx + kx] = x;
+                        }
+                    }
+                    sh.fft.rows_complex(zb, true);
+                    let o = b * br * nx;
+                    let (ub, vb) = (&mut uc[o..o + zb.len()], &mut vc[o..o + zb.len()]);
+                    for (z, a) in zb.iter().zip(ub.iter_mut()) {
+                        *a = z.re;
+                    }
+                    for (z, c) in zb.iter().zip(vb.iter_mut()) {
+                        *c = z.im;
+                    }
+                }
+            };
+            fork_join3(&self.pool, &mut self.shares, nx, &mut s.z, u, v, &back);
+        }
+    }
+}
+
+/// Per-thread items of one phase, on the stack (no allocation per step).
+type Items<T> = [Option<T>; MAX_THREADS];
+
+/// Runs `work` on every share with its own piece of `z` (consecutive
+/// pieces of `len(share)` elements), share `t` on thread `t` of `pool`
+/// (one share per thread); returns when all are done.
+fn fork_join<F>(
+    pool: &Pool,
+    shares: &mut [Share],
+    len: impl Fn(&Share) -> usize,
+    z: &mut [Complex64],
+    work: &F,
+) where
+    F: Fn(&mut Share, &mut [Complex64]) + Sync,
+{
+    let mut items: Items<(&mut Share, &mut [Complex64])> = std::array::from_fn(|_| None);
+    let mut rest = z;
+    for (sh, item) in shares.iter_mut().zip(items.iter_mut()) {
+        let (mine, r) = std::mem::take(&mut rest).split_at_mut(len(sh));
+        rest = r;
+        *item = Some((sh, mine));
+    }
+    pool.for_each(&mut items[..pool.threads()], &|item| {
+        if let Some((sh, mine)) = item.take() {
+            work(sh, mine);
+        }
+    });
+}
+
+/// [`fork_join`] over each share's region of `zt` and its columns of the
+/// half spectrum `dp` (`ny` modes per column).
+fn fork_join2<F>(
+    pool: &Pool,
+    shares: &mut [Share],
+    zt: &mut [Complex64],
+    dp: &mut [Complex64],
+    ny: usize,
+    work: &F,
+) where
+    F: Fn(&mut Share, &mut [Complex64], &mut [Complex64]) + Sync,
+{
+    type Item<'a> = (&'a mut Share, &'a mut [Complex64], &'a mut [Complex64]);
+    let mut items: Items<Item> = std::array::from_fn(|_| None);
+    let (mut rest, mut rest_dp) = (zt, dp);
+    for (sh, item) in shares.iter_mut().zip(items.iter_mut()) {
+        let (mine, r) = std::mem::take(&mut rest).split_at_mut(sh.zt.1 - sh.zt.0);
+        rest = r;
+        let (d, r) = std::mem::take(&mut rest_dp).split_at_mut((sh.kx.1 - sh.kx.0) * ny);
+        rest_dp = r;
+        *item = Some((sh, mine, d));
+    }
+    pool.for_each(&mut items[..pool.threads()], &|item| {
+        if let Some((sh, mine, d)) = item.take() {
+            work(sh, mine, d);
+        }
+    });
+}
+
+/// [`fork_join`] over each share's rows of `z`, `u` and `v`.
+fn fork_join3<F>(
+    pool: &Pool,
+    shares: &mut [Share],
+    nx: usize,
+    z: &mut [Complex64],
+    u: &mut [f64],
+    v: &mut [f64],
+    work: &F,
+) where
+    F: Fn(&mut Share, &mut [Complex64], (&mut [f64], &mut [f64])) + Sync,
+{
+    type Item<'a> = (
+        &'a mut Share,
+        &'a mut [Complex64],
+        &'a mut [f64],
+        &'a mut [f64],
+    );
+    let mut items: Items<Item> = std::array::from_fn(|_| None);
+    let (mut rz, mut ru, mut rv) = (z, u, v);
+    for (sh, item) in shares.iter_mut().zip(items.iter_mut()) {
+        let n = (sh.rows.1 - sh.rows.0) * nx;
+        let (mz, r) = std::mem::take(&mut rz).split_at_mut(n);
+        rz = r;
+        let (mu, r) = std::mem::take(&mut ru).split_at_mut(n);
+        ru = r;
+        let (mv, r) = std::mem::take(&mut rv).split_at_mut(n);
+        rv = r;
+        *item = Some((sh, mz, mu, mv));
+    }
+    pool.for_each(&mut items[..pool.threads()], &|item| {
+        if let Some((sh, mz, mu, mv)) = item.take() {
+            work(sh, mz, (mu, mv));
+        }
+    });
 }
 
 /// The precomputed factors of the projection and implicit viscosity per
@@ -519,14 +897,24 @@ pub fn advection(
 ) {
     let nx = grid.nx;
     let (mut ru, mut rv) = (vec![0.0; nx], vec![0.0; nx]);
-    advection_rows(grid, xp, xm, u, v, &mut ru, &mut rv, |j, a, b| {
-        su[j * nx..(j + 1) * nx].copy_from_slice(a);
-        sv[j * nx..(j + 1) * nx].copy_from_slice(b);
-    });
+    advection_rows(
+        grid,
+        xp,
+        xm,
+        u,
+        v,
+        0..grid.ny,
+        &mut ru,
+        &mut rv,
+        |j, a, b| {
+            su[j * nx..(j + 1) * nx].copy_from_slice(a);
+            sv[j * nx..(j + 1) * nx].copy_from_slice(b);
+        },
+    );
 }
 
-/// [`advection`] one row at a time: `S_u, S_v` of row `j` into `su, sv`
-/// (length `nx`), then `emit(j, su, sv)`, so the fluid step writes `w` from
+/// [`advection`] one row at a time, for the rows `rows`: `S_u, S_v` of row
+/// `j` into `su, sv` (length `nx`), then `emit(j, su, sv)`, so the fluid step writes `w` from
 /// the row while it is in L1, in a loop over contiguous slices that the
 /// compiler vectorises.
 #[inline(always)]
@@ -537,6 +925,7 @@ fn advection_rows(
     xm: &[usize],
     u: &[f64],
     v: &[f64],
+    rows: std::ops::Range<usize>,
     su: &mut [f64],
     sv: &mut [f64],
     mut emit: impl FnMut(usize, &[f64], &[f64]),
@@ -569,7 +958,7 @@ fn advection_rows(
         )
     }
     let (su, sv) = (&mut su[..nx], &mut sv[..nx]);
-    for j in 0..ny {
+    for j in rows {
         let r = j * nx;
         let rn = ((j + 1) % ny) * nx;
         let rs = ((j + ny - 1) % ny) * nx;
@@ -684,6 +1073,67 @@ mod tests {
         s.fft.inverse_complex(&mut spec, &mut z);
         for k in 0..nx * ny {
             (u[k], v[k]) = (z[k].re, z[k].im);
+        }
+    }
+
+    #[test]
+    fn threaded_step_equals_serial_step_bit_for_bit() {
+        // Even, odd, short, tall and tiny grids, so that shares may hold no
+        // strip at all; two to five threads.
+        let grids = [
+            (128, 64),
+            (9, 5),
+            (30, 18),
+            (8, 4),
+            (7, 6),
+            (16, 3),
+            (40, 200),
+            (2, 8),
+        ];
+        for (nx, ny) in grids {
+            let grid = Grid::new(nx, ny, 80e-4, 40e-4);
+            let f = |k: usize, c: f64| ((k as f64) * c).sin();
+            let u0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
+            let v0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
+            let fp: Vec<[f64; 2]> = (0..nx * ny)
+                .map(|k| [1e3 * f(k, 0.05), 1e3 * f(k, 0.07)])
+                .collect();
+            for threads in 2..=5 {
+                // Navier–Stokes (0), Stokes (1), projection (2).
+                for case in 0..3 {
+                    let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+                    let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+                    a.set_advection(case == 0);
+                    b.set_advection(case == 0);
+                    b.set_threads(threads);
+                    assert_eq!(b.threads(), threads);
+                    let (mut ua, mut va, mut ub, mut vb) =
+                        (u0.clone(), v0.clone(), u0.clone(), v0.clone());
+                    let (mut pa, mut pb) = (vec![0.0; nx * ny], vec![0.0; nx * ny]);
+                    for _ in 0..3 {
+                        if case == 2 {
+                            a.project(&mut ua, &mut va);
+                            b.project(&mut ub, &mut vb);
+                        } else {
+                            a.step(&mut ua, &mut va, &fp);
+                            b.step(&mut ub, &mut vb, &fp);
+                        }
+                    }
+                    a.pressure(&mut pa);
+                    b.pressure(&mut pb);
+                    for k in 0..nx * ny {
+                        let at = format!("{nx}×{ny}, {threads} threads, case {case}, at {k}");
+                        assert_eq!(ua[k].to_bits(), ub[k].to_bits(), "u {at}");
+                        assert_eq!(va[k].to_bits(), vb[k].to_bits(), "v {at}");
+                        assert_eq!(pa[k].to_bits(), pb[k].to_bits(), "p {at}");
+                        let (p, q) = (a.packed_velocity()[k], b.packed_velocity()[k]);
+                        assert_eq!(
+                            (p[0].to_bits(), p[1].to_bits()),
+                            (q[0].to_bits(), q[1].to_bits())
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -5,7 +5,7 @@
 //! Boundary Method*, J. Comput. Phys. 129:57–73.
 //!
 //! Layers, from the bottom: [`grid`] and [`fft`]; the fluid solver
-//! [`fluid`]; the immersed-boundary coupling [`ib`]; the Lagrangian
+//! [`fluid`] (threaded on large grids by [`pool`]); the immersed-boundary coupling [`ib`]; the Lagrangian
 //! structures [`structure`]; the scenario file [`scenario`]; the model, its
 //! step and run loop [`simulation`]; files [`output`]; and the validation
 //! cases, the convergence study and the benchmark ([`validation`],
@@ -23,6 +23,7 @@ pub mod ib;
 pub mod links;
 pub mod microbe;
 pub mod output;
+pub mod pool;
 pub mod render;
 pub mod reproduce;
 pub mod scenario;

@@ -19,6 +19,11 @@ use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
+/// Grid nodes from which [`Model::auto_threads`] runs the fluid step on two
+/// threads: 256×128. At 256×128 and 512×256 two threads measured faster
+/// than one, at 128×64 not (docs/PERFORMANCE.md, "Threads").
+pub const AUTO_THREADS_MIN_NODES: usize = 256 * 128;
+
 /// Points per ring for the automatic choice: `N = round(15 R / h)`, the
 /// paper's 12 points for R = 0.5 µm at h = 0.625 µm (spacing ≈ 0.42 h ≈ h/2),
 /// giving 6, 12, 24, 48 points on the 64×32 … 512×256 grids.
@@ -596,6 +601,30 @@ impl Model {
             work,
             events: Vec::with_capacity(1024),
         }
+    }
+
+    /// The fluid-step threads worth using on `grid` with `cores` cores: 2
+    /// from [`AUTO_THREADS_MIN_NODES`] grid nodes up, else 1 (measured by
+    /// `biofilm-ib bench`, docs/PERFORMANCE.md: below, the serial step is
+    /// as fast or faster).
+    pub fn auto_threads(grid: &Grid, cores: usize) -> usize {
+        if grid.len() >= AUTO_THREADS_MIN_NODES {
+            cores.clamp(1, 2)
+        } else {
+            1
+        }
+    }
+
+    /// Runs the fluid step on `threads` threads (1, the default: serial).
+    /// Results do not depend on it, bit for bit; it pays off on large grids
+    /// only ([`crate::fluid::FluidSolver::set_threads`]).
+    pub fn set_threads(&mut self, threads: usize) {
+        self.work.fluid.set_threads(threads);
+    }
+
+    /// Threads of the fluid step.
+    pub fn threads(&self) -> usize {
+        self.work.fluid.threads()
     }
 
     /// The force density spread in the last step, background body force
@@ -1224,6 +1253,8 @@ pub struct Summary {
     pub last: crate::output::Diagnostics,
     /// Microseconds per step of each stage.
     pub stage_us_per_step: std::collections::BTreeMap<String, f64>,
+    /// Threads of the fluid step (1: serial; the results are the same).
+    pub fluid_threads: usize,
 }
 
 /// Steps between pictures (`output.png_interval_s`) and the steps of the
@@ -1527,6 +1558,7 @@ impl Simulation {
             ring_points: self.model.params.ring_points,
             wall_points: self.model.state.walls.iter().map(|w| w.len()).collect(),
             last: self.last.clone(),
+            fluid_threads: self.model.threads(),
             stage_us_per_step: self
                 .model
                 .work

@@ -46,6 +46,14 @@ fn bad_values_name_key_and_value() {
         2,
         &["fluid.viscosity_g_cm_s", "0"],
     );
+    for t in ["0", "9"] {
+        run_expect(
+            &["run", "channel-flow", "--out", o, "--threads", t],
+            2,
+            &["--threads", t, "1 to 8"],
+        );
+        assert!(!out.exists(), "no output for a bad --threads");
+    }
     run_expect(
         &["run", "channel-flow", "--out", o, "--set", "domain.nx=0"],
         2,
