@@ -292,12 +292,17 @@ fn check_threads(threads: Option<usize>) -> Result<(), InputError> {
 /// [`check_threads`]), or [`biofilm_ib::simulation::Model::auto_threads`].
 fn set_threads(sim: &mut Simulation, threads: Option<usize>) -> anyhow::Result<()> {
     check_threads(threads)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let n = match threads {
-        Some(n) => n,
-        None => {
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            biofilm_ib::simulation::Model::auto_threads(&sim.model.params.grid, cores)
+        Some(n) => {
+            if n > cores {
+                tracing::warn!(
+                    "--threads {n}: only {cores} cores available; the fluid step's threads wait for each other by spinning, so more threads than cores slow it down"
+                );
+            }
+            n
         }
+        None => biofilm_ib::simulation::Model::auto_threads(&sim.model.params.grid, cores),
     };
     sim.model.set_threads(n);
     if n > 1 {

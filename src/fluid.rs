@@ -190,6 +190,8 @@ impl FluidSolver {
     /// density comes as `f[k] = (fx[k], fy[k])`, as the model spreads it.
     /// No allocation.
     pub fn step(&mut self, u: &mut [f64], v: &mut [f64], f: &[[f64; 2]]) {
+        // Taken out for the step (it borrows the solver); a panic inside
+        // leaves the solver serial, with its fields half done anyway.
         if let Some(mut par) = self.par.take() {
             par.step(self, u, v, Some(f), true);
             self.par = Some(par);
@@ -490,7 +492,7 @@ impl Parallel {
                 }
             };
             let len = |sh: &Share| (sh.rows.1 - sh.rows.0) * nx;
-            fork_join(&self.pool, &mut self.shares, len, &mut s.z, &rows);
+            fork_join(&mut self.pool, &mut self.shares, len, &mut s.z, &rows);
         }
         // Columns: transformed along y, projected, transformed back, in zt.
         {
@@ -533,7 +535,7 @@ impl Parallel {
                 }
             };
             fork_join2(
-                &self.pool,
+                &mut self.pool,
                 &mut self.shares,
                 &mut self.zt,
                 &mut s.spec_p,
@@ -565,7 +567,7 @@ impl Parallel {
                     }
                 }
             };
-            fork_join3(&self.pool, &mut self.shares, nx, &mut s.z, u, v, &back);
+            fork_join3(&mut self.pool, &mut self.shares, nx, &mut s.z, u, v, &back);
         }
     }
 }
@@ -577,7 +579,7 @@ type Items<T> = [Option<T>; MAX_THREADS];
 /// pieces of `len(share)` elements), share `t` on thread `t` of `pool`
 /// (one share per thread); returns when all are done.
 fn fork_join<F>(
-    pool: &Pool,
+    pool: &mut Pool,
     shares: &mut [Share],
     len: impl Fn(&Share) -> usize,
     z: &mut [Complex64],
@@ -602,7 +604,7 @@ fn fork_join<F>(
 /// [`fork_join`] over each share's region of `zt` and its columns of the
 /// half spectrum `dp` (`ny` modes per column).
 fn fork_join2<F>(
-    pool: &Pool,
+    pool: &mut Pool,
     shares: &mut [Share],
     zt: &mut [Complex64],
     dp: &mut [Complex64],
@@ -630,7 +632,7 @@ fn fork_join2<F>(
 
 /// [`fork_join`] over each share's rows of `z`, `u` and `v`.
 fn fork_join3<F>(
-    pool: &Pool,
+    pool: &mut Pool,
     shares: &mut [Share],
     nx: usize,
     z: &mut [Complex64],

@@ -86,7 +86,11 @@ impl Pool {
     /// Calls `work(&mut items[t])` on thread `t` for every item (item 0 on
     /// the calling thread) and returns when all are done. `items.len()`
     /// must equal [`Pool::threads`]. A panic in a worker is raised here.
-    pub fn for_each<T: Send>(&self, items: &mut [T], work: &(dyn Fn(&mut T) + Sync)) {
+    ///
+    /// `&mut self`: one call at a time, never from inside a job — the
+    /// workers' bookkeeping (`remaining`, one generation per call) relies on
+    /// it, and the borrow checker enforces it.
+    pub fn for_each<T: Send>(&mut self, items: &mut [T], work: &(dyn Fn(&mut T) + Sync)) {
         assert_eq!(items.len(), self.threads(), "one item per thread");
         if self.workers.is_empty() {
             work(&mut items[0]);
@@ -129,10 +133,11 @@ impl Pool {
             }
         }
         *sh.job.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        let worker_panicked = sh.panicked.swap(false, Ordering::Relaxed);
         if let Err(p) = mine {
             std::panic::resume_unwind(p);
         }
-        if sh.panicked.swap(false, Ordering::Relaxed) {
+        if worker_panicked {
             panic!("a worker thread of the fluid step panicked");
         }
     }
@@ -194,7 +199,7 @@ mod tests {
     #[test]
     fn every_item_is_done_once_per_call() {
         for threads in 1..=4 {
-            let pool = Pool::new(threads);
+            let mut pool = Pool::new(threads);
             let mut items = vec![0u64; threads];
             for round in 1..=200u64 {
                 pool.for_each(&mut items, &|x: &mut u64| *x += 1);
@@ -208,7 +213,7 @@ mod tests {
 
     #[test]
     fn a_worker_panic_reaches_the_caller_and_the_pool_goes_on() {
-        let pool = Pool::new(2);
+        let mut pool = Pool::new(2);
         let mut items = [0usize, 1];
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             pool.for_each(&mut items, &|x: &mut usize| assert_eq!(*x, 0, "item"));
@@ -217,5 +222,24 @@ mod tests {
         let mut items = [5usize, 6];
         pool.for_each(&mut items, &|x: &mut usize| *x *= 2);
         assert_eq!(items, [10, 12]);
+        // Both the caller's item and the worker's panic: the caller's panic
+        // is raised, and the next call is clean.
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.for_each(&mut items, &|_: &mut usize| panic!("both"));
+        }));
+        assert!(r.is_err());
+        pool.for_each(&mut items, &|x: &mut usize| *x += 1);
+        assert_eq!(items, [11, 13]);
+    }
+
+    #[test]
+    fn sleeping_workers_wake_for_the_next_call() {
+        let mut pool = Pool::new(3);
+        let mut items = [0u32; 3];
+        for round in 1..=5 {
+            std::thread::sleep(2 * SPIN);
+            pool.for_each(&mut items, &|x: &mut u32| *x += 1);
+            assert_eq!(items, [round; 3]);
+        }
     }
 }

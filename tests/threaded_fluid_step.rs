@@ -51,13 +51,13 @@ fn strong_links_run_is_the_same_on_one_two_and_three_threads() {
 
 #[test]
 fn chemotaxis_run_with_substrate_is_the_same_on_one_and_more_threads() {
-    // An odd grid, so that the strips and shares are uneven.
+    // An odd grid (both ways), so that the strips and shares are uneven.
     same_runs(
         "fig5-chemotaxis-both-walls",
         &[
             "time.end_s=5e-4",
-            "domain.nx=126",
-            "domain.ny=66",
+            "domain.nx=125",
+            "domain.ny=67",
             "output.interval_s=1.25e-4",
         ],
     );
