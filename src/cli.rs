@@ -200,7 +200,8 @@ enum Command {
         /// (fixed point constants) instead of fixed continuum moduli.
         #[arg(long, value_name = "N")]
         fixed_point_constants: Option<usize>,
-        /// Grids run at the same time.
+        /// Grids run at the same time; with 1, the fluid step of the grids
+        /// from 256×128 on runs on two threads (the same numbers).
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
@@ -853,9 +854,14 @@ fn convergence(
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
+    let threads = if opts.threads == 1 && cores >= 2 {
+        "each grid on one thread, the fluid step of the grids from 256×128 on two".to_string()
+    } else {
+        format!("{} grid(s) at a time, one thread each", opts.threads)
+    };
     let machine = machine().replace(
         &format!("{cores} cores available, one thread used"),
-        &format!("{cores} cores available, {} threads used", opts.threads),
+        &format!("{cores} cores available, {threads}"),
     );
     let text = write_tables(&study, out, &machine)?;
     println!("{text}");

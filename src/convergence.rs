@@ -118,7 +118,9 @@ pub struct Options {
     /// scenario's moduli), i.e. per grid the moduli `S_t Δs_N`, `S_b Δs_N⁵`:
     /// fixed point constants instead of fixed continuum moduli.
     pub fixed_point_constants: Option<usize>,
-    /// Grids run at the same time (threads).
+    /// Grids run at the same time (threads). With one at a time, the fluid
+    /// step of grids from 256×128 on runs on two threads
+    /// ([`crate::simulation::Model::auto_threads`]).
     pub threads: usize,
 }
 
@@ -303,6 +305,7 @@ fn run_grid(
     sc: Scenario,
     every: u64,
     dir: &Path,
+    fluid_threads: usize,
 ) -> Result<GridRun, ConvergenceError> {
     let name = grid_name(g);
     let fail = |source: RunError| match source {
@@ -314,6 +317,7 @@ fn run_grid(
     };
     let end = sc.end_step();
     let mut sim = Simulation::new(sc, Some(dir)).map_err(fail)?;
+    sim.model.set_threads(fluid_threads);
     let dt = sim.model.params.dt;
     for (what, limit) in sim.model.stability_limits() {
         if dt > limit {
@@ -411,7 +415,15 @@ pub fn run_study(opts: &Options, out: &Path) -> Result<Study, ConvergenceError> 
                     sc.time.dt_s,
                     sc.end_step()
                 );
-                let r = run_grid(g, own, sc, every, &dir);
+                // One grid at a time: the large grids' fluid step on the
+                // spare core (the same numbers either way).
+                let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+                let fluid_threads = if opts.threads.max(1) == 1 {
+                    crate::simulation::Model::auto_threads(&Grid::new(g[0], g[1], 1.0, 1.0), cores)
+                } else {
+                    1
+                };
+                let r = run_grid(g, own, sc, every, &dir, fluid_threads);
                 if let Ok(r) = &r {
                     tracing::info!(
                         "{}: done in {:.1} s ({:.0} µs/step)",
