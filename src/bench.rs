@@ -70,6 +70,9 @@ pub struct BenchRow {
     /// step over the median FFT pair timed right after it (the two under
     /// the same load).
     pub step_per_fft_pair: f64,
+    /// From [`run_bench_scenarios`]: the median over the blocks of this
+    /// row's block time minus the first scenario's (µs per step; 0 alone).
+    pub over_first_us: f64,
 }
 
 /// The threaded fluid step against the serial one on one grid.
@@ -190,61 +193,108 @@ pub fn run_bench(
 
 /// [`run_bench`] for any scenario (e.g. [`long_channel_scenario`]).
 pub fn run_bench_scenario(sc: &Scenario, warmup: u64, steps: u64) -> BenchRow {
-    let (nx, ny, n_cells) = (sc.domain.nx, sc.domain.ny, sc.initial_cells.len());
-    let mut model = Model::from_scenario(sc).expect("benchmark scenario is valid");
-    for _ in 0..warmup {
-        model.step().expect("benchmark run is stable");
+    run_bench_scenarios(std::slice::from_ref(sc), warmup, steps)
+        .pop()
+        .expect("one row per scenario")
+}
+
+/// [`run_bench_scenario`] for several scenarios at once, their blocks in
+/// turn (block 1 of every model, then block 2, …), so that a change of load
+/// on the shared machine hits them all alike; each row's
+/// `over_first_us` is the median over the blocks of its block time minus
+/// the first scenario's block time.
+pub fn run_bench_scenarios(scs: &[Scenario], warmup: u64, steps: u64) -> Vec<BenchRow> {
+    struct Run {
+        model: Model,
+        fft: Fft2,
+        field: Vec<f64>,
+        out: Vec<f64>,
+        spec: Vec<num_complex::Complex64>,
+        results: Vec<(f64, Vec<(&'static str, f64)>)>,
+        pairs: Vec<f64>,
+        ratios: Vec<f64>,
     }
+    let mut runs: Vec<Run> = scs
+        .iter()
+        .map(|sc| {
+            let (nx, ny) = (sc.domain.nx, sc.domain.ny);
+            let mut model = Model::from_scenario(sc).expect("benchmark scenario is valid");
+            for _ in 0..warmup {
+                model.step().expect("benchmark run is stable");
+            }
+            let fft = Fft2::new(nx, ny);
+            let spec = fft.make_spectrum();
+            Run {
+                model,
+                fft,
+                field: (0..nx * ny).map(|k| (k as f64 * 0.37).sin()).collect(),
+                out: vec![0.0; nx * ny],
+                spec,
+                results: Vec::new(),
+                pairs: Vec::new(),
+                ratios: Vec::new(),
+            }
+        })
+        .collect();
     let blocks = 20;
     let per_block = (steps / blocks).max(1);
-    let mut results: Vec<(f64, Vec<(&'static str, f64)>)> = Vec::new();
-    // The FFT pair is timed after every block, under the same load.
-    let mut fft = Fft2::new(nx, ny);
-    let field: Vec<f64> = (0..nx * ny).map(|k| (k as f64 * 0.37).sin()).collect();
-    let (mut out, mut spec) = (vec![0.0; nx * ny], fft.make_spectrum());
-    let (mut pairs, mut ratios) = (Vec::new(), Vec::new());
     for _ in 0..blocks {
-        model.work.timers = Default::default();
-        let t = Instant::now();
-        for _ in 0..per_block {
-            model.step().expect("benchmark run is stable");
-        }
-        let total = t.elapsed().as_secs_f64() * 1e6 / per_block as f64;
-        let stages = model
-            .work
-            .timers
-            .per_step_us(per_block)
-            .into_iter()
-            .filter(|(name, _)| *name != Stage::Output.name())
-            .collect();
-        results.push((total, stages));
-        let mut block_pairs = [0.0; 20];
-        for p in &mut block_pairs {
+        for r in &mut runs {
+            let model = &mut r.model;
+            model.work.timers = Default::default();
             let t = Instant::now();
-            fft.forward(&field, &mut spec);
-            fft.inverse(&mut spec, &mut out);
-            *p = t.elapsed().as_secs_f64() * 1e6;
+            for _ in 0..per_block {
+                model.step().expect("benchmark run is stable");
+            }
+            let total = t.elapsed().as_secs_f64() * 1e6 / per_block as f64;
+            let stages = model
+                .work
+                .timers
+                .per_step_us(per_block)
+                .into_iter()
+                .filter(|(name, _)| *name != Stage::Output.name())
+                .collect();
+            r.results.push((total, stages));
+            // The FFT pair is timed after every block, under the same load.
+            let mut block_pairs = [0.0; 20];
+            for p in &mut block_pairs {
+                let t = Instant::now();
+                r.fft.forward(&r.field, &mut r.spec);
+                r.fft.inverse(&mut r.spec, &mut r.out);
+                *p = t.elapsed().as_secs_f64() * 1e6;
+            }
+            r.pairs.extend_from_slice(&block_pairs);
+            r.ratios.push(total / median_min(&mut block_pairs).0);
         }
-        pairs.extend_from_slice(&block_pairs);
-        ratios.push(total / median_min(&mut block_pairs).0);
     }
-    results.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let (us_per_step, stages) = results[results.len() / 2].clone();
-    let fastest_us_per_step = results[0].0;
-    let (fft_pair_us, fastest_fft_pair_us) = median_min(&mut pairs);
-    BenchRow {
-        nx,
-        ny,
-        n_cells,
-        n_points: model.state.n_points(),
-        steps: per_block * blocks,
-        us_per_step,
-        fastest_us_per_step,
-        stages,
-        fft_pair_us,
-        fastest_fft_pair_us,
-        step_per_fft_pair: median_min(&mut ratios).0,
-    }
+    let first: Vec<f64> = runs
+        .first()
+        .map(|r| r.results.iter().map(|b| b.0).collect())
+        .unwrap_or_default();
+    runs.into_iter()
+        .zip(scs)
+        .map(|(mut r, sc)| {
+            let mut over: Vec<f64> = r.results.iter().zip(&first).map(|(b, f)| b.0 - f).collect();
+            let mut results = r.results;
+            results.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (us_per_step, stages) = results[results.len() / 2].clone();
+            let (fft_pair_us, fastest_fft_pair_us) = median_min(&mut r.pairs);
+            BenchRow {
+                nx: sc.domain.nx,
+                ny: sc.domain.ny,
+                n_cells: sc.initial_cells.len(),
+                n_points: r.model.state.n_points(),
+                steps: per_block * blocks,
+                us_per_step,
+                fastest_us_per_step: results[0].0,
+                stages,
+                fft_pair_us,
+                fastest_fft_pair_us,
+                step_per_fft_pair: median_min(&mut r.ratios).0,
+                over_first_us: median_min(&mut over).0,
+            }
+        })
+        .collect()
 }
 
 /// `docs/PERFORMANCE.md` from benchmark rows.
@@ -306,17 +356,16 @@ pub fn markdown(
     if !cell_rows.is_empty() {
         let r0 = &cell_rows[0];
         s.push_str(&format!(
-            "\n## Cost against the number of cells\n\nThe channel {} times longer ({} µm, {}×{} grid, the same mesh width), cells of 12 points on a lattice of four rows along it (neighbours 2.5 µm apart at 1024 cells, so links form: the link stage is included).\n\n| cells | points | µs/step | fastest block | links | spread | fluid | interpolate | elastic | per cell (µs, above 0 cells) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+            "\n## Cost against the number of cells\n\nThe channel {} times longer ({} µm, {}×{} grid, the same mesh width), cells of 12 points on a lattice of four rows along it (neighbours 2.5 µm apart at 1024 cells, so links form: the link stage is included). The four models run their twenty blocks in turn (block 1 of each, then block 2, …), so that a change of load hits them alike; the cost per cell is the median over the blocks of the block's time minus the 0-cell model's block time, divided by the cells.\n\n| cells | points | µs/step | fastest block | links | spread | fluid | interpolate | elastic | per cell (µs, above 0 cells) |\n|---|---|---|---|---|---|---|---|---|---|\n",
             r0.nx / 128,
             80 * r0.nx / 128,
             r0.nx,
             r0.ny
         ));
-        let base = r0.fastest_us_per_step;
         for r in cell_rows {
             let st = |k: &str| r.stages.iter().find(|s| s.0 == k).map_or(0.0, |s| s.1);
             let per = if r.n_cells > 0 {
-                format!("{:.2}", (r.fastest_us_per_step - base) / r.n_cells as f64)
+                format!("{:.2}", r.over_first_us / r.n_cells as f64)
             } else {
                 "–".into()
             };

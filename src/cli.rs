@@ -927,15 +927,20 @@ fn bench(
     let mut cell_rows = Vec::new();
     if !no_cells {
         let periods = 8;
-        for n_cells in [0, 64, 256, 1024] {
-            eprintln!("… {}×64, {n_cells} cells", 128 * periods);
-            let sc = biofilm_ib::bench::long_channel_scenario(128, 64, periods, n_cells, 12);
-            let r = biofilm_ib::bench::run_bench_scenario(&sc, 20, (steps / 8).max(100));
+        let counts = [0, 64, 256, 1024];
+        eprintln!("… {}×64, {counts:?} cells, blocks in turn", 128 * periods);
+        let scs: Vec<_> = counts
+            .iter()
+            .map(|&n| biofilm_ib::bench::long_channel_scenario(128, 64, periods, n, 12))
+            .collect();
+        for r in biofilm_ib::bench::run_bench_scenarios(&scs, 20, (steps / 8).max(100)) {
             println!(
-                "{}×64, {n_cells} cells: {:.1} µs/step (fastest block {:.1})",
+                "{}×64, {} cells: {:.1} µs/step (fastest block {:.1}), {:.1} µs above 0 cells",
                 128 * periods,
+                r.n_cells,
                 r.us_per_step,
-                r.fastest_us_per_step
+                r.fastest_us_per_step,
+                r.over_first_us
             );
             cell_rows.push(r);
         }
