@@ -190,6 +190,19 @@ impl FluidSolver {
     /// density comes as `f[k] = (fx[k], fy[k])`, as the model spreads it.
     /// No allocation.
     pub fn step(&mut self, u: &mut [f64], v: &mut [f64], f: &[[f64; 2]]) {
+        self.step_with(u, v, f);
+    }
+
+    /// [`FluidSolver::step`], and each node's force density, once read, is
+    /// reset to `(g[k], 0)` (`g` the body force along x, dyn/cm³): the start
+    /// of the next step's spreading, written while the row is in L1 instead
+    /// of in a pass of its own. The same velocities bit for bit.
+    pub fn step_refill(&mut self, u: &mut [f64], v: &mut [f64], f: &mut [[f64; 2]], g: &[f64]) {
+        assert_eq!(f.len(), g.len(), "one body force per node");
+        self.step_with(u, v, Refill { f, g });
+    }
+
+    fn step_with<R: ForceRows>(&mut self, u: &mut [f64], v: &mut [f64], mut f: R) {
         // Taken out for the step (it borrows the solver); a panic inside
         // leaves the solver serial, with its fields half done anyway.
         if let Some(mut par) = self.par.take() {
@@ -219,13 +232,14 @@ impl FluidSolver {
                 |j, su, sv| {
                     let h = j * nx..(j + 1) * nx;
                     let (zr, ur, vr) = (&mut z[h.clone()], &u[h.clone()], &v[h.clone()]);
-                    let fr = &f[h];
+                    let fr = f.get(h.clone());
                     for i in 0..nx {
                         zr[i] = Complex64::new(
                             ur[i] + dt_rho * fr[i][0] - dt * su[i],
                             vr[i] + dt_rho * fr[i][1] - dt * sv[i],
                         );
                     }
+                    f.done(h);
                     if (j + 1) % rows == 0 || j + 1 == ny {
                         let first = j - j % rows;
                         fft.rows_complex(&mut z[first * nx..(j + 1) * nx], false);
@@ -235,10 +249,12 @@ impl FluidSolver {
         } else {
             for (b, zb) in z.chunks_mut(rows * nx).enumerate() {
                 let o = b * rows * nx;
+                let fb = f.get(o..o + zb.len());
                 for (k, zk) in zb.iter_mut().enumerate() {
-                    let k = o + k;
-                    *zk = Complex64::new(u[k] + dt_rho * f[k][0], v[k] + dt_rho * f[k][1]);
+                    let (fk, k) = (fb[k], o + k);
+                    *zk = Complex64::new(u[k] + dt_rho * fk[0], v[k] + dt_rho * fk[1]);
                 }
+                f.done(o..o + zb.len());
                 fft.rows_complex(zb, false);
             }
         }
@@ -256,7 +272,7 @@ impl FluidSolver {
     /// (`D₀·u = 0`) without any time stepping.
     pub fn project(&mut self, u: &mut [f64], v: &mut [f64]) {
         if let Some(mut par) = self.par.take() {
-            par.step(self, u, v, None, false);
+            par.step::<&[[f64; 2]]>(self, u, v, None, false);
             self.par = Some(par);
             return;
         }
@@ -334,6 +350,53 @@ impl FluidSolver {
             *dst = Complex64::new(d.im, -d.re) * scale;
         }
         self.fft.inverse(&mut self.spec_tmp, p);
+    }
+}
+
+/// The force density as the fluid step reads it, row by row: borrowed
+/// ([`FluidSolver::step`]), or borrowed and reset to the body force once
+/// read ([`FluidSolver::step_refill`]). Indices are local to the piece.
+trait ForceRows: Send + Sized {
+    /// Nodes `k` of the force density.
+    fn get(&self, k: std::ops::Range<usize>) -> &[[f64; 2]];
+    /// Nodes `k` have been read.
+    fn done(&mut self, k: std::ops::Range<usize>);
+    /// The first `n` nodes and the rest, for the threads' shares.
+    fn split(self, n: usize) -> (Self, Self);
+}
+
+impl ForceRows for &[[f64; 2]] {
+    #[inline(always)]
+    fn get(&self, k: std::ops::Range<usize>) -> &[[f64; 2]] {
+        &self[k]
+    }
+    #[inline(always)]
+    fn done(&mut self, _: std::ops::Range<usize>) {}
+    fn split(self, n: usize) -> (Self, Self) {
+        self.split_at(n)
+    }
+}
+
+/// The force density `f` and the body force `g` it is reset to once read.
+struct Refill<'a> {
+    f: &'a mut [[f64; 2]],
+    g: &'a [f64],
+}
+
+impl ForceRows for Refill<'_> {
+    #[inline(always)]
+    fn get(&self, k: std::ops::Range<usize>) -> &[[f64; 2]] {
+        &self.f[k]
+    }
+    #[inline(always)]
+    fn done(&mut self, k: std::ops::Range<usize>) {
+        for (x, &g) in self.f[k.clone()].iter_mut().zip(&self.g[k]) {
+            *x = [g, 0.0];
+        }
+    }
+    fn split(self, n: usize) -> (Self, Self) {
+        let ((f0, f1), (g0, g1)) = (self.f.split_at_mut(n), self.g.split_at(n));
+        (Refill { f: f0, g: g0 }, Refill { f: f1, g: g1 })
     }
 }
 
@@ -437,12 +500,12 @@ impl Parallel {
 
     /// The threaded [`FluidSolver::step`] (`f` given; `advect` as set) or
     /// [`FluidSolver::project`] (`f = None`, no viscosity).
-    fn step(
+    fn step<R: ForceRows>(
         &mut self,
         s: &mut FluidSolver,
         u: &mut [f64],
         v: &mut [f64],
-        f: Option<&[[f64; 2]]>,
+        f: Option<R>,
         diffuse: bool,
     ) {
         let (nx, ny) = (s.grid.nx, s.grid.ny);
@@ -451,40 +514,52 @@ impl Parallel {
         // Rows: w, transformed along x.
         {
             let (u, v) = (&*u, &*v);
-            let rows = |sh: &mut Share, z: &mut [Complex64]| {
+            // `f` is this share's rows of the force density (local indices).
+            let rows = |sh: &mut Share, z: &mut [Complex64], f: Option<R>| {
                 let (j0, j1) = sh.rows;
                 match f {
-                    Some(f) if advect => {
+                    Some(mut f) if advect => {
                         let (su, sv) = (&mut sh.row_su, &mut sh.row_sv);
                         let fft = &mut sh.fft;
                         advection_rows(grid, xp, xm, u, v, j0..j1, su, sv, |j, su, sv| {
                             let (h, o) = (j * nx..(j + 1) * nx, (j - j0) * nx);
                             let zr = &mut z[o..o + nx];
-                            let (ur, vr, fr) = (&u[h.clone()], &v[h.clone()], &f[h]);
+                            let (ur, vr) = (&u[h.clone()], &v[h]);
+                            let fr = f.get(o..o + nx);
                             for i in 0..nx {
                                 zr[i] = Complex64::new(
                                     ur[i] + dt_rho * fr[i][0] - dt * su[i],
                                     vr[i] + dt_rho * fr[i][1] - dt * sv[i],
                                 );
                             }
+                            f.done(o..o + nx);
                             if (j + 1) % br == 0 || j + 1 == ny {
                                 let first = j - j % br - j0;
                                 fft.rows_complex(&mut z[first * nx..o + nx], false);
                             }
                         });
                     }
-                    _ => {
+                    mut f => {
                         for (b, zb) in z.chunks_mut(br * nx).enumerate() {
-                            let o = j0 * nx + b * br * nx;
-                            for (k, zk) in zb.iter_mut().enumerate() {
-                                let k = o + k;
-                                *zk = match f {
-                                    Some(f) => Complex64::new(
-                                        u[k] + dt_rho * f[k][0],
-                                        v[k] + dt_rho * f[k][1],
-                                    ),
-                                    None => Complex64::new(u[k], v[k]),
-                                };
+                            let (l, o) = (b * br * nx, j0 * nx + b * br * nx);
+                            let piece = l..l + zb.len();
+                            match &mut f {
+                                Some(f) => {
+                                    let fb = f.get(piece.clone());
+                                    for (k, zk) in zb.iter_mut().enumerate() {
+                                        let (fk, k) = (fb[k], o + k);
+                                        *zk = Complex64::new(
+                                            u[k] + dt_rho * fk[0],
+                                            v[k] + dt_rho * fk[1],
+                                        );
+                                    }
+                                    f.done(piece);
+                                }
+                                None => {
+                                    for (k, zk) in zb.iter_mut().enumerate() {
+                                        *zk = Complex64::new(u[o + k], v[o + k]);
+                                    }
+                                }
                             }
                             sh.fft.rows_complex(zb, false);
                         }
@@ -492,7 +567,7 @@ impl Parallel {
                 }
             };
             let len = |sh: &Share| (sh.rows.1 - sh.rows.0) * nx;
-            fork_join(&mut self.pool, &mut self.shares, len, &mut s.z, &rows);
+            fork_join(&mut self.pool, &mut self.shares, len, &mut s.z, f, &rows);
         }
         // Columns: transformed along y, projected, transformed back, in zt.
         {
@@ -575,28 +650,36 @@ impl Parallel {
 /// Per-thread items of one phase, on the stack (no allocation per step).
 type Items<T> = [Option<T>; MAX_THREADS];
 
-/// Runs `work` on every share with its own piece of `z` (consecutive
-/// pieces of `len(share)` elements), share `t` on thread `t` of `pool`
-/// (one share per thread); returns when all are done.
-fn fork_join<F>(
+/// Runs `work` on every share with its own piece of `z` and of the force
+/// density `f` (consecutive pieces of `len(share)` elements), share `t` on
+/// thread `t` of `pool` (one share per thread); returns when all are done.
+fn fork_join<R: ForceRows, F>(
     pool: &mut Pool,
     shares: &mut [Share],
     len: impl Fn(&Share) -> usize,
     z: &mut [Complex64],
+    f: Option<R>,
     work: &F,
 ) where
-    F: Fn(&mut Share, &mut [Complex64]) + Sync,
+    F: Fn(&mut Share, &mut [Complex64], Option<R>) + Sync,
 {
-    let mut items: Items<(&mut Share, &mut [Complex64])> = std::array::from_fn(|_| None);
-    let mut rest = z;
+    type Item<'a, R> = (&'a mut Share, &'a mut [Complex64], Option<R>);
+    let mut items: Items<Item<R>> = std::array::from_fn(|_| None);
+    let (mut rest, mut rest_f) = (z, f);
     for (sh, item) in shares.iter_mut().zip(items.iter_mut()) {
-        let (mine, r) = std::mem::take(&mut rest).split_at_mut(len(sh));
+        let n = len(sh);
+        let (mine, r) = std::mem::take(&mut rest).split_at_mut(n);
         rest = r;
-        *item = Some((sh, mine));
+        let mine_f = rest_f.take().map(|f| {
+            let (a, b) = f.split(n);
+            rest_f = Some(b);
+            a
+        });
+        *item = Some((sh, mine, mine_f));
     }
     pool.for_each(&mut items[..pool.threads()], &|item| {
-        if let Some((sh, mine)) = item.take() {
-            work(sh, mine);
+        if let Some((sh, mine, f)) = item.take() {
+            work(sh, mine, f);
         }
     });
 }
@@ -1075,6 +1158,45 @@ mod tests {
         s.fft.inverse_complex(&mut spec, &mut z);
         for k in 0..nx * ny {
             (u[k], v[k]) = (z[k].re, z[k].im);
+        }
+    }
+
+    #[test]
+    fn refilling_step_gives_the_same_velocity_and_leaves_the_body_force() {
+        for (nx, ny) in [(128, 64), (9, 5), (16, 3)] {
+            let grid = Grid::new(nx, ny, 80e-4, 40e-4);
+            let f = |k: usize, c: f64| ((k as f64) * c).sin();
+            let u0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
+            let v0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
+            let fp: Vec<[f64; 2]> = (0..nx * ny)
+                .map(|k| [1e3 * f(k, 0.05), 1e3 * f(k, 0.07)])
+                .collect();
+            let g: Vec<f64> = (0..nx * ny).map(|k| 7.0 * f(k, 0.3)).collect();
+            for (advect, threads) in [(true, 1), (false, 1), (true, 3), (false, 2)] {
+                let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+                let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+                a.set_advection(advect);
+                b.set_advection(advect);
+                b.set_threads(threads);
+                let (mut ua, mut va, mut ub, mut vb) =
+                    (u0.clone(), v0.clone(), u0.clone(), v0.clone());
+                a.step(&mut ua, &mut va, &fp);
+                let mut fb = fp.clone();
+                b.step_refill(&mut ub, &mut vb, &mut fb, &g);
+                let at = format!("{nx}×{ny}, advection {advect}, {threads} threads");
+                assert!(
+                    ua.iter().zip(&ub).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "u {at}"
+                );
+                assert!(
+                    va.iter().zip(&vb).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "v {at}"
+                );
+                assert!(
+                    fb.iter().zip(&g).all(|(x, &g)| *x == [g, 0.0]),
+                    "refill {at}"
+                );
+            }
         }
     }
 

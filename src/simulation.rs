@@ -329,6 +329,9 @@ pub struct Workspace {
     fluid: FluidSolver,
     /// Force density `(fx, fy)` per node (dyn/cm³, grid order).
     force_density: Vec<[f64; 2]>,
+    /// `force_density` holds the body force alone: the last fluid step
+    /// reset it as it read it, so the next spreading adds to it directly.
+    density_is_body: bool,
     /// Background body force along x on each node (dyn/cm³): G on the
     /// channel region.
     body: Vec<f64>,
@@ -581,6 +584,7 @@ impl Model {
         let work = Workspace {
             fluid,
             force_density: vec![[0.0; 2]; grid.len()],
+            density_is_body: false,
             body,
             force: vec![[0.0; 2]; np],
             swim_points: Vec::new(),
@@ -627,9 +631,25 @@ impl Model {
         self.work.fluid.threads()
     }
 
-    /// The force density spread in the last step, background body force
-    /// included: `(fx, fy)` per node (dyn/cm³, grid order).
+    /// The force density on the grid, `(fx, fy)` per node (dyn/cm³, grid
+    /// order). After [`Model::step`] it is the background body force alone:
+    /// the fluid step resets it to that as it reads it, ready for the next
+    /// step's spreading. [`Model::spread_only`] gives the density a step
+    /// hands to the fluid.
     pub fn force_density(&self) -> &[[f64; 2]] {
+        &self.work.force_density
+    }
+
+    /// Steps 1–4 of a step without the rest (no fluid step, nothing moves,
+    /// no schedules): elastic, swimming and link forces spread onto the
+    /// body force. Returns the force density the fluid step would get now.
+    /// Swimming draws tumbles by the cells' own clocks, as in a step.
+    pub fn spread_only(&mut self) -> &[[f64; 2]] {
+        self.fit_buffers();
+        self.elastic_forces();
+        self.swimming_forces();
+        self.link_forces();
+        self.spread_forces();
         &self.work.force_density
     }
 
@@ -725,24 +745,17 @@ impl Model {
         self.swimming_forces();
         let t2 = self.work.timers.lap(Stage::Swim, t2);
         // 3. Link forces (links are updated every Δt_L among the schedules).
-        let w = &mut self.work;
-        links::add_forces(
-            &self.params.links,
-            &self.params.grid,
-            &self.state.cells,
-            &self.state.walls,
-            &self.state.links,
-            &mut w.links,
-            &mut w.force,
-        );
-        let t3 = w.timers.lap(Stage::Links, t2);
+        self.link_forces();
+        let t3 = self.work.timers.lap(Stage::Links, t2);
         // 4. Spread all forces to the grid, add the background body force.
         self.spread_forces();
         let t4 = self.work.timers.lap(Stage::Spread, t3);
-        // 5. Solve Navier–Stokes for uⁿ⁺¹.
+        // 5. Solve Navier–Stokes for uⁿ⁺¹ (the force density is reset to
+        // the body force as it is read, for the next step).
         let w = &mut self.work;
-        w.fluid
-            .step(&mut self.state.u, &mut self.state.v, &w.force_density);
+        let (u, v) = (&mut self.state.u, &mut self.state.v);
+        w.fluid.step_refill(u, v, &mut w.force_density, &w.body);
+        w.density_is_body = true;
         let t5 = w.timers.lap(Stage::Fluid, t4);
         // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
         let np = w.vel.len();
@@ -1011,14 +1024,32 @@ impl Model {
         }
     }
 
+    /// Step 3: link forces onto the point forces.
+    fn link_forces(&mut self) {
+        let w = &mut self.work;
+        links::add_forces(
+            &self.params.links,
+            &self.params.grid,
+            &self.state.cells,
+            &self.state.walls,
+            &self.state.links,
+            &mut w.links,
+            &mut w.force,
+        );
+    }
+
     /// Step 4: kernel weights of every point (once per step), spreading, and
-    /// the body force G on the channel region.
+    /// the body force G on the channel region (already in place when the
+    /// last fluid step reset the density to it).
     fn spread_forces(&mut self) {
         let grid = &self.params.grid;
         let w = &mut self.work;
-        for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
-            *f = [g, 0.0];
+        if !w.density_is_body {
+            for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
+                *f = [g, 0.0];
+            }
         }
+        w.density_is_body = false;
         let (forces, density) = (&w.force, &mut w.force_density);
         ib::compute_weights_then(
             self.params.kernel,

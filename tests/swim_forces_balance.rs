@@ -37,7 +37,7 @@ fn the_model_spreads_exactly_the_swimming_forces_and_no_net_force() {
         0.0,
         cell.motility.phase,
     );
-    m.step().unwrap();
+    let density = m.spread_only().to_vec();
     let g: Grid = m.params.grid;
     let mut e = vec![[0.0; 2]; g.len()];
     let w: Vec<KernelWeights> = expected
@@ -47,7 +47,7 @@ fn the_model_spreads_exactly_the_swimming_forces_and_no_net_force() {
     let f: Vec<[f64; 2]> = expected.iter().map(|(_, f)| *f).collect();
     spread(&g, &w, &f, &mut e);
     let (ex, ey): (Vec<f64>, Vec<f64>) = e.iter().map(|f| (f[0], f[1])).unzip();
-    let (fx, fy): (Vec<f64>, Vec<f64>) = m.force_density().iter().map(|f| (f[0], f[1])).unzip();
+    let (fx, fy): (Vec<f64>, Vec<f64>) = density.iter().map(|f| (f[0], f[1])).unzip();
     let scale = ex.iter().chain(&ey).fold(0.0f64, |a, b| a.max(b.abs()));
     let diff = (0..g.len())
         .map(|k| (fx[k] - ex[k]).abs().max((fy[k] - ey[k]).abs()))
