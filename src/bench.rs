@@ -384,7 +384,7 @@ pub fn markdown(
             ));
         }
     }
-    s.push_str("\nStages: `elastic` ring and wall forces; `spread` kernel weights of every point (once per step) and spreading, body force; `fluid` advection, the forward and inverse complex 2D FFT of u + iv (the two pairs of real transforms, done block by block of rows and strip by strip of columns), projection and implicit viscosity; `interpolate` velocity to the points; `move` the points and the blow-up check.\n");
+    s.push_str("\nStages: `elastic` ring and wall forces; `spread` kernel weights of every point (once per step) and spreading onto the body force; `fluid` advection, the forward and inverse complex 2D FFT of u + iv (the two pairs of real transforms, done block by block of rows and strip by strip of columns), projection and implicit viscosity, and the force density reset to the body force as it is read; `interpolate` velocity to the points; `move` the points and the blow-up check.\n");
     s.push_str(extra);
     s
 }

@@ -251,9 +251,10 @@ pub enum Stage {
     Swim,
     /// Link updates and link forces (step 3).
     Links,
-    /// Spreading forces to the grid, body force (step 4).
+    /// Kernel weights and spreading forces onto the body force (step 4).
     Spread,
-    /// Navier–Stokes solve (step 5).
+    /// Navier–Stokes solve, and the force density reset to the body force
+    /// as it is read (step 5).
     Fluid,
     /// Interpolation to the points (step 6).
     Interpolate,
