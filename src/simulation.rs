@@ -1069,15 +1069,13 @@ impl Model {
         let dt = self.params.dt;
         let limit2 = self.params.speed_limit * self.params.speed_limit;
         let vel = &self.work.vel;
-        let mut worst = (0.0f64, 0usize);
-        for (k, v) in vel.iter().enumerate() {
+        // A NaN or a speed beyond the bound anywhere (one branch-free pass
+        // that vectorises; the first such point is looked for only then).
+        let beyond = |v: &[f64; 2]| {
             let s2 = v[0] * v[0] + v[1] * v[1];
-            if s2.is_nan() || s2 > limit2 {
-                worst = (f64::NAN, k);
-                break;
-            }
-            worst.0 = worst.0.max(s2);
-        }
+            s2.is_nan() | (s2 > limit2)
+        };
+        let blown = vel.iter().fold(false, |b, v| b | beyond(v));
         let mut o = 0;
         let structures = self
             .state
@@ -1092,10 +1090,10 @@ impl Model {
             }
             o += pts.len();
         }
-        if worst.0.is_nan() {
+        if blown {
             // The points have moved: the state is that of step n+1.
             self.state.step += 1;
-            let k = worst.1;
+            let k = vel.iter().position(beyond).unwrap_or(0);
             let v = vel[k];
             let p = self.state.points().nth(k).copied().unwrap_or([f64::NAN; 2]);
             return Err(BlowUp {
