@@ -77,6 +77,12 @@ pub struct SubstrateSolver {
     nodes: Vec<u32>,
     /// Faces of each region node: east, west, north, south.
     faces: Vec<[Face; 4]>,
+    /// Runs `(first node, length)` of consecutive region nodes whose four
+    /// neighbours are region nodes without wrapping (`k ± 1`, `k ± nx`):
+    /// updated by a branch-free loop over slices.
+    runs: Vec<(u32, u32)>,
+    /// The other region nodes (indices into `nodes` and `faces`).
+    others: Vec<u32>,
     next: Vec<f64>,
     /// Uptake rate R (1/s), nonzero only under the centroids during a step.
     rate: Vec<f64>,
@@ -125,11 +131,27 @@ impl SubstrateSolver {
                 face(s, edges.y[s]),
             ]);
         }
+        let (mut runs, mut others) = (Vec::<(u32, u32)>::new(), Vec::new());
+        for (t, (&k, f)) in nodes.iter().zip(&faces).enumerate() {
+            let k = k as usize;
+            let (i, j) = (k % nx, k / nx);
+            let plain = i >= 1 && i + 1 < nx && j >= 1 && j + 1 < ny && {
+                let nb = |m: usize| Face::Node(m as u32);
+                *f == [nb(k + 1), nb(k - 1), nb(k + nx), nb(k - nx)]
+            };
+            match runs.last_mut() {
+                _ if !plain => others.push(t as u32),
+                Some((k0, len)) if (*k0 + *len) as usize == k => *len += 1,
+                _ => runs.push((k as u32, 1)),
+            }
+        }
         SubstrateSolver {
             grid,
             p,
             nodes,
             faces,
+            runs,
+            others,
             next: vec![0.0; grid.len()],
             rate: vec![0.0; grid.len()],
             in_region: region.to_vec(),
@@ -146,9 +168,16 @@ impl SubstrateSolver {
     pub fn substeps_for(&self, dt: f64, u: &[f64], v: &[f64]) -> u32 {
         let (hx, hy) = (self.grid.hx, self.grid.hy);
         let (mut umax, mut vmax) = (0.0f64, 0.0f64);
-        for &k in &self.nodes {
-            umax = umax.max(u[k as usize].abs());
-            vmax = vmax.max(v[k as usize].abs());
+        // (max is exact and order-free: runs first, then the other nodes)
+        for &(k0, len) in &self.runs {
+            let r = k0 as usize..(k0 + len) as usize;
+            umax = u[r.clone()].iter().fold(umax, |m, x| m.max(x.abs()));
+            vmax = v[r].iter().fold(vmax, |m, x| m.max(x.abs()));
+        }
+        for &t in &self.others {
+            let k = self.nodes[t as usize] as usize;
+            umax = umax.max(u[k].abs());
+            vmax = vmax.max(v[k].abs());
         }
         let d = self.p.diffusivity;
         let rate = 2.0 * d / (hx * hx) + 2.0 * d / (hy * hy) + umax / hx + vmax / hy;
@@ -175,8 +204,13 @@ impl SubstrateSolver {
         let h = dt / n as f64;
         for _ in 0..n {
             self.advect_diffuse(c, u, v, h);
-            for &k in &self.nodes {
-                c[k as usize] = self.next[k as usize];
+            for &(k0, len) in &self.runs {
+                let r = k0 as usize..(k0 + len) as usize;
+                c[r.clone()].copy_from_slice(&self.next[r]);
+            }
+            for &t in &self.others {
+                let k = self.nodes[t as usize] as usize;
+                c[k] = self.next[k];
             }
         }
         self.uptake(c, centroids, dt);
@@ -188,7 +222,63 @@ impl SubstrateSolver {
         let (dx2, dy2) = (d / (hx * hx), d / (hy * hy));
         let (ihx, ihy) = (1.0 / hx, 1.0 / hy);
         let cw = self.p.wall_value;
-        for (&k, f) in self.nodes.iter().zip(&self.faces) {
+        let nx = self.grid.nx;
+        // Runs of plain interior nodes: the arithmetic of the unrolled
+        // interior case below, operation for operation; a skipped upwind
+        // term becomes `+ (−0.0)`, which changes no value (x + (−0) = x for
+        // every x, ±0 included), so the loop has no branch and vectorises.
+        for &(k0, len) in &self.runs {
+            let (k0, len) = (k0 as usize, len as usize);
+            fn window(f: &[f64], o: usize, len: usize) -> &[f64] {
+                &f[o..o + len]
+            }
+            let at = |f, o| window(f, o, len);
+            let (cc, ce, cwe, cn, cs) = (
+                at(c, k0),
+                at(c, k0 + 1),
+                at(c, k0 - 1),
+                at(c, k0 + nx),
+                at(c, k0 - nx),
+            );
+            let (uc, ue, uw) = (at(u, k0), at(u, k0 + 1), at(u, k0 - 1));
+            let (vc, vn, vs) = (at(v, k0), at(v, k0 + nx), at(v, k0 - nx));
+            let out = &mut self.next[k0..k0 + len];
+            for i in 0..len {
+                let ck = cc[i];
+                let mut rhs = 0.0;
+                rhs += dx2 * (ce[i] - ck);
+                let un = 0.5 * (uc[i] + ue[i]);
+                rhs += if un < 0.0 {
+                    -un * ihx * (ce[i] - ck)
+                } else {
+                    -0.0
+                };
+                rhs += dx2 * (cwe[i] - ck);
+                let un = -0.5 * (uc[i] + uw[i]);
+                rhs += if un < 0.0 {
+                    -un * ihx * (cwe[i] - ck)
+                } else {
+                    -0.0
+                };
+                rhs += dy2 * (cn[i] - ck);
+                let un = 0.5 * (vc[i] + vn[i]);
+                rhs += if un < 0.0 {
+                    -un * ihy * (cn[i] - ck)
+                } else {
+                    -0.0
+                };
+                rhs += dy2 * (cs[i] - ck);
+                let un = -0.5 * (vc[i] + vs[i]);
+                rhs += if un < 0.0 {
+                    -un * ihy * (cs[i] - ck)
+                } else {
+                    -0.0
+                };
+                out[i] = ck + dt * rhs;
+            }
+        }
+        for &t in &self.others {
+            let (k, f) = (self.nodes[t as usize], &self.faces[t as usize]);
             let k = k as usize;
             let ck = c[k];
             let mut rhs = 0.0;
@@ -311,5 +401,64 @@ impl SubstrateSolver {
             (s + c[k as usize], m.min(c[k as usize]))
         });
         (s / n, if m.is_finite() { m } else { 0.0 })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The runs of plain interior nodes give the per-node update's numbers
+    /// bit for bit: the same solver with every node on the general path
+    /// must agree, on a region with saturated and insulated walls, a baffle
+    /// and the periodic seams, for flows of both signs.
+    #[test]
+    fn runs_of_interior_nodes_match_the_per_node_update_bit_for_bit() {
+        let (nx, ny) = (24, 14);
+        let grid = Grid::new(nx, ny, 24e-4, 14e-4);
+        // The region: rows 2..=11, with a hole; periodic in x.
+        let region: Vec<bool> = (0..nx * ny)
+            .map(|k| {
+                let (i, j) = (k % nx, k / nx);
+                (2..=11).contains(&j) && !(i == 9 && j == 6)
+            })
+            .collect();
+        let mut edges = BlockedEdges {
+            x: vec![None; nx * ny],
+            y: vec![None; nx * ny],
+        };
+        for i in 0..nx {
+            edges.y[nx + i] = Some(0); // below row 2: saturated wall 0
+            edges.y[11 * nx + i] = Some(1); // above row 11: insulated wall 1
+        }
+        edges.x[4 * nx + 15] = Some(1); // a baffle between two region nodes
+        let p = SubstrateParams {
+            diffusivity: 1e-5,
+            uptake: 0.0,
+            wall_value: 1.0,
+        };
+        let cond = [WallSubstrate::Saturated, WallSubstrate::Insulated];
+        let mut fast = SubstrateSolver::new(grid, p, &region, &edges, &cond);
+        let mut plain = SubstrateSolver::new(grid, p, &region, &edges, &cond);
+        assert!(!fast.runs.is_empty() && !fast.others.is_empty());
+        let covered: usize =
+            fast.runs.iter().map(|r| r.1 as usize).sum::<usize>() + fast.others.len();
+        assert_eq!(covered, fast.nodes.len());
+        plain.runs.clear();
+        plain.others = (0..plain.nodes.len() as u32).collect();
+        let f = |k: usize, a: f64| (k as f64 * a).sin();
+        let c: Vec<f64> = (0..nx * ny).map(|k| 0.5 + 0.5 * f(k, 0.71)).collect();
+        let u: Vec<f64> = (0..nx * ny).map(|k| 0.1 * f(k, 0.37)).collect();
+        let v: Vec<f64> = (0..nx * ny).map(|k| 0.1 * f(k, 1.13)).collect();
+        fast.advect_diffuse(&c, &u, &v, 1e-6);
+        plain.advect_diffuse(&c, &u, &v, 1e-6);
+        for &k in &fast.nodes {
+            let k = k as usize;
+            assert_eq!(fast.next[k].to_bits(), plain.next[k].to_bits(), "node {k}");
+        }
+        assert_eq!(
+            fast.substeps_for(1e-3, &u, &v),
+            plain.substeps_for(1e-3, &u, &v)
+        );
     }
 }
