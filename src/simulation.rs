@@ -641,10 +641,14 @@ impl Model {
         &self.work.force_density
     }
 
-    /// Steps 1–4 of a step without the rest (no fluid step, nothing moves,
-    /// no schedules): elastic, swimming and link forces spread onto the
-    /// body force. Returns the force density the fluid step would get now.
-    /// Swimming draws tumbles by the cells' own clocks, as in a step.
+    /// Steps 1–4 of a step without the rest (no schedules, no fluid step,
+    /// nothing moves): elastic, swimming and link forces spread onto the body
+    /// force, returned as the fluid step would receive them at a step
+    /// without scheduled events. For diagnostics and tests: it **changes the
+    /// run** — the swimming stage advances every motile cell's tumble clock
+    /// by Δt (and may draw a tumble from its random stream, whose event is
+    /// not kept), so `spread_only()` then [`Model::step`] is not the run
+    /// that `step()` alone would give.
     pub fn spread_only(&mut self) -> &[[f64; 2]] {
         self.fit_buffers();
         self.elastic_forces();
@@ -748,7 +752,8 @@ impl Model {
         // 3. Link forces (links are updated every Δt_L among the schedules).
         self.link_forces();
         let t3 = self.work.timers.lap(Stage::Links, t2);
-        // 4. Spread all forces to the grid, add the background body force.
+        // 4. Spread all forces onto the background body force (put in place
+        // by the last fluid step, or here on the first step).
         self.spread_forces();
         let t4 = self.work.timers.lap(Stage::Spread, t3);
         // 5. Solve Navier–Stokes for uⁿ⁺¹ (the force density is reset to
