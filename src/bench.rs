@@ -130,18 +130,8 @@ pub fn run_thread_comparison(
         b.push(tb);
         ratio.push(ta / tb);
     }
-    let identical = serial
-        .state
-        .u
-        .iter()
-        .zip(&par.state.u)
-        .all(|(x, y)| x.to_bits() == y.to_bits())
-        && serial
-            .state
-            .v
-            .iter()
-            .zip(&par.state.v)
-            .all(|(x, y)| x.to_bits() == y.to_bits());
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+    let identical = same(&serial.state.u, &par.state.u) && same(&serial.state.v, &par.state.v);
     ThreadRow {
         nx,
         ny,

@@ -202,7 +202,7 @@ impl FluidSolver {
         self.step_with(u, v, Refill { f, g });
     }
 
-    fn step_with<R: ForceRows>(&mut self, u: &mut [f64], v: &mut [f64], mut f: R) {
+    fn step_with<R: ForceRows>(&mut self, u: &mut [f64], v: &mut [f64], f: R) {
         // Taken out for the step (it borrows the solver); a panic inside
         // leaves the solver serial, with its fields half done anyway.
         if let Some(mut par) = self.par.take() {
@@ -210,54 +210,28 @@ impl FluidSolver {
             self.par = Some(par);
             return;
         }
-        let dt = self.dt;
-        let dt_rho = dt / self.rho;
-        let nx = self.grid.nx;
-        let rows = self.block_rows;
         // w row by row, each block of rows transformed along x while in L1.
-        let (z, fft) = (&mut self.z, &mut self.fft);
-        if self.advect {
-            let (su, sv) = (&mut self.row_su, &mut self.row_sv);
-            let ny = self.grid.ny;
-            let all = 0..self.grid.ny;
-            advection_rows(
-                &self.grid,
-                &self.xp,
-                &self.xm,
-                u,
-                v,
-                all,
-                su,
-                sv,
-                |j, su, sv| {
-                    let h = j * nx..(j + 1) * nx;
-                    let (zr, ur, vr) = (&mut z[h.clone()], &u[h.clone()], &v[h.clone()]);
-                    let fr = f.get(h.clone());
-                    for i in 0..nx {
-                        zr[i] = Complex64::new(
-                            ur[i] + dt_rho * fr[i][0] - dt * su[i],
-                            vr[i] + dt_rho * fr[i][1] - dt * sv[i],
-                        );
-                    }
-                    f.done(h);
-                    if (j + 1) % rows == 0 || j + 1 == ny {
-                        let first = j - j % rows;
-                        fft.rows_complex(&mut z[first * nx..(j + 1) * nx], false);
-                    }
-                },
-            );
-        } else {
-            for (b, zb) in z.chunks_mut(rows * nx).enumerate() {
-                let o = b * rows * nx;
-                let fb = f.get(o..o + zb.len());
-                for (k, zk) in zb.iter_mut().enumerate() {
-                    let (fk, k) = (fb[k], o + k);
-                    *zk = Complex64::new(u[k] + dt_rho * fk[0], v[k] + dt_rho * fk[1]);
-                }
-                f.done(o..o + zb.len());
-                fft.rows_complex(zb, false);
-            }
-        }
+        let input = RowsInput {
+            grid: &self.grid,
+            xp: &self.xp,
+            xm: &self.xm,
+            u,
+            v,
+            dt: self.dt,
+            dt_rho: self.dt / self.rho,
+            block_rows: self.block_rows,
+            advect: self.advect,
+        };
+        let (su, sv) = (&mut self.row_su, &mut self.row_sv);
+        w_rows(
+            &input,
+            0..self.grid.ny,
+            &mut self.z,
+            Some(f),
+            &mut self.fft,
+            su,
+            sv,
+        );
         self.transform(true, u, v);
     }
 
@@ -276,14 +250,20 @@ impl FluidSolver {
             self.par = Some(par);
             return;
         }
-        let block = self.block_rows * self.grid.nx;
-        for (b, zb) in self.z.chunks_mut(block).enumerate() {
-            let (ub, vb) = (&u[b * block..], &v[b * block..]);
-            for (z, (&a, &c)) in zb.iter_mut().zip(ub.iter().zip(vb)) {
-                *z = Complex64::new(a, c);
-            }
-            self.fft.rows_complex(zb, false);
-        }
+        let input = RowsInput {
+            grid: &self.grid,
+            xp: &self.xp,
+            xm: &self.xm,
+            u,
+            v,
+            dt: self.dt,
+            dt_rho: self.dt / self.rho,
+            block_rows: self.block_rows,
+            advect: false,
+        };
+        let (su, sv) = (&mut self.row_su, &mut self.row_sv);
+        let all = 0..self.grid.ny;
+        w_rows::<&[[f64; 2]]>(&input, all, &mut self.z, None, &mut self.fft, su, sv);
         self.transform(false, u, v);
     }
 
@@ -350,6 +330,83 @@ impl FluidSolver {
             *dst = Complex64::new(d.im, -d.re) * scale;
         }
         self.fft.inverse(&mut self.spec_tmp, p);
+    }
+}
+
+/// What the first row phase reads: the velocity, its neighbour tables and
+/// the step's constants.
+struct RowsInput<'a> {
+    grid: &'a Grid,
+    xp: &'a [usize],
+    xm: &'a [usize],
+    u: &'a [f64],
+    v: &'a [f64],
+    dt: f64,
+    dt_rho: f64,
+    block_rows: usize,
+    advect: bool,
+}
+
+/// The first row phase for the rows `rows` (whole blocks of rows; `z` and
+/// `f` hold just those rows): `w = u + Δt(F/ρ − S(u))` with advection,
+/// `u + ΔtF/ρ` without, `u` alone for a projection (`f = None`), packed as
+/// `w_u + i w_v`, each block of rows transformed along x while in L1. The
+/// serial step calls it for all rows, the threaded step for each share.
+#[allow(clippy::too_many_arguments)]
+fn w_rows<R: ForceRows>(
+    inp: &RowsInput,
+    rows: std::ops::Range<usize>,
+    z: &mut [Complex64],
+    f: Option<R>,
+    fft: &mut Fft2,
+    su: &mut [f64],
+    sv: &mut [f64],
+) {
+    let (nx, ny, br) = (inp.grid.nx, inp.grid.ny, inp.block_rows);
+    let (u, v, dt, dt_rho) = (inp.u, inp.v, inp.dt, inp.dt_rho);
+    let j0 = rows.start;
+    match f {
+        Some(mut f) if inp.advect => {
+            advection_rows(inp.grid, inp.xp, inp.xm, u, v, rows, su, sv, |j, su, sv| {
+                let (h, o) = (j * nx..(j + 1) * nx, (j - j0) * nx);
+                let zr = &mut z[o..o + nx];
+                let (ur, vr) = (&u[h.clone()], &v[h]);
+                let fr = f.get(o..o + nx);
+                for i in 0..nx {
+                    zr[i] = Complex64::new(
+                        ur[i] + dt_rho * fr[i][0] - dt * su[i],
+                        vr[i] + dt_rho * fr[i][1] - dt * sv[i],
+                    );
+                }
+                f.done(o..o + nx);
+                if (j + 1) % br == 0 || j + 1 == ny {
+                    let first = j - j % br - j0;
+                    fft.rows_complex(&mut z[first * nx..o + nx], false);
+                }
+            });
+        }
+        mut f => {
+            for (b, zb) in z.chunks_mut(br * nx).enumerate() {
+                let (l, o) = (b * br * nx, j0 * nx + b * br * nx);
+                let piece = l..l + zb.len();
+                match &mut f {
+                    Some(f) => {
+                        let fb = f.get(piece.clone());
+                        for (k, zk) in zb.iter_mut().enumerate() {
+                            let (fk, k) = (fb[k], o + k);
+                            *zk = Complex64::new(u[k] + dt_rho * fk[0], v[k] + dt_rho * fk[1]);
+                        }
+                        f.done(piece);
+                    }
+                    None => {
+                        for (k, zk) in zb.iter_mut().enumerate() {
+                            *zk = Complex64::new(u[o + k], v[o + k]);
+                        }
+                    }
+                }
+                fft.rows_complex(zb, false);
+            }
+        }
     }
 }
 
@@ -514,57 +571,21 @@ impl Parallel {
         // Rows: w, transformed along x.
         {
             let (u, v) = (&*u, &*v);
+            let input = RowsInput {
+                grid,
+                xp,
+                xm,
+                u,
+                v,
+                dt,
+                dt_rho,
+                block_rows: br,
+                advect,
+            };
             // `f` is this share's rows of the force density (local indices).
             let rows = |sh: &mut Share, z: &mut [Complex64], f: Option<R>| {
-                let (j0, j1) = sh.rows;
-                match f {
-                    Some(mut f) if advect => {
-                        let (su, sv) = (&mut sh.row_su, &mut sh.row_sv);
-                        let fft = &mut sh.fft;
-                        advection_rows(grid, xp, xm, u, v, j0..j1, su, sv, |j, su, sv| {
-                            let (h, o) = (j * nx..(j + 1) * nx, (j - j0) * nx);
-                            let zr = &mut z[o..o + nx];
-                            let (ur, vr) = (&u[h.clone()], &v[h]);
-                            let fr = f.get(o..o + nx);
-                            for i in 0..nx {
-                                zr[i] = Complex64::new(
-                                    ur[i] + dt_rho * fr[i][0] - dt * su[i],
-                                    vr[i] + dt_rho * fr[i][1] - dt * sv[i],
-                                );
-                            }
-                            f.done(o..o + nx);
-                            if (j + 1) % br == 0 || j + 1 == ny {
-                                let first = j - j % br - j0;
-                                fft.rows_complex(&mut z[first * nx..o + nx], false);
-                            }
-                        });
-                    }
-                    mut f => {
-                        for (b, zb) in z.chunks_mut(br * nx).enumerate() {
-                            let (l, o) = (b * br * nx, j0 * nx + b * br * nx);
-                            let piece = l..l + zb.len();
-                            match &mut f {
-                                Some(f) => {
-                                    let fb = f.get(piece.clone());
-                                    for (k, zk) in zb.iter_mut().enumerate() {
-                                        let (fk, k) = (fb[k], o + k);
-                                        *zk = Complex64::new(
-                                            u[k] + dt_rho * fk[0],
-                                            v[k] + dt_rho * fk[1],
-                                        );
-                                    }
-                                    f.done(piece);
-                                }
-                                None => {
-                                    for (k, zk) in zb.iter_mut().enumerate() {
-                                        *zk = Complex64::new(u[o + k], v[o + k]);
-                                    }
-                                }
-                            }
-                            sh.fft.rows_complex(zb, false);
-                        }
-                    }
-                }
+                let (su, sv) = (&mut sh.row_su, &mut sh.row_sv);
+                w_rows(&input, sh.rows.0..sh.rows.1, z, f, &mut sh.fft, su, sv);
             };
             let len = |sh: &Share| (sh.rows.1 - sh.rows.0) * nx;
             fork_join(&mut self.pool, &mut self.shares, len, &mut s.z, f, &rows);
@@ -1161,17 +1182,24 @@ mod tests {
         }
     }
 
+    /// Smooth but irregular velocity and force fields for the bit-for-bit
+    /// tests: `(u, v, (fx, fy))`.
+    fn test_fields(nx: usize, ny: usize) -> (Vec<f64>, Vec<f64>, Vec<[f64; 2]>) {
+        let f = |k: usize, c: f64| ((k as f64) * c).sin();
+        let u0 = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
+        let v0 = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
+        let fp = (0..nx * ny)
+            .map(|k| [1e3 * f(k, 0.05), 1e3 * f(k, 0.07)])
+            .collect();
+        (u0, v0, fp)
+    }
+
     #[test]
     fn refilling_step_gives_the_same_velocity_and_leaves_the_body_force() {
         for (nx, ny) in [(128, 64), (9, 5), (16, 3)] {
             let grid = Grid::new(nx, ny, 80e-4, 40e-4);
-            let f = |k: usize, c: f64| ((k as f64) * c).sin();
-            let u0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
-            let v0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
-            let fp: Vec<[f64; 2]> = (0..nx * ny)
-                .map(|k| [1e3 * f(k, 0.05), 1e3 * f(k, 0.07)])
-                .collect();
-            let g: Vec<f64> = (0..nx * ny).map(|k| 7.0 * f(k, 0.3)).collect();
+            let (u0, v0, fp) = test_fields(nx, ny);
+            let g: Vec<f64> = (0..nx * ny).map(|k| 7.0 * (k as f64 * 0.3).sin()).collect();
             for (advect, threads) in [(true, 1), (false, 1), (true, 3), (false, 2)] {
                 let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
                 let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
@@ -1216,12 +1244,7 @@ mod tests {
         ];
         for (nx, ny) in grids {
             let grid = Grid::new(nx, ny, 80e-4, 40e-4);
-            let f = |k: usize, c: f64| ((k as f64) * c).sin();
-            let u0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
-            let v0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
-            let fp: Vec<[f64; 2]> = (0..nx * ny)
-                .map(|k| [1e3 * f(k, 0.05), 1e3 * f(k, 0.07)])
-                .collect();
+            let (u0, v0, fp) = test_fields(nx, ny);
             for threads in 2..=5 {
                 // Navier–Stokes (0), Stokes (1), projection (2).
                 for case in 0..3 {
@@ -1275,12 +1298,8 @@ mod tests {
         ];
         for (nx, ny) in grids {
             let grid = Grid::new(nx, ny, 80e-4, 40e-4);
-            let f = |k: usize, c: f64| ((k as f64) * c).sin();
-            let u0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.37)).collect();
-            let v0: Vec<f64> = (0..nx * ny).map(|k| 100.0 * f(k, 0.11)).collect();
-            let fx: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.05)).collect();
-            let fy: Vec<f64> = (0..nx * ny).map(|k| 1e3 * f(k, 0.07)).collect();
-            let fp: Vec<[f64; 2]> = fx.iter().zip(&fy).map(|(&a, &b)| [a, b]).collect();
+            let (u0, v0, fp) = test_fields(nx, ny);
+            let (fx, fy): (Vec<f64>, Vec<f64>) = fp.iter().map(|p| (p[0], p[1])).unzip();
             // Navier–Stokes (0), Stokes (1), projection (2).
             for case in 0..3 {
                 let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);

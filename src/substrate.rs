@@ -91,6 +91,17 @@ pub struct SubstrateSolver {
     pub substeps: u32,
 }
 
+/// One face's terms added to `rhs`, in this order: diffusion
+/// `rhs + dc (c_f − c_k)`, then upwind advection `+ (−u_n)(1/h)(c_f − c_k)`
+/// where the face is an inflow (`u_n < 0`, `u_n` the outward normal
+/// velocity) or else `+ (−0.0)`, an exact no-op (x + (−0) = x for every x,
+/// ±0 included): the same sum as skipping the term, without a branch.
+#[inline(always)]
+fn add_face(rhs: f64, dc: f64, ih: f64, un: f64, cf: f64, ck: f64) -> f64 {
+    let rhs = rhs + dc * (cf - ck);
+    rhs + if un < 0.0 { -un * ih * (cf - ck) } else { -0.0 }
+}
+
 impl SubstrateSolver {
     /// Builds the stencil of the `region` (one flag per node) whose blocked
     /// edges are `edges`, with each wall's condition in `conditions`.
@@ -223,10 +234,9 @@ impl SubstrateSolver {
         let (ihx, ihy) = (1.0 / hx, 1.0 / hy);
         let cw = self.p.wall_value;
         let nx = self.grid.nx;
-        // Runs of plain interior nodes: the arithmetic of the unrolled
-        // interior case below, operation for operation; a skipped upwind
-        // term becomes `+ (−0.0)`, which changes no value (x + (−0) = x for
-        // every x, ±0 included), so the loop has no branch and vectorises.
+        // Runs of plain interior nodes: the general loop below with its four
+        // faces written out (the same operations, in the same order), over
+        // slices, without a branch: it vectorises.
         for &(k0, len) in &self.runs {
             let (k0, len) = (k0 as usize, len as usize);
             fn window(f: &[f64], o: usize, len: usize) -> &[f64] {
@@ -245,35 +255,10 @@ impl SubstrateSolver {
             let out = &mut self.next[k0..k0 + len];
             for i in 0..len {
                 let ck = cc[i];
-                let mut rhs = 0.0;
-                rhs += dx2 * (ce[i] - ck);
-                let un = 0.5 * (uc[i] + ue[i]);
-                rhs += if un < 0.0 {
-                    -un * ihx * (ce[i] - ck)
-                } else {
-                    -0.0
-                };
-                rhs += dx2 * (cwe[i] - ck);
-                let un = -0.5 * (uc[i] + uw[i]);
-                rhs += if un < 0.0 {
-                    -un * ihx * (cwe[i] - ck)
-                } else {
-                    -0.0
-                };
-                rhs += dy2 * (cn[i] - ck);
-                let un = 0.5 * (vc[i] + vn[i]);
-                rhs += if un < 0.0 {
-                    -un * ihy * (cn[i] - ck)
-                } else {
-                    -0.0
-                };
-                rhs += dy2 * (cs[i] - ck);
-                let un = -0.5 * (vc[i] + vs[i]);
-                rhs += if un < 0.0 {
-                    -un * ihy * (cs[i] - ck)
-                } else {
-                    -0.0
-                };
+                let mut rhs = add_face(0.0, dx2, ihx, 0.5 * (uc[i] + ue[i]), ce[i], ck);
+                rhs = add_face(rhs, dx2, ihx, -0.5 * (uc[i] + uw[i]), cwe[i], ck);
+                rhs = add_face(rhs, dy2, ihy, 0.5 * (vc[i] + vn[i]), cn[i], ck);
+                rhs = add_face(rhs, dy2, ihy, -0.5 * (vc[i] + vs[i]), cs[i], ck);
                 out[i] = ck + dt * rhs;
             }
         }
@@ -282,33 +267,6 @@ impl SubstrateSolver {
             let k = k as usize;
             let ck = c[k];
             let mut rhs = 0.0;
-            if let [Face::Node(e), Face::Node(w), Face::Node(n), Face::Node(s)] = *f {
-                // Interior node: the general loop below, unrolled (same arithmetic).
-                let (e, w, n, s) = (e as usize, w as usize, n as usize, s as usize);
-                let (ce, cwest, cn, cs) = (c[e], c[w], c[n], c[s]);
-                rhs += dx2 * (ce - ck);
-                let un = 0.5 * (u[k] + u[e]);
-                if un < 0.0 {
-                    rhs += -un * ihx * (ce - ck);
-                }
-                rhs += dx2 * (cwest - ck);
-                let un = -0.5 * (u[k] + u[w]);
-                if un < 0.0 {
-                    rhs += -un * ihx * (cwest - ck);
-                }
-                rhs += dy2 * (cn - ck);
-                let un = 0.5 * (v[k] + v[n]);
-                if un < 0.0 {
-                    rhs += -un * ihy * (cn - ck);
-                }
-                rhs += dy2 * (cs - ck);
-                let un = -0.5 * (v[k] + v[s]);
-                if un < 0.0 {
-                    rhs += -un * ihy * (cs - ck);
-                }
-                self.next[k] = ck + dt * rhs;
-                continue;
-            }
             // (face, diffusion coefficient, 1/h, velocity component, outward sign)
             for (face, dc, ih, vel, sign) in [
                 (f[0], dx2, ihx, u, 1.0),
@@ -321,11 +279,8 @@ impl SubstrateSolver {
                     Face::Wall(nb) => (cw, nb as usize),
                     Face::Closed => continue,
                 };
-                rhs += dc * (cf - ck);
                 let un = sign * 0.5 * (vel[k] + vel[nb]); // outward normal velocity at the face
-                if un < 0.0 {
-                    rhs += -un * ih * (cf - ck);
-                }
+                rhs = add_face(rhs, dc, ih, un, cf, ck);
             }
             self.next[k] = ck + dt * rhs;
         }
