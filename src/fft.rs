@@ -42,6 +42,18 @@ pub struct Fft2 {
     rows_a: Vec<Complex64>,
     row: Vec<f64>,
     scratch: Vec<Complex64>,
+    /// The in-place four-column kernel, where it applies (see
+    /// [`Fft2::has_strided_columns`]).
+    #[cfg(target_arch = "x86_64")]
+    col64: Option<Col64>,
+}
+
+/// Twiddles (forward, inverse) and scratch of the four-column kernel.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug)]
+struct Col64 {
+    tw: Box<[columns64::Twiddles; 2]>,
+    scratch: Box<columns64::Scratch>,
 }
 
 impl std::fmt::Debug for Fft2 {
@@ -86,6 +98,14 @@ impl Fft2 {
             rows_a: vec![ZERO; nkx * ny],
             row: vec![0.0; nx],
             scratch: vec![ZERO; scratch_len],
+            #[cfg(target_arch = "x86_64")]
+            col64: (ny == 64 && columns64::available()).then(|| Col64 {
+                tw: Box::new([
+                    columns64::Twiddles::new(false),
+                    columns64::Twiddles::new(true),
+                ]),
+                scratch: columns64::Scratch::new(),
+            }),
         }
     }
 
@@ -102,8 +122,49 @@ impl Fft2 {
             rows_a: vec![ZERO; self.rows_a.len()],
             row: vec![0.0; self.row.len()],
             scratch: vec![ZERO; self.scratch.len()],
+            #[cfg(target_arch = "x86_64")]
+            col64: self.col64.as_ref().map(|c| Col64 {
+                tw: c.tw.clone(),
+                scratch: columns64::Scratch::new(),
+            }),
             ..*self
         }
+    }
+
+    /// Whether [`Fft2::columns_strided`] can be used: `ny = 64` on an
+    /// x86-64 CPU with AVX-512 (and the AVX and FMA that `rustfft`'s own
+    /// size-64 kernel needs).
+    pub fn has_strided_columns(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return self.col64.is_some();
+        #[cfg(not(target_arch = "x86_64"))]
+        false
+    }
+
+    /// Forward (or unnormalised inverse) transforms along y of the four
+    /// columns `first .. first + 4` of `z`, whose row `j` starts at
+    /// `j·stride`, in place: the same numbers bit for bit as
+    /// [`Fft2::columns_complex`] on those columns copied out, without the
+    /// copies. A row stride that is not a multiple of a large power of two
+    /// (e.g. `nx + 4`) keeps the 64 rows from competing for a few cache sets.
+    ///
+    /// # Panics
+    /// Unless [`Fft2::has_strided_columns`], or if the rows do not fit in `z`.
+    pub fn columns_strided(
+        &mut self,
+        z: &mut [Complex64],
+        stride: usize,
+        first: usize,
+        inverse: bool,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(c) = &mut self.col64 {
+            let tw = &c.tw[usize::from(inverse)];
+            columns64::transform(z, stride, first, tw, &mut c.scratch);
+            return;
+        }
+        let _ = (z, stride, first, inverse);
+        panic!("columns_strided needs ny = 64 and AVX-512 (has_strided_columns)");
     }
 
     /// Number of non-negative x wavenumbers, `nx/2 + 1`.
@@ -236,6 +297,189 @@ pub fn transpose_tiled(input: &[Complex64], output: &mut [Complex64], width: usi
         let c_start = if r < ht { wt } else { 0 };
         for c in c_start..width {
             output[c * height + r] = input[r * width + c];
+        }
+    }
+}
+
+/// Length-64 transforms down four adjacent columns of a row-major complex
+/// array, in place, with AVX-512 registers holding one row's four columns:
+/// no gather into contiguous columns and back.
+///
+/// The arithmetic is, operation for operation, that of the size-64 AVX
+/// butterfly `rustfft` plans for this length (an 8 × 8 mixed radix:
+/// size-8 butterflies down the stride-8 sub-sequences, twiddles
+/// `W₆₄^{k₁c}`, size-8 butterflies across; each size-8 butterfly a 4 × 2
+/// mixed radix; complex products `a·w` as `fmaddsub(re a, w, im a · swap w)`,
+/// the same fused roundings), so the results equal `Fft2::columns_complex`
+/// bit for bit (tested for both directions). Used only where that planner
+/// would use that butterfly (AVX and FMA) and the CPU has AVX-512.
+#[cfg(target_arch = "x86_64")]
+mod columns64 {
+    use num_complex::Complex64;
+    use std::arch::x86_64::*;
+
+    /// `W₆₄^k = exp(∓2πik/64)` as `(re, im)` and `(im, re)` pairs, `k < 64`,
+    /// computed as `rustfft` computes its twiddles.
+    #[derive(Debug, Clone)]
+    pub struct Twiddles {
+        inverse: bool,
+        w: [[f64; 2]; 64],
+        w_swapped: [[f64; 2]; 64],
+    }
+
+    impl Twiddles {
+        pub fn new(inverse: bool) -> Self {
+            let mut t = Twiddles {
+                inverse,
+                w: [[0.0; 2]; 64],
+                w_swapped: [[0.0; 2]; 64],
+            };
+            let constant = -2f64 * std::f64::consts::PI / 64.0;
+            for k in 0..64 {
+                let angle = constant * k as f64;
+                let (re, im) = (angle.cos(), angle.sin());
+                let im = if inverse { -im } else { im };
+                t.w[k] = [re, im];
+                t.w_swapped[k] = [im, re];
+            }
+            t
+        }
+    }
+
+    /// Scratch of one four-column transform: the 8 × 8 intermediate.
+    #[derive(Debug, Clone)]
+    #[repr(align(64))]
+    pub struct Scratch([[f64; 8]; 64]);
+
+    impl Scratch {
+        pub fn new() -> Box<Self> {
+            Box::new(Scratch([[0.0; 8]; 64]))
+        }
+    }
+
+    /// Whether this CPU runs the kernel and `rustfft` would plan the
+    /// butterfly it copies.
+    pub fn available() -> bool {
+        is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx")
+            && is_x86_feature_detected!("fma")
+    }
+
+    /// Multiplies by `∓i` (forward / inverse): negate one part, swap.
+    #[inline(always)]
+    unsafe fn rotate90(x: __m512d, inverse: bool) -> __m512d {
+        let (a, b) = if inverse { (0.0, -0.0) } else { (-0.0, 0.0) };
+        let m = _mm512_setr_pd(a, b, a, b, a, b, a, b);
+        let x = _mm512_castsi512_pd(_mm512_xor_si512(
+            _mm512_castpd_si512(x),
+            _mm512_castpd_si512(m),
+        ));
+        _mm512_permute_pd(x, 0x55)
+    }
+
+    #[inline(always)]
+    unsafe fn butterfly2(a: __m512d, b: __m512d) -> (__m512d, __m512d) {
+        (_mm512_add_pd(a, b), _mm512_sub_pd(a, b))
+    }
+
+    #[inline(always)]
+    unsafe fn butterfly4(r: [__m512d; 4], inverse: bool) -> [__m512d; 4] {
+        let (m0, m2) = butterfly2(r[0], r[2]);
+        let (m1, m3) = butterfly2(r[1], r[3]);
+        let m3 = rotate90(m3, inverse);
+        let (o0, o1) = butterfly2(m0, m1);
+        let (o2, o3) = butterfly2(m2, m3);
+        [o0, o2, o1, o3]
+    }
+
+    #[inline(always)]
+    unsafe fn butterfly8(r: [__m512d; 8], inverse: bool) -> [__m512d; 8] {
+        let m0 = butterfly4([r[0], r[2], r[4], r[6]], inverse);
+        let mut m1 = butterfly4([r[1], r[3], r[5], r[7]], inverse);
+        let half_root2 = _mm512_set1_pd(0.5f64.sqrt());
+        m1[1] = _mm512_mul_pd(half_root2, _mm512_add_pd(rotate90(m1[1], inverse), m1[1]));
+        m1[2] = rotate90(m1[2], inverse);
+        m1[3] = _mm512_mul_pd(half_root2, _mm512_sub_pd(rotate90(m1[3], inverse), m1[3]));
+        let (o0, o1) = butterfly2(m0[0], m1[0]);
+        let (o2, o3) = butterfly2(m0[1], m1[1]);
+        let (o4, o5) = butterfly2(m0[2], m1[2]);
+        let (o6, o7) = butterfly2(m0[3], m1[3]);
+        [o0, o2, o4, o6, o1, o3, o5, o7]
+    }
+
+    /// `x · w` for the twiddle pair `w = (re, im)`, `ws = (im, re)`.
+    #[inline(always)]
+    unsafe fn twiddle(x: __m512d, w: &[f64; 2], ws: &[f64; 2]) -> __m512d {
+        let w = _mm512_castps_pd(_mm512_broadcast_f32x4(_mm_castpd_ps(_mm_loadu_pd(
+            w.as_ptr(),
+        ))));
+        let ws = _mm512_castps_pd(_mm512_broadcast_f32x4(_mm_castpd_ps(_mm_loadu_pd(
+            ws.as_ptr(),
+        ))));
+        let (re, im) = (_mm512_movedup_pd(x), _mm512_permute_pd(x, 0xFF));
+        _mm512_fmaddsub_pd(re, w, _mm512_mul_pd(im, ws))
+    }
+
+    /// Transforms the columns `first .. first + 4` of the 64 rows of `z`
+    /// (row `j` starts at `j·stride`) in place.
+    ///
+    /// # Panics
+    /// If the rows do not fit in `z`, or the CPU lacks the features of
+    /// [`available`].
+    pub fn transform(
+        z: &mut [Complex64],
+        stride: usize,
+        first: usize,
+        tw: &Twiddles,
+        scratch: &mut Scratch,
+    ) {
+        assert!(
+            first + 4 <= stride && 63 * stride + first + 4 <= z.len(),
+            "64 rows of 4 columns"
+        );
+        assert!(available(), "AVX-512 and FMA");
+        // SAFETY: the features were checked; every row's four columns lie
+        // inside `z` (asserted), and `scratch` is owned.
+        unsafe { transform_avx512(z, stride, first, tw, scratch) }
+    }
+
+    #[target_feature(enable = "avx512f,avx,fma")]
+    unsafe fn transform_avx512(
+        z: &mut [Complex64],
+        stride: usize,
+        first: usize,
+        tw: &Twiddles,
+        scratch: &mut Scratch,
+    ) {
+        let p = z.as_mut_ptr().add(first).cast::<f64>();
+        let row = |j: usize| p.add(2 * j * stride);
+        let inverse = tw.inverse;
+        let s = scratch.0.as_mut_ptr().cast::<f64>();
+        // Size-8 butterflies down x[c + 8r] (r = 0..8) for each c, times
+        // W^{k₁c}, into the scratch at (k₁, c).
+        for c in 0..8 {
+            let mut rows = [_mm512_setzero_pd(); 8];
+            for (r, x) in rows.iter_mut().enumerate() {
+                *x = _mm512_loadu_pd(row(c + 8 * r));
+            }
+            let mut mid = butterfly8(rows, inverse);
+            for (k1, m) in mid.iter_mut().enumerate().skip(1) {
+                *m = twiddle(*m, &tw.w[k1 * c], &tw.w_swapped[k1 * c]);
+            }
+            for (k1, m) in mid.iter().enumerate() {
+                _mm512_store_pd(s.add(8 * (8 * k1 + c)), *m);
+            }
+        }
+        // Size-8 butterflies across c for each k₁, into X[k₁ + 8k₂].
+        for k1 in 0..8 {
+            let mut cols = [_mm512_setzero_pd(); 8];
+            for (c, x) in cols.iter_mut().enumerate() {
+                *x = _mm512_load_pd(s.add(8 * (8 * k1 + c)));
+            }
+            let out = butterfly8(cols, inverse);
+            for (k2, o) in out.iter().enumerate() {
+                _mm512_storeu_pd(row(k1 + 8 * k2), *o);
+            }
         }
     }
 }

@@ -50,9 +50,18 @@ pub struct FluidSolver {
     /// Advect momentum (Navier–Stokes) or not (unsteady Stokes).
     advect: bool,
     fft: Fft2,
-    /// `w = u + i v` packed (grid order `j·nx + i`), transformed in place:
-    /// along x (rows), then along y column strip by column strip, and back.
+    /// `w = u + i v` packed (row `j` from `j·stride`, node `(i, j)` at
+    /// `j·stride + i`), transformed in place: along x (rows), then along y
+    /// column strip by column strip, and back.
     z: Vec<Complex64>,
+    /// Row stride of `z`: `nx`, or `nx + 4` for the in-place column
+    /// transforms (a row length of a large power of two would put a
+    /// column's 64 rows into a few cache sets).
+    stride: usize,
+    /// The serial step transforms columns in place in `z`
+    /// ([`Fft2::columns_strided`]; `ny = 64`, `nx` a multiple of 8, AVX-512)
+    /// instead of copying strips out and back.
+    in_place: bool,
     /// A strip of columns of `z` and the strip of their mirror columns
     /// `nx − kx`, each column contiguous (`c·ny + j`); `strip_a` also takes
     /// the self-conjugate columns one at a time.
@@ -125,12 +134,31 @@ impl FluidSolver {
             .map(|a| (a, width.min(paired_end - a)))
             .collect();
         let zero = Complex64::new(0.0, 0.0);
+        let in_place = fft.has_strided_columns() && nx % 8 == 0;
+        let stride = if in_place { nx + 4 } else { nx };
+        // Row-major copies (`ky·nkx + kx`) of the mode tables for the
+        // in-place path, which runs along rows.
+        let row_major = |t: &[f64]| -> Vec<f64> {
+            if !in_place {
+                return Vec::new();
+            }
+            let mut r = vec![0.0; t.len()];
+            for kx in 0..nkx {
+                for ky in 0..ny {
+                    r[ky * nkx + kx] = t[kx * ny + ky];
+                }
+            }
+            r
+        };
+        let (inv_s2_rows, inv_denom_rows) = (row_major(&inv_s2), row_major(&inv_denom));
         FluidSolver {
             grid,
             rho,
             dt,
             advect: true,
-            z: vec![zero; nx * ny],
+            z: vec![zero; stride * ny],
+            stride,
+            in_place,
             strip_a: vec![zero; width * ny],
             strip_b: vec![zero; width * ny],
             strips,
@@ -140,11 +168,14 @@ impl FluidSolver {
             fft,
             modes: ModeTables {
                 ny,
+                nkx,
                 norm: 1.0 / norm,
                 sym_x,
                 sym_y,
                 inv_s2,
                 inv_denom,
+                inv_s2_rows,
+                inv_denom_rows,
             },
             xp: (0..nx).map(|i| (i + 1) % nx).collect(),
             xm: (0..nx).map(|i| (i + nx - 1) % nx).collect(),
@@ -160,6 +191,21 @@ impl FluidSolver {
     /// bit those of the serial step; it pays off on large grids only (see
     /// docs/PERFORMANCE.md). Allocates the per-thread workspace.
     pub fn set_threads(&mut self, threads: usize) {
+        // The threaded step works on unpadded rows.
+        let nx = self.grid.nx;
+        let stride = if threads > 1 || !self.in_place {
+            nx
+        } else {
+            nx + 4
+        };
+        if stride != self.stride {
+            let zero = Complex64::new(0.0, 0.0);
+            let mut z = vec![zero; stride * self.grid.ny];
+            for (a, b) in z.chunks_mut(stride).zip(self.z.chunks(self.stride)) {
+                a[..nx].copy_from_slice(&b[..nx]);
+            }
+            (self.z, self.stride) = (z, stride);
+        }
         self.par = (threads > 1).then(|| Parallel::new(self, threads));
     }
 
@@ -220,6 +266,7 @@ impl FluidSolver {
             dt: self.dt,
             dt_rho: self.dt / self.rho,
             block_rows: self.block_rows,
+            stride: self.stride,
             advect: self.advect,
         };
         let (su, sv) = (&mut self.row_su, &mut self.row_sv);
@@ -236,10 +283,17 @@ impl FluidSolver {
     }
 
     /// The velocity of the last [`FluidSolver::step`] or
-    /// [`FluidSolver::project`] packed as `(u, v)` per node (cm/s, grid
-    /// order): the same numbers as the `u, v` it wrote.
+    /// [`FluidSolver::project`] packed as `(u, v)` per node (cm/s): node
+    /// `(i, j)` at `j·`[`FluidSolver::row_stride`]` + i`, the same numbers
+    /// as the `u, v` it wrote (the entries past `nx` in a row are scratch).
     pub fn packed_velocity(&self) -> &[[f64; 2]] {
         complex_as_pairs(&self.z)
+    }
+
+    /// Row stride of [`FluidSolver::packed_velocity`]: `nx`, or a little
+    /// more where the columns are transformed in place.
+    pub fn row_stride(&self) -> usize {
+        self.stride
     }
 
     /// Projects `(u, v)` onto the discretely divergence-free fields
@@ -259,6 +313,7 @@ impl FluidSolver {
             dt: self.dt,
             dt_rho: self.dt / self.rho,
             block_rows: self.block_rows,
+            stride: self.stride,
             advect: false,
         };
         let (su, sv) = (&mut self.row_su, &mut self.row_sv);
@@ -273,6 +328,10 @@ impl FluidSolver {
     /// transforms, in the same order per row and column, as
     /// [`Fft2::forward_complex`] and [`Fft2::inverse_complex`].
     fn transform(&mut self, diffuse: bool, u: &mut [f64], v: &mut [f64]) {
+        if self.stride != self.grid.nx {
+            self.transform_in_place(diffuse, u, v);
+            return;
+        }
         let (nx, ny) = (self.grid.nx, self.grid.ny);
         // The self-conjugate columns kx = 0 (and nx/2 for even nx).
         let selfs = [Some(0), (nx % 2 == 0).then_some(nx / 2)];
@@ -321,6 +380,55 @@ impl FluidSolver {
         }
     }
 
+    /// [`FluidSolver::transform`] with the columns transformed in place in
+    /// the padded `z`, four at a time: the left groups `L_g = [4g, 4g + 4)`
+    /// and the right groups `R_g = [nx − 4g − 4, nx − 4g)` go forward in
+    /// step `g`; the modes of `L_g` are projected with their partners
+    /// `nx − kx` (in `R_g`, and `R_{g−1}` for `kx = 4g`); `L_g` goes back at
+    /// once and `R_{g−1}` in step `g`, the first step in which all its
+    /// partners are projected. Three groups (12 KB) are live at a time.
+    fn transform_in_place(&mut self, diffuse: bool, u: &mut [f64], v: &mut [f64]) {
+        let (nx, ny, st) = (self.grid.nx, self.grid.ny, self.stride);
+        let groups = nx / 8;
+        let (z, fft, modes, dp) = (&mut self.z, &mut self.fft, &self.modes, &mut self.spec_p);
+        let col = &mut self.strip_a[..ny];
+        for g in 0..=groups {
+            if g < groups {
+                let l = 4 * g;
+                fft.columns_strided(z, st, l, false);
+                fft.columns_strided(z, st, nx - l - 4, false);
+                modes.row_group(z, st, l, dp, diffuse);
+                // The self-conjugate columns: 0 (in L_0) and nx/2 (the first
+                // of the last right group).
+                let selfs = [(g == 0).then_some(0), (g + 1 == groups).then_some(nx / 2)];
+                for kx in selfs.into_iter().flatten() {
+                    for (j, c) in col.iter_mut().enumerate() {
+                        *c = z[j * st + kx];
+                    }
+                    modes.self_column(kx, col, &mut dp[kx * ny..(kx + 1) * ny], diffuse);
+                    for (j, c) in col.iter().enumerate() {
+                        z[j * st + kx] = *c;
+                    }
+                }
+                fft.columns_strided(z, st, l, true);
+            }
+            if g > 0 {
+                fft.columns_strided(z, st, nx - 4 * g, true);
+            }
+        }
+        for j in 0..ny {
+            let zr = &mut z[j * st..j * st + nx];
+            fft.rows_complex(zr, true);
+            let (ur, vr) = (&mut u[j * nx..(j + 1) * nx], &mut v[j * nx..(j + 1) * nx]);
+            for (z, a) in zr.iter().zip(ur.iter_mut()) {
+                *a = z.re;
+            }
+            for (z, c) in zr.iter().zip(vr.iter_mut()) {
+                *c = z.im;
+            }
+        }
+    }
+
     /// The pressure of the last step (dyn/cm², zero mean) into `p`:
     /// the part the projection removed is `(Δt/ρ) i s p̂`, so
     /// `p̂ = −i (ρ/Δt) (s·ŵ)/|s|²`. One inverse FFT; call at output times only.
@@ -344,6 +452,9 @@ struct RowsInput<'a> {
     dt: f64,
     dt_rho: f64,
     block_rows: usize,
+    /// Row stride of `z` (`nx`: blocks of rows are transformed together;
+    /// more: row by row).
+    stride: usize,
     advect: bool,
 }
 
@@ -362,14 +473,17 @@ fn w_rows<R: ForceRows>(
     su: &mut [f64],
     sv: &mut [f64],
 ) {
-    let (nx, ny, br) = (inp.grid.nx, inp.grid.ny, inp.block_rows);
+    let (nx, ny, br, st) = (inp.grid.nx, inp.grid.ny, inp.block_rows, inp.stride);
     let (u, v, dt, dt_rho) = (inp.u, inp.v, inp.dt, inp.dt_rho);
     let j0 = rows.start;
+    // Rows of z are transformed in blocks of `br` when contiguous, else
+    // one by one (`rustfft` takes consecutive transforms only).
+    let br = if st == nx { br } else { 1 };
     match f {
         Some(mut f) if inp.advect => {
             advection_rows(inp.grid, inp.xp, inp.xm, u, v, rows, su, sv, |j, su, sv| {
-                let (h, o) = (j * nx..(j + 1) * nx, (j - j0) * nx);
-                let zr = &mut z[o..o + nx];
+                let (h, o, oz) = (j * nx..(j + 1) * nx, (j - j0) * nx, (j - j0) * st);
+                let zr = &mut z[oz..oz + nx];
                 let (ur, vr) = (&u[h.clone()], &v[h]);
                 let fr = f.get(o..o + nx);
                 for i in 0..nx {
@@ -381,14 +495,17 @@ fn w_rows<R: ForceRows>(
                 f.done(o..o + nx);
                 if (j + 1) % br == 0 || j + 1 == ny {
                     let first = j - j % br - j0;
-                    fft.rows_complex(&mut z[first * nx..o + nx], false);
+                    fft.rows_complex(&mut z[first * st..oz + nx], false);
                 }
             });
         }
         mut f => {
-            for (b, zb) in z.chunks_mut(br * nx).enumerate() {
-                let (l, o) = (b * br * nx, j0 * nx + b * br * nx);
-                let piece = l..l + zb.len();
+            let n_rows = rows.len();
+            for r0 in (0..n_rows).step_by(br) {
+                let nb = br.min(n_rows - r0);
+                let (l, o) = (r0 * nx, (j0 + r0) * nx);
+                let piece = l..l + nb * nx;
+                let zb = &mut z[r0 * st..(r0 + nb - 1) * st + nx];
                 match &mut f {
                     Some(f) => {
                         let fb = f.get(piece.clone());
@@ -580,6 +697,7 @@ impl Parallel {
                 dt,
                 dt_rho,
                 block_rows: br,
+                stride: nx,
                 advect,
             };
             // `f` is this share's rows of the force density (local indices).
@@ -776,6 +894,8 @@ fn fork_join3<F>(
 #[derive(Debug)]
 struct ModeTables {
     ny: usize,
+    /// `nx/2 + 1`, the columns of the half spectrum.
+    nkx: usize,
     /// `1/(nx·ny)`, the factor of the modes when there is no viscous step.
     norm: f64,
     /// `sin(2πkx/nx)/hx` for `kx ∈ [0, nx/2]`, exact zero at 0 and Nyquist.
@@ -787,6 +907,11 @@ struct ModeTables {
     inv_s2: Vec<f64>,
     /// `1 / ((1 + μΔtλ/ρ)·nx·ny)` per mode of the half spectrum.
     inv_denom: Vec<f64>,
+    /// `inv_s2` and `inv_denom` row-major (`ky·nkx + kx`), for
+    /// [`ModeTables::row_group`]; empty unless the columns are transformed
+    /// in place.
+    inv_s2_rows: Vec<f64>,
+    inv_denom_rows: Vec<f64>,
 }
 
 impl ModeTables {
@@ -851,7 +976,7 @@ impl ModeTables {
                 za.try_into().expect("LANES"),
                 zb.try_into().expect("LANES"),
                 (&mut dp[ky..ky + LANES]).try_into().expect("LANES"),
-                sx,
+                [sx; LANES],
                 sym_y[ky..ky + LANES].try_into().expect("LANES"),
                 inv_s2[ky..ky + LANES].try_into().expect("LANES"),
                 fk,
@@ -862,6 +987,74 @@ impl ModeTables {
             let my = ny - ky;
             (ca[ky], cb[my], dp[ky]) =
                 mode_pair(ca[ky], cb[my], sx, sym_y[ky], inv_s2[ky], factor(ky));
+        }
+    }
+}
+
+impl ModeTables {
+    /// The mode pairs of the columns `kx ∈ [l, l + 4)` (`l` a multiple of
+    /// 4 below `nx/2`) of the row-major spectrum `z` (row stride `st`) with
+    /// their partners `nx − kx`, four modes of a row at a time with
+    /// [`mode_block`], the same arithmetic per mode as
+    /// [`ModeTables::column_pair`]; the self-conjugate column 0 (in the
+    /// group `l = 0`) is left to [`ModeTables::self_column`]. `d` goes to
+    /// `dp` (layout `kx·ny + ky`).
+    fn row_group(
+        &self,
+        z: &mut [Complex64],
+        st: usize,
+        l: usize,
+        dp: &mut [Complex64],
+        diffuse: bool,
+    ) {
+        let (ny, nkx) = (self.ny, self.nkx);
+        let nx = 2 * (nkx - 1);
+        let sx: [f64; LANES] = self.sym_x[l..l + LANES].try_into().expect("LANES");
+        for ky in 0..ny {
+            let my = (ny - ky) % ny;
+            let t = ky * nkx + l..ky * nkx + l + LANES;
+            let fk: [f64; LANES] = if diffuse {
+                self.inv_denom_rows[t.clone()].try_into().expect("LANES")
+            } else {
+                [self.norm; LANES]
+            };
+            let inv_s2: [f64; LANES] = self.inv_s2_rows[t].try_into().expect("LANES");
+            let sy = self.sym_y[ky];
+            // Row ky of the group and the partners' row my, reversed:
+            // column nx − l − 3 + m pairs with column l + 3 − m.
+            let (a, b) = (ky * st + l, my * st + nx - l - 3);
+            let (za, zb) = if a < b {
+                let (x, y) = z.split_at_mut(b);
+                (&mut x[a..a + LANES], &mut y[..LANES])
+            } else {
+                let (x, y) = z.split_at_mut(a);
+                (&mut y[..LANES], &mut x[b..b + LANES])
+            };
+            let mut d = [Complex64::new(0.0, 0.0); LANES];
+            if l == 0 {
+                // Lane 0 is column 0, whose partner is itself.
+                for c in 1..LANES {
+                    let (p, q, dd) =
+                        mode_pair(za[c], zb[LANES - 1 - c], sx[c], sy, inv_s2[c], fk[c]);
+                    (za[c], zb[LANES - 1 - c], d[c]) = (p, q, dd);
+                }
+                for (c, dd) in d.iter().enumerate().skip(1) {
+                    dp[c * ny + ky] = *dd;
+                }
+            } else {
+                let (za, zb) = (za.try_into().expect("LANES"), zb.try_into().expect("LANES"));
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: this path runs only where `Fft2::has_strided_columns`
+                // found AVX-512 (and with it AVX2).
+                unsafe {
+                    mode_block_avx2(za, zb, &mut d, sx, sy, inv_s2, fk)
+                };
+                #[cfg(not(target_arch = "x86_64"))]
+                mode_block(za, zb, &mut d, sx, [sy; LANES], inv_s2, fk);
+                for (c, dd) in d.iter().enumerate() {
+                    dp[(l + c) * ny + ky] = *dd;
+                }
+            }
         }
     }
 }
@@ -935,7 +1128,7 @@ fn mode_block(
     za: &mut [Complex64; LANES],
     zb: &mut [Complex64; LANES],
     dk: &mut [Complex64; LANES],
-    sx: f64,
+    sx: [f64; LANES],
     sy: [f64; LANES],
     inv_s2: [f64; LANES],
     f: [f64; LANES],
@@ -945,9 +1138,9 @@ fn mode_block(
         let (a, b) = (za[l], zb[LANES - 1 - l]);
         let (uhr, uhi) = (0.5 * (a.re + b.re), 0.5 * (a.im - b.im));
         let (vhr, vhi) = (0.5 * (a.im + b.im), -0.5 * (a.re - b.re));
-        let dr = (uhr * sx + vhr * sy[l]) * inv_s2[l];
-        let di = (uhi * sx + vhi * sy[l]) * inv_s2[l];
-        let (uhr, uhi) = ((uhr - dr * sx) * f[l], (uhi - di * sx) * f[l]);
+        let dr = (uhr * sx[l] + vhr * sy[l]) * inv_s2[l];
+        let di = (uhi * sx[l] + vhi * sy[l]) * inv_s2[l];
+        let (uhr, uhi) = ((uhr - dr * sx[l]) * f[l], (uhi - di * sx[l]) * f[l]);
         let (vhr, vhi) = ((vhr - dr * sy[l]) * f[l], (vhi - di * sy[l]) * f[l]);
         o[0][l] = uhr - vhi;
         o[1][l] = uhi + vhr;
@@ -961,6 +1154,79 @@ fn mode_block(
         zb[LANES - 1 - l] = Complex64::new(o[2][l], o[3][l]);
         dk[l] = Complex64::new(o[4][l], o[5][l]);
     }
+}
+
+/// [`mode_block`] for four modes of a row (`sx` per lane, one `sy`) in AVX2
+/// registers: the same operations (no fused ones) in the same order per
+/// mode, so the same numbers bit for bit; the compiler does not vectorise
+/// the row-wise gather of real and imaginary parts by itself.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn mode_block_avx2(
+    za: &mut [Complex64; LANES],
+    zb: &mut [Complex64; LANES],
+    dk: &mut [Complex64; LANES],
+    sx: [f64; LANES],
+    sy: f64,
+    inv_s2: [f64; LANES],
+    f: [f64; LANES],
+) {
+    use std::arch::x86_64::*;
+    let (pa, pb) = (za.as_mut_ptr().cast::<f64>(), zb.as_mut_ptr().cast::<f64>());
+    // [x0 x1 x2 x3] from the pairs (re, im): unpack gives lanes 0 2 1 3.
+    let (a01, a23) = (_mm256_loadu_pd(pa), _mm256_loadu_pd(pa.add(4)));
+    let (b01, b23) = (_mm256_loadu_pd(pb), _mm256_loadu_pd(pb.add(4)));
+    const NATURAL: i32 = 0b11_01_10_00; // (0 2 1 3) → (0 1 2 3)
+    const REVERSED: i32 = 0b00_10_01_11; // (0 2 1 3) → (3 2 1 0)
+    let ar = _mm256_permute4x64_pd::<NATURAL>(_mm256_unpacklo_pd(a01, a23));
+    let ai = _mm256_permute4x64_pd::<NATURAL>(_mm256_unpackhi_pd(a01, a23));
+    let br = _mm256_permute4x64_pd::<REVERSED>(_mm256_unpacklo_pd(b01, b23));
+    let bi = _mm256_permute4x64_pd::<REVERSED>(_mm256_unpackhi_pd(b01, b23));
+    let (half, mhalf) = (_mm256_set1_pd(0.5), _mm256_set1_pd(-0.5));
+    let (sx, sy) = (_mm256_loadu_pd(sx.as_ptr()), _mm256_set1_pd(sy));
+    let (inv_s2, f) = (
+        _mm256_loadu_pd(inv_s2.as_ptr()),
+        _mm256_loadu_pd(f.as_ptr()),
+    );
+    let uhr = _mm256_mul_pd(half, _mm256_add_pd(ar, br));
+    let uhi = _mm256_mul_pd(half, _mm256_sub_pd(ai, bi));
+    let vhr = _mm256_mul_pd(half, _mm256_add_pd(ai, bi));
+    let vhi = _mm256_mul_pd(mhalf, _mm256_sub_pd(ar, br));
+    let dr = _mm256_mul_pd(
+        _mm256_add_pd(_mm256_mul_pd(uhr, sx), _mm256_mul_pd(vhr, sy)),
+        inv_s2,
+    );
+    let di = _mm256_mul_pd(
+        _mm256_add_pd(_mm256_mul_pd(uhi, sx), _mm256_mul_pd(vhi, sy)),
+        inv_s2,
+    );
+    let uhr = _mm256_mul_pd(_mm256_sub_pd(uhr, _mm256_mul_pd(dr, sx)), f);
+    let uhi = _mm256_mul_pd(_mm256_sub_pd(uhi, _mm256_mul_pd(di, sx)), f);
+    let vhr = _mm256_mul_pd(_mm256_sub_pd(vhr, _mm256_mul_pd(dr, sy)), f);
+    let vhi = _mm256_mul_pd(_mm256_sub_pd(vhi, _mm256_mul_pd(di, sy)), f);
+    // Natural-order parts back to pairs: (0 1 2 3) → (0 2 1 3), then
+    // unpack; the partners' lanes are reversed first.
+    const SPREAD: i32 = 0b11_01_10_00;
+    const SPREAD_REVERSED: i32 = 0b00_10_01_11;
+    let interleave = |re: __m256d, im: __m256d, p: *mut f64| {
+        _mm256_storeu_pd(p, _mm256_unpacklo_pd(re, im));
+        _mm256_storeu_pd(p.add(4), _mm256_unpackhi_pd(re, im));
+    };
+    let oar = _mm256_permute4x64_pd::<SPREAD>(_mm256_sub_pd(uhr, vhi));
+    let oai = _mm256_permute4x64_pd::<SPREAD>(_mm256_add_pd(uhi, vhr));
+    let obr = _mm256_permute4x64_pd::<SPREAD_REVERSED>(_mm256_add_pd(uhr, vhi));
+    let obi = _mm256_permute4x64_pd::<SPREAD_REVERSED>(_mm256_sub_pd(vhr, uhi));
+    interleave(oar, oai, pa);
+    interleave(obr, obi, pb);
+    let pd = dk.as_mut_ptr().cast::<f64>();
+    interleave(
+        _mm256_permute4x64_pd::<SPREAD>(dr),
+        _mm256_permute4x64_pd::<SPREAD>(di),
+        pd,
+    );
 }
 
 /// One mode pair of the packed velocity spectrum: from `Z_k = za`,
@@ -1182,6 +1448,12 @@ mod tests {
         }
     }
 
+    /// The packed velocity at grid index `k = j·nx + i`.
+    fn packed_at(s: &FluidSolver, k: usize) -> [f64; 2] {
+        let nx = s.grid.nx;
+        s.packed_velocity()[(k / nx) * s.row_stride() + k % nx]
+    }
+
     /// Smooth but irregular velocity and force fields for the bit-for-bit
     /// tests: `(u, v, (fx, fy))`.
     fn test_fields(nx: usize, ny: usize) -> (Vec<f64>, Vec<f64>, Vec<[f64; 2]>) {
@@ -1241,6 +1513,7 @@ mod tests {
             (16, 3),
             (40, 200),
             (2, 8),
+            (16, 64),
         ];
         for (nx, ny) in grids {
             let grid = Grid::new(nx, ny, 80e-4, 40e-4);
@@ -1273,7 +1546,7 @@ mod tests {
                         assert_eq!(ua[k].to_bits(), ub[k].to_bits(), "u {at}");
                         assert_eq!(va[k].to_bits(), vb[k].to_bits(), "v {at}");
                         assert_eq!(pa[k].to_bits(), pb[k].to_bits(), "p {at}");
-                        let (p, q) = (a.packed_velocity()[k], b.packed_velocity()[k]);
+                        let (p, q) = (packed_at(&a, k), packed_at(&b, k));
                         assert_eq!(
                             (p[0].to_bits(), p[1].to_bits()),
                             (q[0].to_bits(), q[1].to_bits())
@@ -1286,8 +1559,15 @@ mod tests {
 
     #[test]
     fn strip_step_equals_whole_array_step_bit_for_bit() {
+        // 128×64, 1024×64, 64×64 and 8×64 take the in-place column
+        // transforms where the CPU has AVX-512; 12×64 (nx not a multiple
+        // of 8) and the others copy strips out.
         let grids = [
             (128, 64),
+            (1024, 64),
+            (64, 64),
+            (8, 64),
+            (12, 64),
             (64, 32),
             (9, 5),
             (30, 18),
@@ -1304,6 +1584,8 @@ mod tests {
             for case in 0..3 {
                 let mut a = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
                 let mut b = FluidSolver::new(grid, 1.0, 0.01, 1.25e-6);
+                let in_place = ny == 64 && nx % 8 == 0 && a.fft.has_strided_columns();
+                assert_eq!(a.row_stride(), if in_place { nx + 4 } else { nx });
                 a.set_advection(case == 0);
                 let (mut ua, mut va, mut ub, mut vb) =
                     (u0.clone(), v0.clone(), u0.clone(), v0.clone());
@@ -1320,7 +1602,7 @@ mod tests {
                     let at = format!("{nx}×{ny} case {case} at {k}");
                     assert_eq!(ua[k].to_bits(), ub[k].to_bits(), "u {at}");
                     assert_eq!(va[k].to_bits(), vb[k].to_bits(), "v {at}");
-                    let p = a.packed_velocity()[k];
+                    let p = packed_at(&a, k);
                     assert_eq!(
                         (p[0].to_bits(), p[1].to_bits()),
                         (ua[k].to_bits(), va[k].to_bits())

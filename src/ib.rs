@@ -327,12 +327,20 @@ pub fn spread_scalar(grid: &Grid, weights: &[KernelWeights], q: &[f64], c: &mut 
     }
 }
 
-/// Interpolates the grid velocity `uv[k] = (u[k], v[k])` (grid order, as
-/// the fluid solver leaves it) to every point:
+/// Interpolates the grid velocity `uv[j·row_stride + i] = (u, v)` at node
+/// `(i, j)` (as the fluid solver leaves it; `row_stride = nx` for grid
+/// order) to every point:
 /// `vel[l] = Σᵢⱼ u(xᵢⱼ) φφ` (cm/s), rows summed first, then the x nodes.
 #[allow(clippy::needless_range_loop)] // a indexes the row, the sums and the weights alike
-pub fn interpolate(grid: &Grid, weights: &[KernelWeights], uv: &[[f64; 2]], vel: &mut [[f64; 2]]) {
-    let nx = grid.nx;
+pub fn interpolate(
+    grid: &Grid,
+    weights: &[KernelWeights],
+    uv: &[[f64; 2]],
+    row_stride: usize,
+    vel: &mut [[f64; 2]],
+) {
+    assert!(row_stride >= grid.nx && uv.len() >= (grid.ny - 1) * row_stride + grid.nx);
+    let nx = row_stride;
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
         let i0 = w.ix[0] as usize;
         // c[a] = (Σ_b φ_b u[j_b, i_a], Σ_b φ_b v[j_b, i_a])

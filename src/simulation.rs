@@ -769,6 +769,7 @@ impl Model {
             &self.params.grid,
             &w.weights[..np],
             w.fluid.packed_velocity(),
+            w.fluid.row_stride(),
             &mut w.vel,
         );
         let t6 = w.timers.lap(Stage::Interpolate, t5);

@@ -99,3 +99,56 @@ fn a_single_mode_lands_in_its_bin() {
         }
     }
 }
+
+/// The in-place four-column kernel against `rustfft` on the same columns
+/// copied out: equal bit for bit, both directions, with and without a
+/// padded row stride, on values spanning many magnitudes (so that any
+/// reordered or unfused operation would show in the last bits).
+#[test]
+fn strided_column_transform_equals_contiguous_columns_bit_for_bit() {
+    let ny = 64;
+    let mut f = Fft2::new(16, ny);
+    if !f.has_strided_columns() {
+        eprintln!("no AVX-512 here: the fluid step copies columns out; nothing to compare");
+        assert!(!Fft2::new(16, 32).has_strided_columns());
+        return;
+    }
+    assert!(!Fft2::new(16, 32).has_strided_columns(), "size 64 only");
+    for (nx, stride) in [(16, 16), (16, 20), (128, 132), (40, 41)] {
+        let z0: Vec<Complex64> = (0..stride * ny)
+            .map(|k| {
+                let x = k as f64;
+                Complex64::new(
+                    (x * 0.731).sin() * 10f64.powf((x * 0.37).sin() * 6.0),
+                    (x * 0.117).cos(),
+                )
+            })
+            .collect();
+        for inverse in [false, true] {
+            for first in (0..nx - 3).step_by(3) {
+                let mut a = z0.clone();
+                f.columns_strided(&mut a, stride, first, inverse);
+                let mut cols = vec![Complex64::new(0.0, 0.0); 4 * ny];
+                for c in 0..4 {
+                    for j in 0..ny {
+                        cols[c * ny + j] = z0[j * stride + first + c];
+                    }
+                }
+                f.columns_complex(&mut cols, inverse);
+                for j in 0..ny {
+                    for i in 0..stride {
+                        let k = j * stride + i;
+                        let want = if (first..first + 4).contains(&i) {
+                            cols[(i - first) * ny + j]
+                        } else {
+                            z0[k] // other columns untouched
+                        };
+                        let at = format!("stride {stride}, first {first}, inverse {inverse}, row {j}, column {i}");
+                        assert_eq!(a[k].re.to_bits(), want.re.to_bits(), "{at}");
+                        assert_eq!(a[k].im.to_bits(), want.im.to_bits(), "{at}");
+                    }
+                }
+            }
+        }
+    }
+}
