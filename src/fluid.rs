@@ -62,6 +62,8 @@ pub struct FluidSolver {
     /// ([`Fft2::columns_strided`]; `ny = 64`, `nx` a multiple of 8, AVX-512)
     /// instead of copying strips out and back.
     in_place: bool,
+    /// The CPU has AVX-512 (for [`w_row_avx512`]).
+    avx512: bool,
     /// A strip of columns of `z` and the strip of their mirror columns
     /// `nx − kx`, each column contiguous (`c·ny + j`); `strip_a` also takes
     /// the self-conjugate columns one at a time.
@@ -159,6 +161,7 @@ impl FluidSolver {
             z: vec![zero; stride * ny],
             stride,
             in_place,
+            avx512: avx512_available(),
             strip_a: vec![zero; width * ny],
             strip_b: vec![zero; width * ny],
             strips,
@@ -268,6 +271,7 @@ impl FluidSolver {
             block_rows: self.block_rows,
             stride: self.stride,
             advect: self.advect,
+            avx512: self.avx512,
         };
         let (su, sv) = (&mut self.row_su, &mut self.row_sv);
         w_rows(
@@ -315,6 +319,7 @@ impl FluidSolver {
             block_rows: self.block_rows,
             stride: self.stride,
             advect: false,
+            avx512: self.avx512,
         };
         let (su, sv) = (&mut self.row_su, &mut self.row_sv);
         let all = 0..self.grid.ny;
@@ -456,6 +461,8 @@ struct RowsInput<'a> {
     /// more: row by row).
     stride: usize,
     advect: bool,
+    /// Rows of `w` with advection in AVX-512 registers ([`w_row_avx512`]).
+    avx512: bool,
 }
 
 /// The first row phase for the rows `rows` (whole blocks of rows; `z` and
@@ -480,6 +487,40 @@ fn w_rows<R: ForceRows>(
     // one by one (`rustfft` takes consecutive transforms only).
     let br = if st == nx { br } else { 1 };
     match f {
+        #[cfg(target_arch = "x86_64")]
+        Some(mut f) if inp.advect && inp.avx512 && nx >= 3 => {
+            let (cx, cy) = (0.25 / inp.grid.hx, 0.25 / inp.grid.hy);
+            for j in rows {
+                let r = j * nx;
+                let rn = ((j + 1) % ny) * nx;
+                let rs = ((j + ny - 1) % ny) * nx;
+                let (o, oz) = ((j - j0) * nx, (j - j0) * st);
+                let row = |a: &'_ [f64], k: usize| -> *const f64 { a[k..k + nx].as_ptr() };
+                // SAFETY: AVX-512 was detected; every pointer heads nx
+                // values (the slices above), z's row holds nx nodes.
+                unsafe {
+                    w_row_avx512(
+                        [
+                            row(u, r),
+                            row(u, rn),
+                            row(u, rs),
+                            row(v, r),
+                            row(v, rn),
+                            row(v, rs),
+                        ],
+                        f.get(o..o + nx).as_ptr(),
+                        z[oz..oz + nx].as_mut_ptr(),
+                        nx,
+                        [cx, cy, dt, dt_rho],
+                    );
+                }
+                f.done(o..o + nx);
+                if (j + 1) % br == 0 || j + 1 == ny {
+                    let first = j - j % br - j0;
+                    fft.rows_complex(&mut z[first * st..oz + nx], false);
+                }
+            }
+        }
         Some(mut f) if inp.advect => {
             advection_rows(inp.grid, inp.xp, inp.xm, u, v, rows, su, sv, |j, su, sv| {
                 let (h, o, oz) = (j * nx..(j + 1) * nx, (j - j0) * nx, (j - j0) * st);
@@ -525,6 +566,106 @@ fn w_rows<R: ForceRows>(
             }
         }
     }
+}
+
+/// Whether the CPU runs [`w_row_avx512`].
+fn avx512_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return is_x86_feature_detected!("avx512f");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// One row of `w = u + Δt(F/ρ − S(u))` packed as `w_u + i w_v`, with the
+/// advection term of [`advection_rows`] computed on the fly, eight nodes
+/// per AVX-512 register: the same operations in the same order per node
+/// (no fused ones), so the same numbers bit for bit. `rows` are the rows
+/// `j, j + 1, j − 1` of `u` and then of `v`; `k = [cx, cy, Δt, Δt/ρ]` with
+/// `cx = 1/(4hx)`, `cy = 1/(4hy)`. The end nodes wrap around.
+///
+/// # Safety
+/// AVX-512F; each pointer heads `nx ≥ 3` values (`f` and `z`: `nx` nodes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn w_row_avx512(
+    rows: [*const f64; 6],
+    f: *const [f64; 2],
+    z: *mut Complex64,
+    nx: usize,
+    k: [f64; 4],
+) {
+    use std::arch::x86_64::*;
+    let [uc, un, us, vc, vn, vs] = rows;
+    let [cx, cy, dt, dt_rho] = k;
+    let (f, z) = (f.cast::<f64>(), z.cast::<f64>());
+    // One node, as `advection_rows` and `w_rows` compute it.
+    let node = |i: usize, e: usize, w: usize| {
+        let (su, sv) = {
+            let (uk, vk) = (*uc.add(i), *vc.add(i));
+            let (ue, uw, ve, vw) = (*uc.add(e), *uc.add(w), *vc.add(e), *vc.add(w));
+            let (unn, uss, vnn, vss) = (*un.add(i), *us.add(i), *vn.add(i), *vs.add(i));
+            (
+                cx * (uk * (ue - uw) + (ue * ue - uw * uw))
+                    + cy * (vk * (unn - uss) + (vnn * unn - vss * uss)),
+                cx * (uk * (ve - vw) + (ue * ve - uw * vw))
+                    + cy * (vk * (vnn - vss) + (vnn * vnn - vss * vss)),
+            )
+        };
+        *z.add(2 * i) = *uc.add(i) + dt_rho * *f.add(2 * i) - dt * su;
+        *z.add(2 * i + 1) = *vc.add(i) + dt_rho * *f.add(2 * i + 1) - dt * sv;
+    };
+    node(0, 1, nx - 1);
+    let (vcx, vcy, vdt, vdr) = (
+        _mm512_set1_pd(cx),
+        _mm512_set1_pd(cy),
+        _mm512_set1_pd(dt),
+        _mm512_set1_pd(dt_rho),
+    );
+    // Interleave (a₀..a₇), (b₀..b₇) into (a₀ b₀ a₁ b₁ ..), low and high half.
+    let lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
+    let hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+    let mut i = 1;
+    // Eight interior nodes at a time, the last group masked to the nodes
+    // before nx − 1.
+    let bits = |n: usize| -> __mmask8 { ((1u16 << n.min(8)) - 1) as u8 };
+    while i + 1 < nx {
+        // Nodes i .. i + r; the packed halves hold nodes 0–3 and 4–7.
+        let r = (nx - 1 - i).min(8);
+        let (m, m_lo, m_hi) = (bits(r), bits(2 * r.min(4)), bits(2 * r.saturating_sub(4)));
+        let ld = |p: *const f64| _mm512_maskz_loadu_pd(m, p.add(i));
+        let (uk, ue, uw, unn, uss) = (ld(uc), ld(uc.add(1)), ld(uc.sub(1)), ld(un), ld(us));
+        let (vk, ve, vw, vnn, vss) = (ld(vc), ld(vc.add(1)), ld(vc.sub(1)), ld(vn), ld(vs));
+        let (mul, add, sub) = (_mm512_mul_pd, _mm512_add_pd, _mm512_sub_pd);
+        let su = add(
+            mul(
+                vcx,
+                add(mul(uk, sub(ue, uw)), sub(mul(ue, ue), mul(uw, uw))),
+            ),
+            mul(
+                vcy,
+                add(mul(vk, sub(unn, uss)), sub(mul(vnn, unn), mul(vss, uss))),
+            ),
+        );
+        let sv = add(
+            mul(
+                vcx,
+                add(mul(uk, sub(ve, vw)), sub(mul(ue, ve), mul(uw, vw))),
+            ),
+            mul(
+                vcy,
+                add(mul(vk, sub(vnn, vss)), sub(mul(vnn, vnn), mul(vss, vss))),
+            ),
+        );
+        for (h, idx, mh) in [(0, lo, m_lo), (1, hi, m_hi)] {
+            let uv = _mm512_permutex2var_pd(uk, idx, vk);
+            let s = _mm512_permutex2var_pd(su, idx, sv);
+            let fp = _mm512_maskz_loadu_pd(mh, f.add(2 * i + 8 * h));
+            let w = sub(add(uv, mul(vdr, fp)), mul(vdt, s));
+            _mm512_mask_storeu_pd(z.add(2 * i + 8 * h), mh, w);
+        }
+        i += 8;
+    }
+    node(nx - 1, 0, nx - 2);
 }
 
 /// The force density as the fluid step reads it, row by row: borrowed
@@ -699,6 +840,7 @@ impl Parallel {
                 block_rows: br,
                 stride: nx,
                 advect,
+                avx512: s.avx512,
             };
             // `f` is this share's rows of the force density (local indices).
             let rows = |sh: &mut Share, z: &mut [Complex64], f: Option<R>| {
@@ -1010,6 +1152,20 @@ impl ModeTables {
         let (ny, nkx) = (self.ny, self.nkx);
         let nx = 2 * (nkx - 1);
         let sx: [f64; LANES] = self.sym_x[l..l + LANES].try_into().expect("LANES");
+        #[cfg(target_arch = "x86_64")]
+        if l > 0 {
+            assert!(l + LANES <= nx / 2 && (ny - 1) * st + nx - l + 1 <= z.len());
+            assert!(
+                dp.len() >= (l + LANES) * ny
+                    && self.inv_s2_rows.len() >= (ny - 1) * nkx + l + LANES
+            );
+            let denom = diffuse.then_some(&self.inv_denom_rows[..]);
+            // SAFETY: this path runs only where `Fft2::has_strided_columns`
+            // found AVX-512 (and with it AVX2); the indices are bounded as
+            // asserted.
+            unsafe { self.row_group_avx2(z, st, l, dp, denom) };
+            return;
+        }
         for ky in 0..ny {
             let my = (ny - ky) % ny;
             let t = ky * nkx + l..ky * nkx + l + LANES;
@@ -1043,17 +1199,54 @@ impl ModeTables {
                 }
             } else {
                 let (za, zb) = (za.try_into().expect("LANES"), zb.try_into().expect("LANES"));
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: this path runs only where `Fft2::has_strided_columns`
-                // found AVX-512 (and with it AVX2).
-                unsafe {
-                    mode_block_avx2(za, zb, &mut d, sx, sy, inv_s2, fk)
-                };
-                #[cfg(not(target_arch = "x86_64"))]
                 mode_block(za, zb, &mut d, sx, [sy; LANES], inv_s2, fk);
                 for (c, dd) in d.iter().enumerate() {
                     dp[(l + c) * ny + ky] = *dd;
                 }
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl ModeTables {
+    /// [`ModeTables::row_group`] for `l > 0`, in AVX2 registers
+    /// ([`mode_block_avx2`]) and without index checks.
+    ///
+    /// # Safety
+    /// AVX2; `z` holds rows `ky·st + [l, l + 4)` and `ky·st + [nx − l − 3,
+    /// nx − l + 1)` for all `ky < ny`, `dp` the columns `< l + 4`, and the
+    /// row-major tables the modes `(l .. l + 4, ky)`.
+    #[target_feature(enable = "avx2")]
+    unsafe fn row_group_avx2(
+        &self,
+        z: &mut [Complex64],
+        st: usize,
+        l: usize,
+        dp: &mut [Complex64],
+        denom: Option<&[f64]>,
+    ) {
+        let (ny, nkx) = (self.ny, self.nkx);
+        let nx = 2 * (nkx - 1);
+        let pz = z.as_mut_ptr();
+        let sx = self.sym_x.as_ptr().add(l);
+        let norm = [self.norm; LANES];
+        let mut d = [Complex64::new(0.0, 0.0); LANES];
+        for ky in 0..ny {
+            let my = if ky == 0 { 0 } else { ny - ky };
+            let t = ky * nkx + l;
+            let fk = denom.map_or(norm.as_ptr(), |dn| dn.as_ptr().add(t));
+            mode_block_avx2(
+                pz.add(ky * st + l),
+                pz.add(my * st + nx - l - 3),
+                d.as_mut_ptr(),
+                sx,
+                *self.sym_y.get_unchecked(ky),
+                self.inv_s2_rows.as_ptr().add(t),
+                fk,
+            );
+            for (c, dd) in d.iter().enumerate() {
+                *dp.get_unchecked_mut((l + c) * ny + ky) = *dd;
             }
         }
     }
@@ -1165,17 +1358,18 @@ fn mode_block(
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn mode_block_avx2(
-    za: &mut [Complex64; LANES],
-    zb: &mut [Complex64; LANES],
-    dk: &mut [Complex64; LANES],
-    sx: [f64; LANES],
+    za: *mut Complex64,
+    zb: *mut Complex64,
+    dk: *mut Complex64,
+    sx: *const f64,
     sy: f64,
-    inv_s2: [f64; LANES],
-    f: [f64; LANES],
+    inv_s2: *const f64,
+    f: *const f64,
 ) {
     use std::arch::x86_64::*;
-    let (pa, pb) = (za.as_mut_ptr().cast::<f64>(), zb.as_mut_ptr().cast::<f64>());
+    let (pa, pb) = (za.cast::<f64>(), zb.cast::<f64>());
     // [x0 x1 x2 x3] from the pairs (re, im): unpack gives lanes 0 2 1 3.
     let (a01, a23) = (_mm256_loadu_pd(pa), _mm256_loadu_pd(pa.add(4)));
     let (b01, b23) = (_mm256_loadu_pd(pb), _mm256_loadu_pd(pb.add(4)));
@@ -1186,11 +1380,8 @@ unsafe fn mode_block_avx2(
     let br = _mm256_permute4x64_pd::<REVERSED>(_mm256_unpacklo_pd(b01, b23));
     let bi = _mm256_permute4x64_pd::<REVERSED>(_mm256_unpackhi_pd(b01, b23));
     let (half, mhalf) = (_mm256_set1_pd(0.5), _mm256_set1_pd(-0.5));
-    let (sx, sy) = (_mm256_loadu_pd(sx.as_ptr()), _mm256_set1_pd(sy));
-    let (inv_s2, f) = (
-        _mm256_loadu_pd(inv_s2.as_ptr()),
-        _mm256_loadu_pd(f.as_ptr()),
-    );
+    let (sx, sy) = (_mm256_loadu_pd(sx), _mm256_set1_pd(sy));
+    let (inv_s2, f) = (_mm256_loadu_pd(inv_s2), _mm256_loadu_pd(f));
     let uhr = _mm256_mul_pd(half, _mm256_add_pd(ar, br));
     let uhi = _mm256_mul_pd(half, _mm256_sub_pd(ai, bi));
     let vhr = _mm256_mul_pd(half, _mm256_add_pd(ai, bi));
@@ -1221,7 +1412,7 @@ unsafe fn mode_block_avx2(
     let obi = _mm256_permute4x64_pd::<SPREAD_REVERSED>(_mm256_sub_pd(vhr, uhi));
     interleave(oar, oai, pa);
     interleave(obr, obi, pb);
-    let pd = dk.as_mut_ptr().cast::<f64>();
+    let pd = dk.cast::<f64>();
     interleave(
         _mm256_permute4x64_pd::<SPREAD>(dr),
         _mm256_permute4x64_pd::<SPREAD>(di),
@@ -1568,6 +1759,9 @@ mod tests {
             (64, 64),
             (8, 64),
             (12, 64),
+            (10, 6),
+            (11, 5),
+            (13, 4),
             (64, 32),
             (9, 5),
             (30, 18),
