@@ -1154,7 +1154,7 @@ impl ModeTables {
         let sx: [f64; LANES] = self.sym_x[l..l + LANES].try_into().expect("LANES");
         #[cfg(target_arch = "x86_64")]
         if l > 0 {
-            assert!(l + LANES <= nx / 2 && (ny - 1) * st + nx - l + 1 <= z.len());
+            assert!(l + LANES <= nx / 2 && (ny - 1) * st + nx - l < z.len());
             assert!(
                 dp.len() >= (l + LANES) * ny
                     && self.inv_s2_rows.len() >= (ny - 1) * nkx + l + LANES
