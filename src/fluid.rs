@@ -421,15 +421,18 @@ impl FluidSolver {
                 fft.columns_strided(z, st, nx - 4 * g, true);
             }
         }
-        for j in 0..ny {
-            let zr = &mut z[j * st..j * st + nx];
-            fft.rows_complex(zr, true);
-            let (ur, vr) = (&mut u[j * nx..(j + 1) * nx], &mut v[j * nx..(j + 1) * nx]);
-            for (z, a) in zr.iter().zip(ur.iter_mut()) {
-                *a = z.re;
-            }
-            for (z, c) in zr.iter().zip(vr.iter_mut()) {
-                *c = z.im;
+        for j0 in (0..ny).step_by(4) {
+            let rows = j0..(j0 + 4).min(ny);
+            fft.rows_strided(z, st, rows.clone(), true);
+            for j in rows {
+                let zr = &z[j * st..j * st + nx];
+                let (ur, vr) = (&mut u[j * nx..(j + 1) * nx], &mut v[j * nx..(j + 1) * nx]);
+                for (z, a) in zr.iter().zip(ur.iter_mut()) {
+                    *a = z.re;
+                }
+                for (z, c) in zr.iter().zip(vr.iter_mut()) {
+                    *c = z.im;
+                }
             }
         }
     }
@@ -483,9 +486,9 @@ fn w_rows<R: ForceRows>(
     let (nx, ny, br, st) = (inp.grid.nx, inp.grid.ny, inp.block_rows, inp.stride);
     let (u, v, dt, dt_rho) = (inp.u, inp.v, inp.dt, inp.dt_rho);
     let j0 = rows.start;
-    // Rows of z are transformed in blocks of `br` when contiguous, else
-    // one by one (`rustfft` takes consecutive transforms only).
-    let br = if st == nx { br } else { 1 };
+    // Rows of z are transformed in blocks of `br` (4 in the padded z:
+    // [`Fft2::rows_strided`] takes four rows at a time).
+    let br = if st == nx { br } else { 4 };
     match f {
         #[cfg(target_arch = "x86_64")]
         Some(mut f) if inp.advect && inp.avx512 && nx >= 3 => {
@@ -517,7 +520,7 @@ fn w_rows<R: ForceRows>(
                 f.done(o..o + nx);
                 if (j + 1) % br == 0 || j + 1 == ny {
                     let first = j - j % br - j0;
-                    fft.rows_complex(&mut z[first * st..oz + nx], false);
+                    fft.rows_strided(z, st, first..j + 1 - j0, false);
                 }
             }
         }
@@ -536,7 +539,7 @@ fn w_rows<R: ForceRows>(
                 f.done(o..o + nx);
                 if (j + 1) % br == 0 || j + 1 == ny {
                     let first = j - j % br - j0;
-                    fft.rows_complex(&mut z[first * st..oz + nx], false);
+                    fft.rows_strided(z, st, first..j + 1 - j0, false);
                 }
             });
         }
@@ -544,25 +547,26 @@ fn w_rows<R: ForceRows>(
             let n_rows = rows.len();
             for r0 in (0..n_rows).step_by(br) {
                 let nb = br.min(n_rows - r0);
-                let (l, o) = (r0 * nx, (j0 + r0) * nx);
-                let piece = l..l + nb * nx;
-                let zb = &mut z[r0 * st..(r0 + nb - 1) * st + nx];
-                match &mut f {
-                    Some(f) => {
-                        let fb = f.get(piece.clone());
-                        for (k, zk) in zb.iter_mut().enumerate() {
-                            let (fk, k) = (fb[k], o + k);
-                            *zk = Complex64::new(u[k] + dt_rho * fk[0], v[k] + dt_rho * fk[1]);
+                for r in r0..r0 + nb {
+                    let (l, o) = (r * nx, (j0 + r) * nx);
+                    let zr = &mut z[r * st..r * st + nx];
+                    match &mut f {
+                        Some(f) => {
+                            let fr = f.get(l..l + nx);
+                            for (k, zk) in zr.iter_mut().enumerate() {
+                                let (fk, k) = (fr[k], o + k);
+                                *zk = Complex64::new(u[k] + dt_rho * fk[0], v[k] + dt_rho * fk[1]);
+                            }
+                            f.done(l..l + nx);
                         }
-                        f.done(piece);
-                    }
-                    None => {
-                        for (k, zk) in zb.iter_mut().enumerate() {
-                            *zk = Complex64::new(u[o + k], v[o + k]);
+                        None => {
+                            for (k, zk) in zr.iter_mut().enumerate() {
+                                *zk = Complex64::new(u[o + k], v[o + k]);
+                            }
                         }
                     }
                 }
-                fft.rows_complex(zb, false);
+                fft.rows_strided(z, st, r0..r0 + nb, false);
             }
         }
     }

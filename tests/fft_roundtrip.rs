@@ -152,3 +152,37 @@ fn strided_column_transform_equals_contiguous_columns_bit_for_bit() {
         }
     }
 }
+
+/// Row transforms in place in a strided array (four rows at a time in
+/// AVX-512 registers where `nx = 128`) against `rustfft` row by row: equal
+/// bit for bit, both directions, for row ranges that leave single rows.
+#[test]
+fn strided_row_transform_equals_row_by_row_bit_for_bit() {
+    for (nx, ny, stride) in [(128, 64, 132), (128, 9, 128), (64, 8, 68), (30, 5, 30)] {
+        let mut f = Fft2::new(nx, ny);
+        let z0: Vec<Complex64> = (0..stride * ny)
+            .map(|k| {
+                let x = k as f64;
+                Complex64::new(
+                    (x * 0.731).sin() * 10f64.powf((x * 0.37).sin() * 6.0),
+                    (x * 0.117).cos(),
+                )
+            })
+            .collect();
+        for inverse in [false, true] {
+            for rows in [0..ny, 1..ny.min(7), 2..3] {
+                let mut a = z0.clone();
+                f.rows_strided(&mut a, stride, rows.clone(), inverse);
+                let mut b = z0.clone();
+                for j in rows.clone() {
+                    f.rows_complex(&mut b[j * stride..j * stride + nx], inverse);
+                }
+                let at = format!("{nx}×{ny}, stride {stride}, rows {rows:?}, inverse {inverse}");
+                for k in 0..a.len() {
+                    assert_eq!(a[k].re.to_bits(), b[k].re.to_bits(), "{at}, at {k}");
+                    assert_eq!(a[k].im.to_bits(), b[k].im.to_bits(), "{at}, at {k}");
+                }
+            }
+        }
+    }
+}
