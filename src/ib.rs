@@ -341,6 +341,13 @@ pub fn interpolate(
 ) {
     assert!(row_stride >= grid.nx && uv.len() >= (grid.ny - 1) * row_stride + grid.nx);
     let nx = row_stride;
+    #[cfg(target_arch = "x86_64")]
+    if is_x86_feature_detected!("avx512f") {
+        // SAFETY: AVX-512F was detected; the weights' indices are in the
+        // grid, which `uv` holds (asserted).
+        unsafe { interpolate_avx512(nx, weights, uv, vel) };
+        return;
+    }
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
         let i0 = w.ix[0] as usize;
         // c[a] = (Σ_b φ_b u[j_b, i_a], Σ_b φ_b v[j_b, i_a])
@@ -372,6 +379,68 @@ pub fn interpolate(
     }
 }
 
+/// [`interpolate`] with a point's row of four nodes `(u, v)` in one
+/// AVX-512 register: per node the same sums in the same order (rows first,
+/// from zero, then the x nodes in order, from zero), so the same numbers.
+///
+/// # Safety
+/// AVX-512F; every index of `weights` inside the grid (row stride `nx`)
+/// held by `uv`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn interpolate_avx512(
+    nx: usize,
+    weights: &[KernelWeights],
+    uv: &[[f64; 2]],
+    vel: &mut [[f64; 2]],
+) {
+    use std::arch::x86_64::*;
+    let p = uv.as_ptr().cast::<f64>();
+    let dup = _mm512_setr_epi64(0, 0, 1, 1, 2, 2, 3, 3);
+    for (w, out) in weights.iter().zip(vel.iter_mut()) {
+        let i0 = w.ix[0] as usize;
+        if w.ix[3] as usize != i0 + 3 {
+            *out = interpolate_point(nx, w, uv);
+            continue;
+        }
+        let mut c = _mm512_setzero_pd();
+        for b in 0..4 {
+            let row = _mm512_loadu_pd(p.add(2 * (w.jy[b] as usize * nx + i0)));
+            c = _mm512_add_pd(c, _mm512_mul_pd(row, _mm512_set1_pd(w.wy[b])));
+        }
+        let wx = _mm512_permutexvar_pd(dup, _mm512_castpd256_pd512(_mm256_loadu_pd(w.wx.as_ptr())));
+        let t = _mm512_mul_pd(c, wx);
+        let lo = _mm512_castpd512_pd256(t);
+        let hi = _mm512_extractf64x4_pd::<1>(t);
+        let mut s = _mm_add_pd(_mm_setzero_pd(), _mm256_castpd256_pd128(lo));
+        s = _mm_add_pd(s, _mm256_extractf128_pd::<1>(lo));
+        s = _mm_add_pd(s, _mm256_castpd256_pd128(hi));
+        s = _mm_add_pd(s, _mm256_extractf128_pd::<1>(hi));
+        _mm_storeu_pd(out.as_mut_ptr(), s);
+    }
+}
+
+/// One point of [`interpolate`] (any indices, wrapped or not).
+#[inline]
+#[allow(clippy::needless_range_loop)] // a indexes the row, the sums and the weights alike
+fn interpolate_point(nx: usize, w: &KernelWeights, uv: &[[f64; 2]]) -> [f64; 2] {
+    let mut c = [[0.0; 2]; 4];
+    for b in 0..4 {
+        let row = w.jy[b] as usize * nx;
+        for a in 0..4 {
+            let k = row + w.ix[a] as usize;
+            c[a][0] += uv[k][0] * w.wy[b];
+            c[a][1] += uv[k][1] * w.wy[b];
+        }
+    }
+    let mut s = [0.0; 2];
+    for a in 0..4 {
+        s[0] += c[a][0] * w.wx[a];
+        s[1] += c[a][1] * w.wx[a];
+    }
+    s
+}
+
 /// Interpolates a scalar field to one point with the weights `w`.
 #[inline]
 pub fn interpolate_scalar(grid: &Grid, w: &KernelWeights, c: &[f64]) -> f64 {
@@ -386,4 +455,55 @@ pub fn interpolate_scalar(grid: &Grid, w: &KernelWeights, c: &[f64]) -> f64 {
         s += r * w.wy[b];
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vectorised interpolation against the node-by-node one
+    /// ([`interpolate_point`]), bit for bit, for points all over a grid
+    /// (wrapping at both edges) and a padded row stride.
+    #[test]
+    fn interpolation_equals_the_node_by_node_sums_bit_for_bit() {
+        let grid = Grid::new(32, 16, 80e-4, 40e-4);
+        for stride in [32, 36] {
+            let uv: Vec<[f64; 2]> = (0..stride * 16)
+                .map(|k| {
+                    let x = k as f64;
+                    [
+                        (x * 0.37).sin() * 1e3,
+                        (x * 0.11).cos() * 10f64.powf((x * 0.3).sin() * 4.0),
+                    ]
+                })
+                .collect();
+            let points: Vec<[f64; 2]> = (0..400)
+                .map(|k| {
+                    let t = k as f64;
+                    [
+                        (t * 0.731).sin().abs() * 80e-4,
+                        (t * 0.277).cos().abs() * 40e-4,
+                    ]
+                })
+                .collect();
+            for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+                let w: Vec<KernelWeights> = points
+                    .iter()
+                    .map(|&p| KernelWeights::compute(kernel, &grid, p))
+                    .collect();
+                let mut vel = vec![[0.0; 2]; w.len()];
+                interpolate(&grid, &w, &uv, stride, &mut vel);
+                let wrapped = w.iter().filter(|w| w.ix[3] != w.ix[0] + 3).count();
+                assert!(wrapped > 0 && wrapped < w.len(), "both paths taken");
+                for (k, (w, v)) in w.iter().zip(&vel).enumerate() {
+                    let want = interpolate_point(stride, w, &uv);
+                    assert_eq!(
+                        (v[0].to_bits(), v[1].to_bits()),
+                        (want[0].to_bits(), want[1].to_bits()),
+                        "point {k}, stride {stride}"
+                    );
+                }
+            }
+        }
+    }
 }
