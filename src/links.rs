@@ -129,6 +129,10 @@ pub struct LinkWorkspace {
     wall_bins: Vec<WallBins>,
     /// Candidate wall points of one query, sorted.
     near: Vec<u32>,
+    /// Index of the cell with identity `id` at `[id]` (`u32::MAX`: none),
+    /// rebuilt with the offsets while identities stay below a few times the
+    /// number of cells; empty otherwise (then a binary search).
+    index_of_id: Vec<u32>,
 }
 
 /// A uniform bin grid of one wall's anchor points, bins at least `reach`
@@ -180,8 +184,7 @@ impl LinkWorkspace {
         match t {
             Target::Wall { wall, point } => self.wall_off[wall as usize] + point as usize,
             Target::Cell { cell, point } => {
-                self.cell_off[cell_index(cells, cell).expect("link to a live cell")]
-                    + point as usize
+                self.cell_off[self.cell_at(cells, cell)] + point as usize
             }
         }
     }
@@ -198,6 +201,23 @@ impl LinkWorkspace {
         for c in cells {
             self.cell_off.push(o);
             o += c.ring.len();
+        }
+        self.index_of_id.clear();
+        let max_id = cells.last().map_or(0, |c| c.id) as usize;
+        if !cells.is_empty() && max_id < 16 * cells.len() + 1024 {
+            self.index_of_id.resize(max_id + 1, u32::MAX);
+            for (k, c) in cells.iter().enumerate() {
+                self.index_of_id[c.id as usize] = k as u32;
+            }
+        }
+    }
+
+    /// Index of the cell with identity `id` (live; as [`cell_index`]),
+    /// after [`LinkWorkspace::offsets`] on the same cells.
+    fn cell_at(&self, cells: &[Cell], id: u64) -> usize {
+        match self.index_of_id.get(id as usize) {
+            Some(&k) if k != u32::MAX => k as usize,
+            _ => cell_index(cells, id).expect("link to a live cell"),
         }
     }
 
@@ -269,10 +289,26 @@ pub fn add_forces(
     }
     ws.offsets(cells, walls);
     for l in links {
-        let d = link_vector(grid, cells, walls, l);
+        // Each end's cell looked up once, for its position and its index.
+        let ca = ws.cell_at(cells, l.cell);
+        let xa = cells[ca].ring.points[l.point as usize];
+        let a = ws.cell_off[ca] + l.point as usize;
+        let (xb, b) = match l.target {
+            Target::Cell { cell, point } => {
+                let cb = ws.cell_at(cells, cell);
+                (
+                    cells[cb].ring.points[point as usize],
+                    ws.cell_off[cb] + point as usize,
+                )
+            }
+            Target::Wall { wall, point } => (
+                walls[wall as usize].points[point as usize],
+                ws.wall_off[wall as usize] + point as usize,
+            ),
+        };
+        // As link_vector: X₂ − X₁, minimum image.
+        let d = grid.min_image(xa, xb);
         let f = [p.stiffness * d[0], p.stiffness * d[1]];
-        let a = ws.index(cells, l.first());
-        let b = ws.index(cells, l.target);
         force[a][0] += f[0];
         force[a][1] += f[1];
         force[b][0] -= f[0];

@@ -341,6 +341,10 @@ pub struct Workspace {
     force: Vec<[f64; 2]>,
     /// Positions of the swimming points (cm).
     swim_points: Vec<[f64; 2]>,
+    /// Positions of the points of `force` (cm), gathered each step for the
+    /// kernel weights (one contiguous pass instead of an iterator over the
+    /// structures).
+    positions: Vec<[f64; 2]>,
     /// Kernel weights, same order as `force`.
     weights: Vec<KernelWeights>,
     /// Interpolated velocity of the structures' points (cm/s).
@@ -589,6 +593,7 @@ impl Model {
             body,
             force: vec![[0.0; 2]; np],
             swim_points: Vec::new(),
+            positions: Vec::new(),
             weights: vec![KernelWeights::default(); np],
             vel: vec![[0.0; 2]; np],
             links: LinkWorkspace::default(),
@@ -729,6 +734,7 @@ impl Model {
         let w = &mut self.work;
         w.force.resize(np + ns, [0.0; 2]);
         w.weights.resize(np + ns, KernelWeights::default());
+        w.positions.resize(np + ns, [0.0; 2]);
         w.swim_points.resize(ns, [0.0; 2]);
         w.vel.resize(np, [0.0; 2]);
     }
@@ -1057,11 +1063,18 @@ impl Model {
             }
         }
         w.density_is_body = false;
+        let mut o = 0;
+        let structures = self.state.walls.iter().map(|w| &w.points[..]);
+        let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
+        for pts in structures.chain(cells).chain([&w.swim_points[..]]) {
+            w.positions[o..o + pts.len()].copy_from_slice(pts);
+            o += pts.len();
+        }
         let (forces, density) = (&w.force, &mut w.force_density);
         ib::compute_weights_then(
             self.params.kernel,
             grid,
-            self.state.points().chain(w.swim_points.iter()),
+            &w.positions[..o],
             &mut w.weights,
             |first, batch| {
                 let f = &forces[first..first + batch.len()];
