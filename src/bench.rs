@@ -374,7 +374,7 @@ pub fn markdown(
             ));
         }
     }
-    s.push_str("\nStages: `elastic` ring and wall forces; `spread` kernel weights of every point (once per step) and spreading onto the body force; `fluid` advection, the forward and inverse complex 2D FFT of u + iv (the two pairs of real transforms, done block by block of rows and strip by strip of columns), projection and implicit viscosity, and the force density reset to the body force as it is read; `interpolate` velocity to the points; `move` the points and the blow-up check.\n");
+    s.push_str("\nStages: `elastic` ring and wall forces; `spread` kernel weights of every point (once per step) and spreading onto the body force; `fluid` advection, the forward and inverse complex 2D FFT of u + iv (the two pairs of real transforms; where the CPU has AVX-512 and ny = 64 (nx a multiple of 8), the columns are transformed in place four at a time and the length-128 rows four rows at a time, with rustfft's own arithmetic, bit for bit; otherwise rustfft on blocks of rows and strips of copied-out columns), projection and implicit viscosity, and the force density reset to the body force as it is read; `interpolate` velocity to the points; `move` the points and the blow-up check.\n");
     s.push_str(extra);
     s
 }

@@ -23,7 +23,14 @@
 //! alone. Those symbols are set to exact zeros rather than `sin(π) ≈ 1e-16`.
 //!
 //! The serial step works in L1-sized pieces: blocks of rows along x, strips
-//! of columns along y. [`FluidSolver::set_threads`] splits the same work
+//! of columns along y. Where the CPU has AVX-512, `ny = 64` and `nx` is a
+//! multiple of 8, the packed field's rows are padded (stride `nx + 4`) and
+//! the columns are transformed in place, four at a time, with the mode
+//! pairs projected along rows ([`Fft2::columns_strided`],
+//! [`Fft2::rows_strided`]); the rows of `w` with advection are computed in
+//! AVX-512 registers. All of these do `rustfft`'s and the scalar code's
+//! operations in the same order, so the numbers are the same bit for bit
+//! (tested against the whole-array reference step). [`FluidSolver::set_threads`] splits the same work
 //! over a [`Pool`] of threads in three fork–join phases: rows (advection,
 //! `w`, x transforms), columns (y transforms, projection, inverse y
 //! transforms, in a column-major copy), rows again (copy back, inverse x
