@@ -123,6 +123,156 @@ pub fn sin_cos_quarter(r: f64) -> (f64, f64) {
     ((cd + sd) * h, (cd - sd) * h)
 }
 
+/// The cosine kernel's weights of eight points in AVX-512 registers: the
+/// operations of [`compute_weights_then`]'s batches (and of
+/// [`KernelWeights::compute`]) in the same order, so the same numbers.
+/// Returns `false`, writing nothing, unless every node at or below a point
+/// lies in `[1, n]` (NaN included), where the four nodes need at most one
+/// wrap.
+///
+/// # Safety
+/// AVX-512F; `n` below 2³⁰.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn cosine_batch_avx512(
+    p: &[[f64; 2]; 8],
+    inv: [f64; 2],
+    n: [usize; 2],
+    out: &mut [KernelWeights; 8],
+) -> bool {
+    use std::arch::x86_64::*;
+    let (mul, add, sub, k) = (_mm512_mul_pd, _mm512_add_pd, _mm512_sub_pd, _mm512_set1_pd);
+    let pp = p.as_ptr().cast::<f64>();
+    let (p0, p1) = (_mm512_loadu_pd(pp), _mm512_loadu_pd(pp.add(8)));
+    let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
+    let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
+    let sx = mul(_mm512_permutex2var_pd(p0, even, p1), k(inv[0]));
+    let sy = mul(_mm512_permutex2var_pd(p0, odd, p1), k(inv[1]));
+    const FLOOR: i32 = _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC;
+    let (fx, fy) = (
+        _mm512_roundscale_pd::<FLOOR>(sx),
+        _mm512_roundscale_pd::<FLOOR>(sy),
+    );
+    let within = |f: __m512d, n: usize| {
+        _mm512_cmp_pd_mask::<_CMP_GE_OQ>(f, k(1.0))
+            & _mm512_cmp_pd_mask::<_CMP_LE_OQ>(f, k(n as f64))
+    };
+    if within(fx, n[0]) & within(fy, n[1]) != 0xff {
+        return false;
+    }
+    // Node indices f − 1 … f + 2, wrapped once, transposed to four per point.
+    let indices = |f: __m512d, n: usize| -> [__m256i; 4] {
+        let base = _mm256_sub_epi32(_mm512_cvttpd_epi32(f), _mm256_set1_epi32(1));
+        let (nn, top) = (_mm256_set1_epi32(n as i32), _mm256_set1_epi32(n as i32 - 1));
+        let i: [__m256i; 4] = std::array::from_fn(|a| {
+            let v = _mm256_add_epi32(base, _mm256_set1_epi32(a as i32));
+            _mm256_sub_epi32(v, _mm256_and_si256(_mm256_cmpgt_epi32(v, top), nn))
+        });
+        let (t0, t1) = (
+            _mm256_unpacklo_epi32(i[0], i[1]),
+            _mm256_unpackhi_epi32(i[0], i[1]),
+        );
+        let (t2, t3) = (
+            _mm256_unpacklo_epi32(i[2], i[3]),
+            _mm256_unpackhi_epi32(i[2], i[3]),
+        );
+        // Points (0, 4), (1, 5), (2, 6), (3, 7) in the two halves.
+        [
+            _mm256_unpacklo_epi64(t0, t2),
+            _mm256_unpackhi_epi64(t0, t2),
+            _mm256_unpacklo_epi64(t1, t3),
+            _mm256_unpackhi_epi64(t1, t3),
+        ]
+    };
+    let (ix, jy) = (indices(fx, n[0]), indices(fy, n[1]));
+    for q in 0..4 {
+        let put = |v: __m256i, w: &mut [u32; 4], hi: bool| {
+            let h = if hi {
+                _mm256_extracti128_si256::<1>(v)
+            } else {
+                _mm256_castsi256_si128(v)
+            };
+            _mm_storeu_si128(w.as_mut_ptr().cast(), h);
+        };
+        put(ix[q], &mut out[q].ix, false);
+        put(ix[q], &mut out[q + 4].ix, true);
+        put(jy[q], &mut out[q].jy, false);
+        put(jy[q], &mut out[q + 4].jy, true);
+    }
+    // sin, cos(πr/2) as sin_cos_quarter, then the four weights.
+    let sin_c = [
+        -1.0 / 1_307_674_368_000.0,
+        1.0 / 6_227_020_800.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 362_880.0,
+        -1.0 / 5040.0,
+        1.0 / 120.0,
+        -1.0 / 6.0,
+        1.0,
+    ];
+    let cos_c = [
+        1.0 / 20_922_789_888_000.0,
+        -1.0 / 87_178_291_200.0,
+        1.0 / 479_001_600.0,
+        -1.0 / 3_628_800.0,
+        1.0 / 40_320.0,
+        -1.0 / 720.0,
+        1.0 / 24.0,
+        -0.5,
+        1.0,
+    ];
+    let weights = |r: __m512d| -> [__m512d; 4] {
+        let d = mul(sub(r, k(0.5)), k(std::f64::consts::FRAC_PI_2));
+        let d2 = mul(d, d);
+        let mut t = k(sin_c[0]);
+        for &a in &sin_c[1..] {
+            t = add(k(a), mul(d2, t));
+        }
+        let sd = mul(d, t);
+        let mut cd = k(cos_c[0]);
+        for &a in &cos_c[1..] {
+            cd = add(k(a), mul(d2, cd));
+        }
+        let h = k(std::f64::consts::FRAC_1_SQRT_2);
+        let (s, c) = (mul(add(cd, sd), h), mul(sub(cd, sd), h));
+        let (q, one) = (k(0.25), k(1.0));
+        [
+            mul(q, sub(one, s)),
+            mul(q, add(one, c)),
+            mul(q, add(one, s)),
+            mul(q, sub(one, c)),
+        ]
+    };
+    // Four weights of eight points → eight runs of four.
+    let store = |w: [__m512d; 4], pick: &mut dyn FnMut(usize) -> *mut f64| {
+        let (a, b) = (
+            _mm512_unpacklo_pd(w[0], w[1]),
+            _mm512_unpacklo_pd(w[2], w[3]),
+        );
+        let (c, d) = (
+            _mm512_unpackhi_pd(w[0], w[1]),
+            _mm512_unpackhi_pd(w[2], w[3]),
+        );
+        // a, b: points 0, 2, 4, 6 (one per 128-bit lane); c, d: 1, 3, 5, 7.
+        for (lo, hi, first) in [(a, b, 0), (c, d, 1)] {
+            let x = _mm512_shuffle_f64x2::<0b01_00_01_00>(lo, hi); // (l0, l1, h0, h1)
+            let y = _mm512_shuffle_f64x2::<0b11_10_11_10>(lo, hi); // (l2, l3, h2, h3)
+            let x = _mm512_shuffle_f64x2::<0b11_01_10_00>(x, x); // (l0, h0, l1, h1)
+            let y = _mm512_shuffle_f64x2::<0b11_01_10_00>(y, y);
+            _mm256_storeu_pd(pick(first), _mm512_castpd512_pd256(x));
+            _mm256_storeu_pd(pick(first + 2), _mm512_extractf64x4_pd::<1>(x));
+            _mm256_storeu_pd(pick(first + 4), _mm512_castpd512_pd256(y));
+            _mm256_storeu_pd(pick(first + 6), _mm512_extractf64x4_pd::<1>(y));
+        }
+    };
+    let wx = weights(sub(sx, fx));
+    let wy = weights(sub(sy, fy));
+    let base = out.as_mut_ptr();
+    store(wx, &mut |q| (*base.add(q)).wx.as_mut_ptr());
+    store(wy, &mut |q| (*base.add(q)).wy.as_mut_ptr());
+    true
+}
+
 /// Node indices along one axis for the coordinate `x` (cm), mesh width
 /// given as its inverse, and the offset `r ∈ [0, 1)` of `x` above the node
 /// at or below it (mesh units).
@@ -207,10 +357,10 @@ impl KernelWeights {
 /// sixteen `sin/cos(πr/2)` of the cosine kernel in one loop that the
 /// compiler vectorises, then the weights: the same numbers as
 /// [`KernelWeights::compute`], point by point, at a third of the cost.
-pub fn compute_weights<'a>(
+pub fn compute_weights(
     kernel: DeltaKernel,
     grid: &Grid,
-    points: impl IntoIterator<Item = &'a [f64; 2]>,
+    points: &[[f64; 2]],
     weights: &mut [KernelWeights],
 ) {
     compute_weights_then(kernel, grid, points, weights, |_, _| {});
@@ -219,17 +369,42 @@ pub fn compute_weights<'a>(
 /// [`compute_weights`], handing each batch of finished weights (its first
 /// point's index and the batch) to `then` while they are still in L1: the
 /// step spreads each batch's forces at once.
-pub fn compute_weights_then<'a>(
+pub fn compute_weights_then(
     kernel: DeltaKernel,
     grid: &Grid,
-    points: impl IntoIterator<Item = &'a [f64; 2]>,
+    points: &[[f64; 2]],
     weights: &mut [KernelWeights],
     mut then: impl FnMut(usize, &[KernelWeights]),
 ) {
     const B: usize = 8;
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
-    let mut points = points.into_iter();
+    #[cfg(target_arch = "x86_64")]
+    let avx512 = kernel == DeltaKernel::Cosine
+        && is_x86_feature_detected!("avx512f")
+        && n[0] < (1 << 30)
+        && n[1] < (1 << 30);
+    let all = points;
+    let mut points = points.iter();
     for (b, chunk) in weights.chunks_mut(B).enumerate() {
+        #[cfg(target_arch = "x86_64")]
+        if avx512 && chunk.len() == B && (b + 1) * B <= all.len() {
+            // Read in place (a copy would stall the wide load on the
+            // narrow stores that made it).
+            let p: &[[f64; 2]; B] = all[b * B..(b + 1) * B].try_into().expect("B");
+            points.nth(B - 1);
+            let chunk: &mut [KernelWeights; B] = chunk.try_into().expect("B");
+            // SAFETY: AVX-512F was detected.
+            if unsafe { cosine_batch_avx512(p, inv, n, chunk) } {
+                then(b * B, chunk);
+                continue;
+            }
+            // Outside [1, n] somewhere: point by point.
+            for (w, q) in chunk.iter_mut().zip(p) {
+                *w = KernelWeights::compute_scaled(kernel, inv, n, *q);
+            }
+            then(b * B, chunk);
+            continue;
+        }
         // Coordinates in mesh units, x and y interleaved.
         let mut sc = [0.0f64; 2 * B];
         let mut m = 0;
@@ -460,6 +635,41 @@ pub fn interpolate_scalar(grid: &Grid, w: &KernelWeights, c: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The batched weights (eight points at a time, AVX-512 where the CPU
+    /// has it) against the point-by-point ones, bit for bit, for points
+    /// inside the grid, near and beyond its edges, NaN, and a short last
+    /// batch.
+    #[test]
+    fn batched_weights_equal_point_by_point_weights_bit_for_bit() {
+        let grid = Grid::new(32, 16, 80e-4, 40e-4);
+        let mut points: Vec<[f64; 2]> = (0..397)
+            .map(|k| {
+                let t = k as f64;
+                [
+                    (t * 0.731).sin() * 0.35e-2 + 0.4e-2,
+                    (t * 0.277).cos() * 0.17e-2 + 0.2e-2,
+                ]
+            })
+            .collect();
+        // Edges: below one mesh width, exactly on nodes, beyond the box.
+        points[5] = [0.0, 0.0];
+        points[40] = [2.4e-4, 1.0e-4];
+        points[77] = [80e-4, 40e-4];
+        points[78] = [-1e-4, 41e-4];
+        points[200] = [f64::NAN, 1e-3];
+        for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+            let mut w = vec![KernelWeights::default(); points.len() + 3];
+            compute_weights(kernel, &grid, &points, &mut w);
+            for (k, p) in points.iter().enumerate() {
+                let want = KernelWeights::compute(kernel, &grid, *p);
+                let bits = |w: &KernelWeights| {
+                    (w.ix, w.jy, w.wx.map(f64::to_bits), w.wy.map(f64::to_bits))
+                };
+                assert_eq!(bits(&w[k]), bits(&want), "{kernel:?}, point {k} at {p:?}");
+            }
+        }
+    }
 
     /// The vectorised interpolation against the node-by-node one
     /// ([`interpolate_point`]), bit for bit, for points all over a grid
