@@ -102,7 +102,7 @@ impl Fft2 {
             row: vec![0.0; nx],
             scratch: vec![ZERO; scratch_len],
             #[cfg(target_arch = "x86_64")]
-            col64: (ny == 64 && avx512::available()).then(|| Col64 {
+            col64: (ny == 64 && crate::simd::avx512()).then(|| Col64 {
                 tw: Box::new([
                     avx512::Twiddles::new(64, false),
                     avx512::Twiddles::new(64, true),
@@ -110,7 +110,7 @@ impl Fft2 {
                 scratch: avx512::Scratch::new(),
             }),
             #[cfg(target_arch = "x86_64")]
-            row128: (nx == 128 && avx512::available()).then(|| Col64 {
+            row128: (nx == 128 && crate::simd::avx512()).then(|| Col64 {
                 tw: Box::new([
                     avx512::Twiddles::new(128, false),
                     avx512::Twiddles::new(128, true),
@@ -423,9 +423,7 @@ mod avx512 {
     /// Whether this CPU runs the kernels and `rustfft` would plan the
     /// butterflies they copy.
     pub fn available() -> bool {
-        is_x86_feature_detected!("avx512f")
-            && is_x86_feature_detected!("avx")
-            && is_x86_feature_detected!("fma")
+        crate::simd::detected()
     }
 
     /// Multiplies by `∓i` (forward / inverse): negate one part, swap.

@@ -168,7 +168,7 @@ impl FluidSolver {
             z: vec![zero; stride * ny],
             stride,
             in_place,
-            avx512: avx512_available(),
+            avx512: crate::simd::avx512(),
             strip_a: vec![zero; width * ny],
             strip_b: vec![zero; width * ny],
             strips,
@@ -577,14 +577,6 @@ fn w_rows<R: ForceRows>(
             }
         }
     }
-}
-
-/// Whether the CPU runs [`w_row_avx512`].
-fn avx512_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return is_x86_feature_detected!("avx512f");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
 }
 
 /// One row of `w = u + Δt(F/ρ − S(u))` packed as `w_u + i w_v`, with the

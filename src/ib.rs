@@ -380,7 +380,7 @@ pub fn compute_weights_then(
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
     #[cfg(target_arch = "x86_64")]
     let avx512 = kernel == DeltaKernel::Cosine
-        && is_x86_feature_detected!("avx512f")
+        && crate::simd::avx512()
         && n[0] < (1 << 30)
         && n[1] < (1 << 30);
     let all = points;
@@ -517,7 +517,7 @@ pub fn interpolate(
     assert!(row_stride >= grid.nx && uv.len() >= (grid.ny - 1) * row_stride + grid.nx);
     let nx = row_stride;
     #[cfg(target_arch = "x86_64")]
-    if is_x86_feature_detected!("avx512f") {
+    if crate::simd::avx512() {
         // SAFETY: AVX-512F was detected; the weights' indices are in the
         // grid, which `uv` holds (asserted).
         unsafe { interpolate_avx512(nx, weights, uv, vel) };

@@ -10,7 +10,7 @@
 //! step and run loop [`simulation`]; files [`output`]; and the validation
 //! cases, the convergence study and the benchmark ([`validation`],
 //! [`convergence`], [`bench`]); parameter sweeps and ensembles over many
-//! runs ([`sweep`]).
+//! runs ([`sweep`]); [`simd`] says which vector paths the step takes.
 //!
 //! Units are CGS inside the library; scenario files carry units in key names.
 
@@ -27,6 +27,7 @@ pub mod pool;
 pub mod render;
 pub mod reproduce;
 pub mod scenario;
+pub mod simd;
 pub mod simulation;
 pub mod structure;
 pub mod substrate;
