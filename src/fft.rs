@@ -285,7 +285,7 @@ impl Fft2 {
         #[cfg(target_arch = "x86_64")]
         if let Some(c) = &mut self.row128 {
             let tw = &c.tw[usize::from(inverse)];
-            while j + 4 <= rows.end {
+            while j.checked_add(4).is_some_and(|e| e <= rows.end) {
                 avx512::rows128(z, stride, j, tw, &mut c.scratch);
                 j += 4;
             }
@@ -549,10 +549,11 @@ mod avx512 {
         scratch: &mut Scratch,
     ) {
         assert!(tw.w.len() == 64, "length-64 twiddles");
-        assert!(
-            first + 4 <= stride && 63 * stride + first + 4 <= z.len(),
-            "64 rows of 4 columns"
-        );
+        let end = first
+            .checked_add(4)
+            .filter(|&e| e <= stride)
+            .and_then(|e| stride.checked_mul(63)?.checked_add(e));
+        assert!(end.is_some_and(|e| e <= z.len()), "64 rows of 4 columns");
         assert!(available(), "AVX-512 and FMA");
         // SAFETY: the features were checked; every row's four columns lie
         // inside `z` (asserted), and `scratch` is owned.
@@ -613,8 +614,12 @@ mod avx512 {
         scratch: &mut Scratch,
     ) {
         assert!(tw.w.len() == 128, "length-128 twiddles");
+        let end = j0
+            .checked_add(3)
+            .and_then(|j| j.checked_mul(stride))
+            .and_then(|o| o.checked_add(128));
         assert!(
-            stride >= 128 && (j0 + 3) * stride + 128 <= z.len(),
+            stride >= 128 && end.is_some_and(|e| e <= z.len()),
             "4 rows of 128"
         );
         assert!(available(), "AVX-512 and FMA");

@@ -635,9 +635,11 @@ unsafe fn w_row_avx512(
         // Nodes i .. i + r; the packed halves hold nodes 0–3 and 4–7.
         let r = (nx - 1 - i).min(8);
         let (m, m_lo, m_hi) = (bits(r), bits(2 * r.min(4)), bits(2 * r.saturating_sub(4)));
-        let ld = |p: *const f64| _mm512_maskz_loadu_pd(m, p.add(i));
-        let (uk, ue, uw, unn, uss) = (ld(uc), ld(uc.add(1)), ld(uc.sub(1)), ld(un), ld(us));
-        let (vk, ve, vw, vnn, vss) = (ld(vc), ld(vc.add(1)), ld(vc.sub(1)), ld(vn), ld(vs));
+        // Node i + o + lane (o = −1, 0, 1); the masked-off lanes are not
+        // touched, and their addresses are only formed (wrapping).
+        let ld = |p: *const f64, o: usize| _mm512_maskz_loadu_pd(m, p.wrapping_add(i + o - 1));
+        let (uk, ue, uw, unn, uss) = (ld(uc, 1), ld(uc, 2), ld(uc, 0), ld(un, 1), ld(us, 1));
+        let (vk, ve, vw, vnn, vss) = (ld(vc, 1), ld(vc, 2), ld(vc, 0), ld(vn, 1), ld(vs, 1));
         let (mul, add, sub) = (_mm512_mul_pd, _mm512_add_pd, _mm512_sub_pd);
         let su = add(
             mul(
@@ -662,9 +664,9 @@ unsafe fn w_row_avx512(
         for (h, idx, mh) in [(0, lo, m_lo), (1, hi, m_hi)] {
             let uv = _mm512_permutex2var_pd(uk, idx, vk);
             let s = _mm512_permutex2var_pd(su, idx, sv);
-            let fp = _mm512_maskz_loadu_pd(mh, f.add(2 * i + 8 * h));
+            let fp = _mm512_maskz_loadu_pd(mh, f.wrapping_add(2 * i + 8 * h));
             let w = sub(add(uv, mul(vdr, fp)), mul(vdt, s));
-            _mm512_mask_storeu_pd(z.add(2 * i + 8 * h), mh, w);
+            _mm512_mask_storeu_pd(z.wrapping_add(2 * i + 8 * h), mh, w);
         }
         i += 8;
     }
@@ -1158,9 +1160,13 @@ impl ModeTables {
         #[cfg(target_arch = "x86_64")]
         if l > 0 {
             assert!(l + LANES <= nx / 2 && (ny - 1) * st + nx - l < z.len());
+            let rows_len = (ny - 1) * nkx + l + LANES;
             assert!(
                 dp.len() >= (l + LANES) * ny
-                    && self.inv_s2_rows.len() >= (ny - 1) * nkx + l + LANES
+                    && self.inv_s2_rows.len() >= rows_len
+                    && self.inv_denom_rows.len() >= rows_len
+                    && self.sym_y.len() >= ny
+                    && crate::simd::detected()
             );
             let denom = diffuse.then_some(&self.inv_denom_rows[..]);
             // SAFETY: this path runs only where `Fft2::has_strided_columns`

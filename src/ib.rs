@@ -518,9 +518,10 @@ pub fn interpolate(
     let nx = row_stride;
     #[cfg(target_arch = "x86_64")]
     if crate::simd::avx512() {
-        // SAFETY: AVX-512F was detected; the weights' indices are in the
-        // grid, which `uv` holds (asserted).
-        unsafe { interpolate_avx512(nx, weights, uv, vel) };
+        // SAFETY: AVX-512F was detected; the vector loads are taken only for
+        // points whose rows and four nodes lie inside the grid (checked
+        // there), which `uv` holds (asserted).
+        unsafe { interpolate_avx512(nx, [grid.nx, grid.ny], weights, uv, vel) };
         return;
     }
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
@@ -559,12 +560,12 @@ pub fn interpolate(
 /// from zero, then the x nodes in order, from zero), so the same numbers.
 ///
 /// # Safety
-/// AVX-512F; every index of `weights` inside the grid (row stride `nx`)
-/// held by `uv`.
+/// AVX-512F; `uv` holds the `dims = [nx, ny]` grid at row stride `nx`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn interpolate_avx512(
     nx: usize,
+    dims: [usize; 2],
     weights: &[KernelWeights],
     uv: &[[f64; 2]],
     vel: &mut [[f64; 2]],
@@ -574,7 +575,12 @@ unsafe fn interpolate_avx512(
     let dup = _mm512_setr_epi64(0, 0, 1, 1, 2, 2, 3, 3);
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
         let i0 = w.ix[0] as usize;
-        if w.ix[3] as usize != i0 + 3 {
+        // Four consecutive nodes of four rows inside the grid, or node by
+        // node (wrapped points; indices from elsewhere are bounds-checked).
+        let inside = w.ix == [w.ix[0], w.ix[0] + 1, w.ix[0] + 2, w.ix[0] + 3]
+            && i0 + 3 < dims[0]
+            && w.jy.iter().all(|&j| (j as usize) < dims[1]);
+        if !inside {
             *out = interpolate_point(nx, w, uv);
             continue;
         }
@@ -669,6 +675,23 @@ mod tests {
                 assert_eq!(bits(&w[k]), bits(&want), "{kernel:?}, point {k} at {p:?}");
             }
         }
+    }
+
+    /// Indices outside the grid (the fields are public) stop with a panic,
+    /// on the vector path as on the portable one, never read out of bounds.
+    #[test]
+    #[should_panic(expected = "index out of bounds")]
+    fn interpolation_with_indices_outside_the_grid_panics() {
+        let grid = Grid::new(8, 4, 8.0, 4.0);
+        let w = KernelWeights {
+            ix: [0, 1, 2, 3],
+            jy: [0, 1, 2, 100_000_000],
+            wx: [0.25; 4],
+            wy: [0.25; 4],
+        };
+        let uv = vec![[1.0, 1.0]; 32];
+        let mut vel = [[0.0; 2]];
+        interpolate(&grid, &[w], &uv, 8, &mut vel);
     }
 
     /// The vectorised interpolation against the node-by-node one

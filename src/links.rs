@@ -203,7 +203,7 @@ impl LinkWorkspace {
             o += c.ring.len();
         }
         self.index_of_id.clear();
-        let max_id = cells.last().map_or(0, |c| c.id) as usize;
+        let max_id = cells.iter().map(|c| c.id).max().unwrap_or(0) as usize;
         if !cells.is_empty() && max_id < 16 * cells.len() + 1024 {
             self.index_of_id.resize(max_id + 1, u32::MAX);
             for (k, c) in cells.iter().enumerate() {

@@ -186,3 +186,16 @@ fn strided_row_transform_equals_row_by_row_bit_for_bit() {
         }
     }
 }
+
+/// A stride so large that the rows' offsets overflow is refused, not used.
+#[test]
+#[should_panic(expected = "64 rows")]
+fn strided_columns_with_an_overflowing_stride_panic() {
+    let mut f = Fft2::new(4, 64);
+    let stride = (usize::MAX - 15) / 63 + 1; // 63·stride wraps to a small number
+    let mut z = vec![Complex64::new(0.0, 0.0); 64];
+    if !f.has_strided_columns() {
+        panic!("64 rows: no AVX-512 here, and columns_strided refuses anyway");
+    }
+    f.columns_strided(&mut z, stride, 0, false);
+}
