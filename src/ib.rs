@@ -577,9 +577,13 @@ unsafe fn interpolate_avx512(
         let i0 = w.ix[0] as usize;
         // Four consecutive nodes of four rows inside the grid, or node by
         // node (wrapped points; indices from elsewhere are bounds-checked).
-        let inside = w.ix == [w.ix[0], w.ix[0] + 1, w.ix[0] + 2, w.ix[0] + 3]
-            && i0 + 3 < dims[0]
-            && w.jy.iter().all(|&j| (j as usize) < dims[1]);
+        let (ix, jy) = (w.ix, w.jy);
+        let j_max = jy[0].max(jy[1]).max(jy[2]).max(jy[3]) as usize;
+        let inside = (ix[1] == ix[0] + 1)
+            & (ix[2] == ix[0] + 2)
+            & (ix[3] == ix[0] + 3)
+            & (i0 + 3 < dims[0])
+            & (j_max < dims[1]);
         if !inside {
             *out = interpolate_point(nx, w, uv);
             continue;
