@@ -14,8 +14,11 @@
 //! passes. [`Fft2::forward_complex`] / [`Fft2::inverse_complex`] do it over
 //! the whole array (rows, transpose, columns); the fluid solver does the
 //! same transforms in L1-sized pieces with [`Fft2::rows_complex`] (a block
-//! of rows) and [`Fft2::columns_complex`] (a strip of columns), which give
-//! the same numbers bit for bit.
+//! of rows) and [`Fft2::columns_complex`] (a strip of columns), or in place
+//! in a row-strided array with [`Fft2::rows_strided`] and
+//! [`Fft2::columns_strided`] (AVX-512 kernels for lengths 128 and 64 that
+//! copy `rustfft`'s arithmetic), all of which give the same numbers bit for
+//! bit.
 //!
 //! Plans and all scratch buffers are built once in [`Fft2::new`]; no
 //! transform allocates.

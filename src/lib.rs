@@ -9,7 +9,7 @@
 //! structures [`structure`]; the scenario file [`scenario`]; the model, its
 //! step and run loop [`simulation`]; files [`output`]; and the validation
 //! cases, the convergence study and the benchmark ([`validation`],
-//! [`convergence`], [`bench`]); parameter sweeps and ensembles over many
+//! [`convergence`], [`bench`](mod@bench)); parameter sweeps and ensembles over many
 //! runs ([`sweep`]); [`simd`] says which vector paths the step takes.
 //!
 //! Units are CGS inside the library; scenario files carry units in key names.
