@@ -48,16 +48,16 @@ pub struct Fft2 {
     /// The in-place four-column kernel, where it applies (see
     /// [`Fft2::has_strided_columns`]).
     #[cfg(target_arch = "x86_64")]
-    col64: Option<Col64>,
+    col64: Option<Kernel4>,
     /// The four-row kernel, where it applies (`nx = 128`, AVX-512).
     #[cfg(target_arch = "x86_64")]
-    row128: Option<Col64>,
+    row128: Option<Kernel4>,
 }
 
 /// Twiddles (forward, inverse) and scratch of a four-at-a-time kernel.
 #[cfg(target_arch = "x86_64")]
 #[derive(Debug)]
-struct Col64 {
+struct Kernel4 {
     tw: Box<[avx512::Twiddles; 2]>,
     scratch: Box<avx512::Scratch>,
 }
@@ -105,7 +105,7 @@ impl Fft2 {
             row: vec![0.0; nx],
             scratch: vec![ZERO; scratch_len],
             #[cfg(target_arch = "x86_64")]
-            col64: (ny == 64 && crate::simd::avx512()).then(|| Col64 {
+            col64: (ny == 64 && crate::simd::avx512()).then(|| Kernel4 {
                 tw: Box::new([
                     avx512::Twiddles::new(64, false),
                     avx512::Twiddles::new(64, true),
@@ -113,7 +113,7 @@ impl Fft2 {
                 scratch: avx512::Scratch::new(),
             }),
             #[cfg(target_arch = "x86_64")]
-            row128: (nx == 128 && crate::simd::avx512()).then(|| Col64 {
+            row128: (nx == 128 && crate::simd::avx512()).then(|| Kernel4 {
                 tw: Box::new([
                     avx512::Twiddles::new(128, false),
                     avx512::Twiddles::new(128, true),
@@ -137,12 +137,12 @@ impl Fft2 {
             row: vec![0.0; self.row.len()],
             scratch: vec![ZERO; self.scratch.len()],
             #[cfg(target_arch = "x86_64")]
-            col64: self.col64.as_ref().map(|c| Col64 {
+            col64: self.col64.as_ref().map(|c| Kernel4 {
                 tw: c.tw.clone(),
                 scratch: avx512::Scratch::new(),
             }),
             #[cfg(target_arch = "x86_64")]
-            row128: self.row128.as_ref().map(|c| Col64 {
+            row128: self.row128.as_ref().map(|c| Kernel4 {
                 tw: c.tw.clone(),
                 scratch: avx512::Scratch::new(),
             }),

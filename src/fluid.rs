@@ -266,7 +266,20 @@ impl FluidSolver {
             self.par = Some(par);
             return;
         }
-        // w row by row, each block of rows transformed along x while in L1.
+        self.serial(u, v, Some(f), self.advect, true);
+    }
+
+    /// The serial step (`f` given, `diffuse`) or projection (`f = None`, no
+    /// viscosity): `w` row by row, each block of rows transformed along x
+    /// while in L1, then [`FluidSolver::transform`].
+    fn serial<R: ForceRows>(
+        &mut self,
+        u: &mut [f64],
+        v: &mut [f64],
+        f: Option<R>,
+        advect: bool,
+        diffuse: bool,
+    ) {
         let input = RowsInput {
             grid: &self.grid,
             xp: &self.xp,
@@ -277,20 +290,13 @@ impl FluidSolver {
             dt_rho: self.dt / self.rho,
             block_rows: self.block_rows,
             stride: self.stride,
-            advect: self.advect,
+            advect,
             avx512: self.avx512,
         };
         let (su, sv) = (&mut self.row_su, &mut self.row_sv);
-        w_rows(
-            &input,
-            0..self.grid.ny,
-            &mut self.z,
-            Some(f),
-            &mut self.fft,
-            su,
-            sv,
-        );
-        self.transform(true, u, v);
+        let all = 0..self.grid.ny;
+        w_rows(&input, all, &mut self.z, f, &mut self.fft, su, sv);
+        self.transform(diffuse, u, v);
     }
 
     /// The velocity of the last [`FluidSolver::step`] or
@@ -315,23 +321,7 @@ impl FluidSolver {
             self.par = Some(par);
             return;
         }
-        let input = RowsInput {
-            grid: &self.grid,
-            xp: &self.xp,
-            xm: &self.xm,
-            u,
-            v,
-            dt: self.dt,
-            dt_rho: self.dt / self.rho,
-            block_rows: self.block_rows,
-            stride: self.stride,
-            advect: false,
-            avx512: self.avx512,
-        };
-        let (su, sv) = (&mut self.row_su, &mut self.row_sv);
-        let all = 0..self.grid.ny;
-        w_rows::<&[[f64; 2]]>(&input, all, &mut self.z, None, &mut self.fft, su, sv);
-        self.transform(false, u, v);
+        self.serial::<&[[f64; 2]]>(u, v, None, false, false);
     }
 
     /// From `z` transformed along x: the y transforms, projection (and
@@ -1123,7 +1113,7 @@ impl ModeTables {
                 za.try_into().expect("LANES"),
                 zb.try_into().expect("LANES"),
                 (&mut dp[ky..ky + LANES]).try_into().expect("LANES"),
-                [sx; LANES],
+                sx,
                 sym_y[ky..ky + LANES].try_into().expect("LANES"),
                 inv_s2[ky..ky + LANES].try_into().expect("LANES"),
                 fk,
@@ -1175,6 +1165,9 @@ impl ModeTables {
             unsafe { self.row_group_avx2(z, st, l, dp, denom) };
             return;
         }
+        // The in-place path runs only on AVX-512 CPUs: here l = 0, the
+        // group holding the self-conjugate column 0, mode by mode.
+        assert_eq!(l, 0, "row groups beyond the first need AVX2");
         for ky in 0..ny {
             let my = (ny - ky) % ny;
             let t = ky * nkx + l..ky * nkx + l + LANES;
@@ -1195,23 +1188,10 @@ impl ModeTables {
                 let (x, y) = z.split_at_mut(a);
                 (&mut y[..LANES], &mut x[b..b + LANES])
             };
-            let mut d = [Complex64::new(0.0, 0.0); LANES];
-            if l == 0 {
-                // Lane 0 is column 0, whose partner is itself.
-                for c in 1..LANES {
-                    let (p, q, dd) =
-                        mode_pair(za[c], zb[LANES - 1 - c], sx[c], sy, inv_s2[c], fk[c]);
-                    (za[c], zb[LANES - 1 - c], d[c]) = (p, q, dd);
-                }
-                for (c, dd) in d.iter().enumerate().skip(1) {
-                    dp[c * ny + ky] = *dd;
-                }
-            } else {
-                let (za, zb) = (za.try_into().expect("LANES"), zb.try_into().expect("LANES"));
-                mode_block(za, zb, &mut d, sx, [sy; LANES], inv_s2, fk);
-                for (c, dd) in d.iter().enumerate() {
-                    dp[(l + c) * ny + ky] = *dd;
-                }
+            // Lane 0 is column 0, whose partner is itself.
+            for c in 1..LANES {
+                let (p, q, d) = mode_pair(za[c], zb[LANES - 1 - c], sx[c], sy, inv_s2[c], fk[c]);
+                (za[c], zb[LANES - 1 - c], dp[c * ny + ky]) = (p, q, d);
             }
         }
     }
@@ -1330,7 +1310,7 @@ fn mode_block(
     za: &mut [Complex64; LANES],
     zb: &mut [Complex64; LANES],
     dk: &mut [Complex64; LANES],
-    sx: [f64; LANES],
+    sx: f64,
     sy: [f64; LANES],
     inv_s2: [f64; LANES],
     f: [f64; LANES],
@@ -1340,9 +1320,9 @@ fn mode_block(
         let (a, b) = (za[l], zb[LANES - 1 - l]);
         let (uhr, uhi) = (0.5 * (a.re + b.re), 0.5 * (a.im - b.im));
         let (vhr, vhi) = (0.5 * (a.im + b.im), -0.5 * (a.re - b.re));
-        let dr = (uhr * sx[l] + vhr * sy[l]) * inv_s2[l];
-        let di = (uhi * sx[l] + vhi * sy[l]) * inv_s2[l];
-        let (uhr, uhi) = ((uhr - dr * sx[l]) * f[l], (uhi - di * sx[l]) * f[l]);
+        let dr = (uhr * sx + vhr * sy[l]) * inv_s2[l];
+        let di = (uhi * sx + vhi * sy[l]) * inv_s2[l];
+        let (uhr, uhi) = ((uhr - dr * sx) * f[l], (uhi - di * sx) * f[l]);
         let (vhr, vhi) = ((vhr - dr * sy[l]) * f[l], (vhi - di * sy[l]) * f[l]);
         o[0][l] = uhr - vhi;
         o[1][l] = uhi + vhr;

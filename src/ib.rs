@@ -506,7 +506,6 @@ pub fn spread_scalar(grid: &Grid, weights: &[KernelWeights], q: &[f64], c: &mut 
 /// `(i, j)` (as the fluid solver leaves it; `row_stride = nx` for grid
 /// order) to every point:
 /// `vel[l] = Σᵢⱼ u(xᵢⱼ) φφ` (cm/s), rows summed first, then the x nodes.
-#[allow(clippy::needless_range_loop)] // a indexes the row, the sums and the weights alike
 pub fn interpolate(
     grid: &Grid,
     weights: &[KernelWeights],
@@ -525,33 +524,7 @@ pub fn interpolate(
         return;
     }
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
-        let i0 = w.ix[0] as usize;
-        // c[a] = (Σ_b φ_b u[j_b, i_a], Σ_b φ_b v[j_b, i_a])
-        let mut c = [[0.0; 2]; 4];
-        if w.ix[3] as usize == i0 + 3 {
-            for b in 0..4 {
-                let row = &uv[w.jy[b] as usize * nx + i0..][..4];
-                for a in 0..4 {
-                    c[a][0] += row[a][0] * w.wy[b];
-                    c[a][1] += row[a][1] * w.wy[b];
-                }
-            }
-        } else {
-            for b in 0..4 {
-                let row = w.jy[b] as usize * nx;
-                for a in 0..4 {
-                    let k = row + w.ix[a] as usize;
-                    c[a][0] += uv[k][0] * w.wy[b];
-                    c[a][1] += uv[k][1] * w.wy[b];
-                }
-            }
-        }
-        let mut s = [0.0; 2];
-        for a in 0..4 {
-            s[0] += c[a][0] * w.wx[a];
-            s[1] += c[a][1] * w.wx[a];
-        }
-        *out = s;
+        *out = interpolate_point(nx, w, uv);
     }
 }
 
@@ -605,17 +578,30 @@ unsafe fn interpolate_avx512(
     }
 }
 
-/// One point of [`interpolate`] (any indices, wrapped or not).
+/// One point of [`interpolate`] (row stride `nx`; any indices, wrapped or
+/// not, bounds-checked).
 #[inline]
 #[allow(clippy::needless_range_loop)] // a indexes the row, the sums and the weights alike
 fn interpolate_point(nx: usize, w: &KernelWeights, uv: &[[f64; 2]]) -> [f64; 2] {
+    let i0 = w.ix[0] as usize;
+    // c[a] = (Σ_b φ_b u[j_b, i_a], Σ_b φ_b v[j_b, i_a])
     let mut c = [[0.0; 2]; 4];
-    for b in 0..4 {
-        let row = w.jy[b] as usize * nx;
-        for a in 0..4 {
-            let k = row + w.ix[a] as usize;
-            c[a][0] += uv[k][0] * w.wy[b];
-            c[a][1] += uv[k][1] * w.wy[b];
+    if w.ix[3] as usize == i0 + 3 {
+        for b in 0..4 {
+            let row = &uv[w.jy[b] as usize * nx + i0..][..4];
+            for a in 0..4 {
+                c[a][0] += row[a][0] * w.wy[b];
+                c[a][1] += row[a][1] * w.wy[b];
+            }
+        }
+    } else {
+        for b in 0..4 {
+            let row = w.jy[b] as usize * nx;
+            for a in 0..4 {
+                let k = row + w.ix[a] as usize;
+                c[a][0] += uv[k][0] * w.wy[b];
+                c[a][1] += uv[k][1] * w.wy[b];
+            }
         }
     }
     let mut s = [0.0; 2];
@@ -684,7 +670,7 @@ mod tests {
     /// Indices outside the grid (the fields are public) stop with a panic,
     /// on the vector path as on the portable one, never read out of bounds.
     #[test]
-    #[should_panic(expected = "index out of bounds")]
+    #[should_panic(expected = "out of range for slice")]
     fn interpolation_with_indices_outside_the_grid_panics() {
         let grid = Grid::new(8, 4, 8.0, 4.0);
         let w = KernelWeights {

@@ -100,6 +100,20 @@ fn a_single_mode_lands_in_its_bin() {
     }
 }
 
+/// Values over twelve decades, so that any reordered or unfused operation
+/// shows in the last bits.
+fn wide_field(len: usize) -> Vec<Complex64> {
+    (0..len)
+        .map(|k| {
+            let x = k as f64;
+            Complex64::new(
+                (x * 0.731).sin() * 10f64.powf((x * 0.37).sin() * 6.0),
+                (x * 0.117).cos(),
+            )
+        })
+        .collect()
+}
+
 /// The in-place four-column kernel against `rustfft` on the same columns
 /// copied out: equal bit for bit, both directions, with and without a
 /// padded row stride, on values spanning many magnitudes (so that any
@@ -115,15 +129,7 @@ fn strided_column_transform_equals_contiguous_columns_bit_for_bit() {
     }
     assert!(!Fft2::new(16, 32).has_strided_columns(), "size 64 only");
     for (nx, stride) in [(16, 16), (16, 20), (128, 132), (40, 41)] {
-        let z0: Vec<Complex64> = (0..stride * ny)
-            .map(|k| {
-                let x = k as f64;
-                Complex64::new(
-                    (x * 0.731).sin() * 10f64.powf((x * 0.37).sin() * 6.0),
-                    (x * 0.117).cos(),
-                )
-            })
-            .collect();
+        let z0 = wide_field(stride * ny);
         for inverse in [false, true] {
             for first in (0..nx - 3).step_by(3) {
                 let mut a = z0.clone();
@@ -160,15 +166,7 @@ fn strided_column_transform_equals_contiguous_columns_bit_for_bit() {
 fn strided_row_transform_equals_row_by_row_bit_for_bit() {
     for (nx, ny, stride) in [(128, 64, 132), (128, 9, 128), (64, 8, 68), (30, 5, 30)] {
         let mut f = Fft2::new(nx, ny);
-        let z0: Vec<Complex64> = (0..stride * ny)
-            .map(|k| {
-                let x = k as f64;
-                Complex64::new(
-                    (x * 0.731).sin() * 10f64.powf((x * 0.37).sin() * 6.0),
-                    (x * 0.117).cos(),
-                )
-            })
-            .collect();
+        let z0 = wide_field(stride * ny);
         for inverse in [false, true] {
             for rows in [0..ny, 1..ny.min(7), 2..3] {
                 let mut a = z0.clone();
