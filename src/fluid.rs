@@ -1158,16 +1158,16 @@ impl ModeTables {
                     && self.sym_y.len() >= ny
                     && crate::simd::detected()
             );
+            assert!(ny % 2 == 0, "rows go in pairs");
             let denom = diffuse.then_some(&self.inv_denom_rows[..]);
             // SAFETY: this path runs only where `Fft2::has_strided_columns`
-            // found AVX-512 (and with it AVX2); the indices are bounded as
-            // asserted.
-            unsafe { self.row_group_avx2(z, st, l, dp, denom) };
+            // found AVX-512; the indices are bounded as asserted.
+            unsafe { self.row_group_avx512(z, st, l, dp, denom) };
             return;
         }
         // The in-place path runs only on AVX-512 CPUs: here l = 0, the
         // group holding the self-conjugate column 0, mode by mode.
-        assert_eq!(l, 0, "row groups beyond the first need AVX2");
+        assert_eq!(l, 0, "row groups beyond the first need AVX-512");
         for ky in 0..ny {
             let my = (ny - ky) % ny;
             let t = ky * nkx + l..ky * nkx + l + LANES;
@@ -1199,15 +1199,16 @@ impl ModeTables {
 
 #[cfg(target_arch = "x86_64")]
 impl ModeTables {
-    /// [`ModeTables::row_group`] for `l > 0`, in AVX2 registers
-    /// ([`mode_block_avx2`]) and without index checks.
+    /// [`ModeTables::row_group`] for `l > 0`, two rows `ky, ky + 1` of the
+    /// group per AVX-512 register ([`mode_block2_avx512`]), without index
+    /// checks.
     ///
     /// # Safety
-    /// AVX2; `z` holds rows `ky·st + [l, l + 4)` and `ky·st + [nx − l − 3,
-    /// nx − l + 1)` for all `ky < ny`, `dp` the columns `< l + 4`, and the
-    /// row-major tables the modes `(l .. l + 4, ky)`.
-    #[target_feature(enable = "avx2")]
-    unsafe fn row_group_avx2(
+    /// AVX-512F; `ny` even; `z` holds rows `ky·st + [l, l + 4)` and
+    /// `ky·st + [nx − l − 3, nx − l + 1)` for all `ky < ny`, `dp` the columns
+    /// `< l + 4`, and the row-major tables the modes `(l .. l + 4, ky)`.
+    #[target_feature(enable = "avx512f")]
+    unsafe fn row_group_avx512(
         &self,
         z: &mut [Complex64],
         st: usize,
@@ -1220,23 +1221,32 @@ impl ModeTables {
         let pz = z.as_mut_ptr();
         let sx = self.sym_x.as_ptr().add(l);
         let norm = [self.norm; LANES];
-        let mut d = [Complex64::new(0.0, 0.0); LANES];
-        for ky in 0..ny {
+        let pd = dp.as_mut_ptr();
+        for ky in (0..ny).step_by(2) {
+            // Row ky pairs with (ny − ky) mod ny, row ky + 1 with ny − ky − 1.
             let my = if ky == 0 { 0 } else { ny - ky };
             let t = ky * nkx + l;
-            let fk = denom.map_or(norm.as_ptr(), |dn| dn.as_ptr().add(t));
-            mode_block_avx2(
-                pz.add(ky * st + l),
-                pz.add(my * st + nx - l - 3),
-                d.as_mut_ptr(),
+            let (f0, f1) = match denom {
+                Some(dn) => (dn.as_ptr().add(t), dn.as_ptr().add(t + nkx)),
+                None => (norm.as_ptr(), norm.as_ptr()),
+            };
+            let s2 = self.inv_s2_rows.as_ptr();
+            mode_block2_avx512(
+                [pz.add(ky * st + l), pz.add((ky + 1) * st + l)],
+                [
+                    pz.add(my * st + nx - l - 3),
+                    pz.add((ny - ky - 1) * st + nx - l - 3),
+                ],
+                pd.add(l * ny + ky),
+                ny,
                 sx,
-                *self.sym_y.get_unchecked(ky),
-                self.inv_s2_rows.as_ptr().add(t),
-                fk,
+                [
+                    *self.sym_y.get_unchecked(ky),
+                    *self.sym_y.get_unchecked(ky + 1),
+                ],
+                [s2.add(t), s2.add(t + nkx)],
+                [f0, f1],
             );
-            for (c, dd) in d.iter().enumerate() {
-                *dp.get_unchecked_mut((l + c) * ny + ky) = *dd;
-            }
         }
     }
 }
@@ -1338,75 +1348,82 @@ fn mode_block(
     }
 }
 
-/// [`mode_block`] for four modes of a row (`sx` per lane, one `sy`) in AVX2
-/// registers: the same operations (no fused ones) in the same order per
-/// mode, so the same numbers bit for bit; the compiler does not vectorise
-/// the row-wise gather of real and imaginary parts by itself.
+/// [`mode_block`] for four modes of each of two rows (`sx` per lane, one
+/// `sy` per row) in one AVX-512 register per quantity: the same operations
+/// (no fused ones) in the same order per mode, so the same numbers bit for
+/// bit; the compiler does not vectorise the row-wise gather of real and
+/// imaginary parts by itself. `za[r]` heads the four modes of row r, which
+/// pair with the four of `zb[r]` in reverse; `d` of mode (c, r) goes to
+/// `dk[c·ny + r]` (the two rows of a column side by side).
 ///
 /// # Safety
-/// The CPU must have AVX2.
+/// The CPU must have AVX-512F; the pointers head four modes (tables: four
+/// values), `dk` the columns `c < 4` at stride `ny`.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx512f")]
 #[inline]
-unsafe fn mode_block_avx2(
-    za: *mut Complex64,
-    zb: *mut Complex64,
+#[allow(clippy::too_many_arguments)]
+unsafe fn mode_block2_avx512(
+    za: [*mut Complex64; 2],
+    zb: [*mut Complex64; 2],
     dk: *mut Complex64,
+    ny: usize,
     sx: *const f64,
-    sy: f64,
-    inv_s2: *const f64,
-    f: *const f64,
+    sy: [f64; 2],
+    inv_s2: [*const f64; 2],
+    f: [*const f64; 2],
 ) {
     use std::arch::x86_64::*;
-    let (pa, pb) = (za.cast::<f64>(), zb.cast::<f64>());
-    // [x0 x1 x2 x3] from the pairs (re, im): unpack gives lanes 0 2 1 3.
-    let (a01, a23) = (_mm256_loadu_pd(pa), _mm256_loadu_pd(pa.add(4)));
-    let (b01, b23) = (_mm256_loadu_pd(pb), _mm256_loadu_pd(pb.add(4)));
-    const NATURAL: i32 = 0b11_01_10_00; // (0 2 1 3) → (0 1 2 3)
-    const REVERSED: i32 = 0b00_10_01_11; // (0 2 1 3) → (3 2 1 0)
-    let ar = _mm256_permute4x64_pd::<NATURAL>(_mm256_unpacklo_pd(a01, a23));
-    let ai = _mm256_permute4x64_pd::<NATURAL>(_mm256_unpackhi_pd(a01, a23));
-    let br = _mm256_permute4x64_pd::<REVERSED>(_mm256_unpacklo_pd(b01, b23));
-    let bi = _mm256_permute4x64_pd::<REVERSED>(_mm256_unpackhi_pd(b01, b23));
-    let (half, mhalf) = (_mm256_set1_pd(0.5), _mm256_set1_pd(-0.5));
-    let (sx, sy) = (_mm256_loadu_pd(sx), _mm256_set1_pd(sy));
-    let (inv_s2, f) = (_mm256_loadu_pd(inv_s2), _mm256_loadu_pd(f));
-    let uhr = _mm256_mul_pd(half, _mm256_add_pd(ar, br));
-    let uhi = _mm256_mul_pd(half, _mm256_sub_pd(ai, bi));
-    let vhr = _mm256_mul_pd(half, _mm256_add_pd(ai, bi));
-    let vhi = _mm256_mul_pd(mhalf, _mm256_sub_pd(ar, br));
-    let dr = _mm256_mul_pd(
-        _mm256_add_pd(_mm256_mul_pd(uhr, sx), _mm256_mul_pd(vhr, sy)),
-        inv_s2,
-    );
-    let di = _mm256_mul_pd(
-        _mm256_add_pd(_mm256_mul_pd(uhi, sx), _mm256_mul_pd(vhi, sy)),
-        inv_s2,
-    );
-    let uhr = _mm256_mul_pd(_mm256_sub_pd(uhr, _mm256_mul_pd(dr, sx)), f);
-    let uhi = _mm256_mul_pd(_mm256_sub_pd(uhi, _mm256_mul_pd(di, sx)), f);
-    let vhr = _mm256_mul_pd(_mm256_sub_pd(vhr, _mm256_mul_pd(dr, sy)), f);
-    let vhi = _mm256_mul_pd(_mm256_sub_pd(vhi, _mm256_mul_pd(di, sy)), f);
-    // Natural-order parts back to pairs: (0 1 2 3) → (0 2 1 3), then
-    // unpack; the partners' lanes are reversed first.
-    const SPREAD: i32 = 0b11_01_10_00;
-    const SPREAD_REVERSED: i32 = 0b00_10_01_11;
-    let interleave = |re: __m256d, im: __m256d, p: *mut f64| {
-        _mm256_storeu_pd(p, _mm256_unpacklo_pd(re, im));
-        _mm256_storeu_pd(p.add(4), _mm256_unpackhi_pd(re, im));
+    // Lane r·4 + c holds mode c of row r.
+    let idx = |i: [i64; 8]| _mm512_setr_epi64(i[0], i[1], i[2], i[3], i[4], i[5], i[6], i[7]);
+    let (a0, a1) = (_mm512_loadu_pd(za[0].cast()), _mm512_loadu_pd(za[1].cast()));
+    let (b0, b1) = (_mm512_loadu_pd(zb[0].cast()), _mm512_loadu_pd(zb[1].cast()));
+    let ar = _mm512_permutex2var_pd(a0, idx([0, 2, 4, 6, 8, 10, 12, 14]), a1);
+    let ai = _mm512_permutex2var_pd(a0, idx([1, 3, 5, 7, 9, 11, 13, 15]), a1);
+    let br = _mm512_permutex2var_pd(b0, idx([6, 4, 2, 0, 14, 12, 10, 8]), b1);
+    let bi = _mm512_permutex2var_pd(b0, idx([7, 5, 3, 1, 15, 13, 11, 9]), b1);
+    let halves = |p: [*const f64; 2]| {
+        _mm512_insertf64x4::<1>(
+            _mm512_castpd256_pd512(_mm256_loadu_pd(p[0])),
+            _mm256_loadu_pd(p[1]),
+        )
     };
-    let oar = _mm256_permute4x64_pd::<SPREAD>(_mm256_sub_pd(uhr, vhi));
-    let oai = _mm256_permute4x64_pd::<SPREAD>(_mm256_add_pd(uhi, vhr));
-    let obr = _mm256_permute4x64_pd::<SPREAD_REVERSED>(_mm256_add_pd(uhr, vhi));
-    let obi = _mm256_permute4x64_pd::<SPREAD_REVERSED>(_mm256_sub_pd(vhr, uhi));
-    interleave(oar, oai, pa);
-    interleave(obr, obi, pb);
-    let pd = dk.cast::<f64>();
-    interleave(
-        _mm256_permute4x64_pd::<SPREAD>(dr),
-        _mm256_permute4x64_pd::<SPREAD>(di),
-        pd,
+    let (half, mhalf) = (_mm512_set1_pd(0.5), _mm512_set1_pd(-0.5));
+    let sx = halves([sx, sx]);
+    let sy = _mm512_insertf64x4::<1>(_mm512_set1_pd(sy[0]), _mm256_set1_pd(sy[1]));
+    let (inv_s2, f) = (halves(inv_s2), halves(f));
+    let uhr = _mm512_mul_pd(half, _mm512_add_pd(ar, br));
+    let uhi = _mm512_mul_pd(half, _mm512_sub_pd(ai, bi));
+    let vhr = _mm512_mul_pd(half, _mm512_add_pd(ai, bi));
+    let vhi = _mm512_mul_pd(mhalf, _mm512_sub_pd(ar, br));
+    let dr = _mm512_mul_pd(
+        _mm512_add_pd(_mm512_mul_pd(uhr, sx), _mm512_mul_pd(vhr, sy)),
+        inv_s2,
     );
+    let di = _mm512_mul_pd(
+        _mm512_add_pd(_mm512_mul_pd(uhi, sx), _mm512_mul_pd(vhi, sy)),
+        inv_s2,
+    );
+    let uhr = _mm512_mul_pd(_mm512_sub_pd(uhr, _mm512_mul_pd(dr, sx)), f);
+    let uhi = _mm512_mul_pd(_mm512_sub_pd(uhi, _mm512_mul_pd(di, sx)), f);
+    let vhr = _mm512_mul_pd(_mm512_sub_pd(vhr, _mm512_mul_pd(dr, sy)), f);
+    let vhi = _mm512_mul_pd(_mm512_sub_pd(vhi, _mm512_mul_pd(di, sy)), f);
+    let (oar, oai) = (_mm512_sub_pd(uhr, vhi), _mm512_add_pd(uhi, vhr));
+    let (obr, obi) = (_mm512_add_pd(uhr, vhi), _mm512_sub_pd(vhr, uhi));
+    // Back to (re, im) pairs, the partners' modes in reverse.
+    let pairs = |re: __m512d, im: __m512d, i: [i64; 8]| _mm512_permutex2var_pd(re, idx(i), im);
+    _mm512_storeu_pd(za[0].cast(), pairs(oar, oai, [0, 8, 1, 9, 2, 10, 3, 11]));
+    _mm512_storeu_pd(za[1].cast(), pairs(oar, oai, [4, 12, 5, 13, 6, 14, 7, 15]));
+    _mm512_storeu_pd(zb[0].cast(), pairs(obr, obi, [3, 11, 2, 10, 1, 9, 0, 8]));
+    _mm512_storeu_pd(zb[1].cast(), pairs(obr, obi, [7, 15, 6, 14, 5, 13, 4, 12]));
+    // d of column c, rows ky and ky + 1: (dr, di) of lanes c and 4 + c.
+    let d01 = pairs(dr, di, [0, 8, 4, 12, 1, 9, 5, 13]);
+    let d23 = pairs(dr, di, [2, 10, 6, 14, 3, 11, 7, 15]);
+    let pd = dk.cast::<f64>();
+    _mm256_storeu_pd(pd, _mm512_castpd512_pd256(d01));
+    _mm256_storeu_pd(pd.add(2 * ny), _mm512_extractf64x4_pd::<1>(d01));
+    _mm256_storeu_pd(pd.add(4 * ny), _mm512_castpd512_pd256(d23));
+    _mm256_storeu_pd(pd.add(6 * ny), _mm512_extractf64x4_pd::<1>(d23));
 }
 
 /// One mode pair of the packed velocity spectrum: from `Z_k = za`,
