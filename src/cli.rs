@@ -901,13 +901,15 @@ fn bench(
         eprintln!("… {nx}×{ny}, {n} steps");
         let r = biofilm_ib::bench::run_bench(nx, ny, 64, 12, 20, n);
         println!(
-            "{nx}×{ny}: {:.1} µs/step ({} points), FFT pair {:.1} µs, step/FFT pair {:.2}; fastest block {:.1} µs/step, fastest FFT pair {:.1} µs",
+            "{nx}×{ny}: {:.1} µs/step ({} points), FFT pair {:.1} µs, step/FFT pair {:.2}; fastest block {:.1} µs/step, fastest FFT pair {:.1} µs; clock {:.2} GHz, {:.0} kcycles/step",
             r.us_per_step,
             r.n_points,
             r.fft_pair_us,
             r.step_per_fft_pair,
             r.fastest_us_per_step,
-            r.fastest_fft_pair_us
+            r.fastest_fft_pair_us,
+            r.clock_ghz,
+            r.kcycles_per_step
         );
         rows.push(r);
     }
@@ -960,20 +962,31 @@ fn bench(
             std::fs::remove_dir_all(&dir).with_context(|| format!("clearing {}", dir.display()))?;
         }
         eprintln!("… the full Fig. 2 run into {}", dir.display());
+        let clock = |n: usize| {
+            let mut g: Vec<f64> = (0..n)
+                .map(|_| biofilm_ib::bench::effective_clock_ghz(biofilm_ib::bench::CLOCK_CHAIN))
+                .collect();
+            g.sort_by(f64::total_cmp);
+            g[n / 2]
+        };
+        let before = clock(5);
         let mut sim = Simulation::new(sc.clone(), Some(&dir))?;
         let s = sim.run_until(sc.end_step(), &mut |_| {})?;
         let fft = biofilm_ib::bench::fft_pair_us(128, 64, 400);
+        let after = clock(5);
+        let ghz = 0.5 * (before + after);
         println!(
-            "full Fig. 2: {:.1} s wall, {:.1} µs/step, FFT pair {:.1} µs (fastest {:.1}), step / FFT pair {:.2}",
+            "full Fig. 2: {:.1} s wall, {:.1} µs/step, FFT pair {:.1} µs (fastest {:.1}), step / FFT pair {:.2}; clock {before:.2} GHz before, {after:.2} after, {:.0} kcycles/step",
             s.wall_s,
             s.us_per_step,
             fft.0,
             fft.1,
-            s.us_per_step / fft.0
+            s.us_per_step / fft.0,
+            s.us_per_step * ghz
         );
         extra.push_str(&format!(
-            "\n## The full Fig. 2 experiment\n\n`biofilm-ib bench --full DIR`: `fig2-motile-strong` (128×64, {} steps, {} cells at the end, outputs written as by `run`) in **{:.1} s** of wall time on one core ({:.1} µs per step; the FFT pair measured right after it: median {:.1} µs, fastest {:.1} µs; step / FFT pair {:.2}). The paper: 29 hours. Stages (µs per step):",
-            s.steps, s.last.n_cells, s.wall_s, s.us_per_step, fft.0, fft.1, s.us_per_step / fft.0
+            "\n## The full Fig. 2 experiment\n\n`biofilm-ib bench --full DIR`: `fig2-motile-strong` (128×64, {} steps, {} cells at the end, outputs written as by `run`) in **{:.1} s** of wall time on one core ({:.1} µs per step; the FFT pair measured right after it: median {:.1} µs, fastest {:.1} µs; step / FFT pair {:.2}; the clock read before and after the run: {before:.2} and {after:.2} GHz, so ≈ {:.0} kcycles per step at their mean). The paper: 29 hours. Stages (µs per step):",
+            s.steps, s.last.n_cells, s.wall_s, s.us_per_step, fft.0, fft.1, s.us_per_step / fft.0, s.us_per_step * ghz
         ));
         for (k, v) in &s.stage_us_per_step {
             extra.push_str(&format!(" {k} {v:.1};"));
