@@ -101,27 +101,37 @@ pub struct KernelWeights {
 pub fn sin_cos_quarter(r: f64) -> (f64, f64) {
     let d = (r - 0.5) * std::f64::consts::FRAC_PI_2;
     let d2 = d * d;
-    let sd = d
-        * (1.0
-            + d2 * (-1.0 / 6.0
-                + d2 * (1.0 / 120.0
-                    + d2 * (-1.0 / 5040.0
-                        + d2 * (1.0 / 362_880.0
-                            + d2 * (-1.0 / 39_916_800.0
-                                + d2 * (1.0 / 6_227_020_800.0
-                                    + d2 * (-1.0 / 1_307_674_368_000.0))))))));
-    let cd = 1.0
-        + d2 * (-0.5
-            + d2 * (1.0 / 24.0
-                + d2 * (-1.0 / 720.0
-                    + d2 * (1.0 / 40_320.0
-                        + d2 * (-1.0 / 3_628_800.0
-                            + d2 * (1.0 / 479_001_600.0
-                                + d2 * (-1.0 / 87_178_291_200.0
-                                    + d2 * (1.0 / 20_922_789_888_000.0))))))));
+    // Horner from the highest order: t ← a + d²t.
+    let horner = |c: &[f64]| c[1..].iter().fold(c[0], |t, &a| a + d2 * t);
+    let (sd, cd) = (d * horner(&SIN_TAYLOR), horner(&COS_TAYLOR));
     let h = std::f64::consts::FRAC_1_SQRT_2;
     ((cd + sd) * h, (cd - sd) * h)
 }
+
+/// Taylor coefficients of `sin d / d` in `d²`, highest order (d¹⁴) first.
+const SIN_TAYLOR: [f64; 8] = [
+    -1.0 / 1_307_674_368_000.0,
+    1.0 / 6_227_020_800.0,
+    -1.0 / 39_916_800.0,
+    1.0 / 362_880.0,
+    -1.0 / 5040.0,
+    1.0 / 120.0,
+    -1.0 / 6.0,
+    1.0,
+];
+
+/// Taylor coefficients of `cos d` in `d²`, highest order (d¹⁶) first.
+const COS_TAYLOR: [f64; 9] = [
+    1.0 / 20_922_789_888_000.0,
+    -1.0 / 87_178_291_200.0,
+    1.0 / 479_001_600.0,
+    -1.0 / 3_628_800.0,
+    1.0 / 40_320.0,
+    -1.0 / 720.0,
+    1.0 / 24.0,
+    -0.5,
+    1.0,
+];
 
 /// The cosine kernel's weights of eight points in AVX-512 registers: the
 /// operations of [`compute_weights_then`]'s batches (and of
@@ -200,37 +210,16 @@ unsafe fn cosine_batch_avx512(
         put(jy[q], &mut out[q + 4].jy, true);
     }
     // sin, cos(πr/2) as sin_cos_quarter, then the four weights.
-    let sin_c = [
-        -1.0 / 1_307_674_368_000.0,
-        1.0 / 6_227_020_800.0,
-        -1.0 / 39_916_800.0,
-        1.0 / 362_880.0,
-        -1.0 / 5040.0,
-        1.0 / 120.0,
-        -1.0 / 6.0,
-        1.0,
-    ];
-    let cos_c = [
-        1.0 / 20_922_789_888_000.0,
-        -1.0 / 87_178_291_200.0,
-        1.0 / 479_001_600.0,
-        -1.0 / 3_628_800.0,
-        1.0 / 40_320.0,
-        -1.0 / 720.0,
-        1.0 / 24.0,
-        -0.5,
-        1.0,
-    ];
     let weights = |r: __m512d| -> [__m512d; 4] {
         let d = mul(sub(r, k(0.5)), k(std::f64::consts::FRAC_PI_2));
         let d2 = mul(d, d);
-        let mut t = k(sin_c[0]);
-        for &a in &sin_c[1..] {
+        let mut t = k(SIN_TAYLOR[0]);
+        for &a in &SIN_TAYLOR[1..] {
             t = add(k(a), mul(d2, t));
         }
         let sd = mul(d, t);
-        let mut cd = k(cos_c[0]);
-        for &a in &cos_c[1..] {
+        let mut cd = k(COS_TAYLOR[0]);
+        for &a in &COS_TAYLOR[1..] {
             cd = add(k(a), mul(d2, cd));
         }
         let h = k(std::f64::consts::FRAC_1_SQRT_2);
