@@ -719,3 +719,176 @@ mod tests {
         }
     }
 }
+
+/// Most nodes a [`Blob`] covers along one axis: a support of up to 127 mesh
+/// widths (a 2.5 µm blob on grids up to 4064 nodes across 80 µm).
+pub const BLOB_MAX_NODES: usize = 128;
+
+/// A regularised delta of fixed **physical** support, for forces and
+/// sources whose spread is part of the model rather than of the grid (the
+/// flagellar point forces, a cell's uptake and sensing footprint): along
+/// each axis
+///
+/// ```text
+/// d_W(r) = (1 + cos(π r / W)) / Σᵢ (1 + cos(π (xᵢ − X) / W)),   |r| < W,
+/// ```
+///
+/// `W` the half-width (cm), the sum over the nodes `xᵢ` inside the support,
+/// so the weights sum to one exactly on every grid (a spread force is
+/// conserved to round-off) and, when `2W/h` is a whole number, equal the
+/// continuous bump `(1 + cos(πr/W))/(2W)` sampled at the nodes. `W` is
+/// never below the grid kernel's half-width `2h`: a blob asked narrower
+/// than the grid's kernel is the grid's kernel ([`Blob::new`] says so by
+/// returning `None`, and callers then use [`KernelWeights`] unchanged, so a
+/// run on a grid where the width equals `4h` is bit for bit the grid-kernel
+/// run). At `W = 2h` the bump is the paper's cosine kernel, Eq. 14.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Blob {
+    /// Half-width W along x and y (cm), each at least 2h.
+    half_width: [f64; 2],
+    /// Mesh widths (cm).
+    h: [f64; 2],
+    /// Node counts.
+    n: [usize; 2],
+}
+
+/// The nodes and weights of one point under a [`Blob`] along one axis.
+#[derive(Clone, Copy, Debug)]
+pub struct BlobAxis {
+    /// Wrapped node indices.
+    pub idx: [u32; BLOB_MAX_NODES],
+    /// Weights (sum 1).
+    pub w: [f64; BLOB_MAX_NODES],
+    /// How many of `idx`, `w` are used.
+    pub len: usize,
+}
+
+impl Default for BlobAxis {
+    fn default() -> Self {
+        BlobAxis {
+            idx: [0; BLOB_MAX_NODES],
+            w: [0.0; BLOB_MAX_NODES],
+            len: 0,
+        }
+    }
+}
+
+impl Blob {
+    /// A blob of full support `width` (cm, the bump's diameter 2W) on
+    /// `grid`; `None` when that is no wider than the grid kernel's `4h` along
+    /// both axes (the grid kernel is then the model's footprint), and an
+    /// error naming the node count when it needs more than
+    /// [`BLOB_MAX_NODES`] along an axis.
+    pub fn new(grid: &Grid, width: f64) -> Result<Option<Blob>, String> {
+        let h = [grid.hx, grid.hy];
+        // 4h within round-off counts as the grid kernel (2.5 µm at 128×64)
+        if width <= 4.0 * h[0] * (1.0 + 1e-9) && width <= 4.0 * h[1] * (1.0 + 1e-9) {
+            return Ok(None);
+        }
+        let half_width = [0.5 * width.max(4.0 * h[0]), 0.5 * width.max(4.0 * h[1])];
+        let n = [grid.nx, grid.ny];
+        for a in 0..2 {
+            let nodes = (2.0 * half_width[a] / h[a]).floor() as usize + 1;
+            if nodes > BLOB_MAX_NODES.min(n[a]) {
+                return Err(format!(
+                    "covers {nodes} nodes along {}, more than the {} supported",
+                    ["x", "y"][a],
+                    BLOB_MAX_NODES.min(n[a])
+                ));
+            }
+        }
+        Ok(Some(Blob { half_width, h, n }))
+    }
+
+    /// Half-widths W along x and y (cm).
+    pub fn half_width(&self) -> [f64; 2] {
+        self.half_width
+    }
+
+    /// The nodes strictly inside the support about `x` (cm) along `axis`
+    /// and their normalised weights, into `out`.
+    pub fn axis(&self, x: f64, axis: usize, out: &mut BlobAxis) {
+        let (hw, h, n) = (self.half_width[axis], self.h[axis], self.n[axis] as i64);
+        let first = ((x - hw) / h).floor() as i64 + 1;
+        let last = ((x + hw) / h).ceil() as i64 - 1;
+        let mut sum = 0.0;
+        let mut len = 0;
+        for i in first..=last.min(first + BLOB_MAX_NODES as i64 - 1) {
+            let r = (i as f64 * h - x) / hw;
+            let v = 1.0 + (std::f64::consts::PI * r).cos();
+            out.w[len] = v;
+            out.idx[len] = i.rem_euclid(n) as u32;
+            sum += v;
+            len += 1;
+        }
+        let inv = 1.0 / sum;
+        for w in &mut out.w[..len] {
+            *w *= inv;
+        }
+        out.len = len;
+    }
+
+    /// Calls `f(k, weight)` for every node `k` (grid order) under the blob
+    /// centred at `p` (cm); the weights sum to one. `scratch` holds the two
+    /// axes (a workspace value, so nothing is allocated).
+    pub fn for_each(
+        &self,
+        p: [f64; 2],
+        nx: usize,
+        scratch: &mut [BlobAxis; 2],
+        mut f: impl FnMut(usize, f64),
+    ) {
+        let [ax, ay] = scratch;
+        self.axis(p[0], 0, ax);
+        self.axis(p[1], 1, ay);
+        for b in 0..ay.len {
+            let row = ay.idx[b] as usize * nx;
+            let wb = ay.w[b];
+            for a in 0..ax.len {
+                f(row + ax.idx[a] as usize, wb * ax.w[a]);
+            }
+        }
+    }
+
+    /// Interpolates the packed velocity `uv` (row stride `stride`, as
+    /// [`interpolate`] reads it) to every point `points[l]` (cm):
+    /// `vel[l] = Σᵢⱼ u(xᵢⱼ) d_W(xᵢ − Xₗ) d_W(yⱼ − Yₗ)`, the adjoint of
+    /// [`Blob::spread`].
+    pub fn interpolate(
+        &self,
+        points: &[[f64; 2]],
+        uv: &[[f64; 2]],
+        stride: usize,
+        vel: &mut [[f64; 2]],
+        scratch: &mut [BlobAxis; 2],
+    ) {
+        for (p, out) in points.iter().zip(vel.iter_mut()) {
+            let mut s = [0.0; 2];
+            self.for_each(*p, stride, scratch, |k, w| {
+                s[0] += uv[k][0] * w;
+                s[1] += uv[k][1] * w;
+            });
+            *out = s;
+        }
+    }
+
+    /// Spreads point forces `forces[l]` (dyn/cm) at `points[l]` (cm) onto
+    /// the force density `density` (dyn/cm³, grid order), adding:
+    /// `F(xᵢⱼ) = Σₗ fₗ d_W(xᵢ − Xₗ) d_W(yⱼ − Yₗ) / (hx hy)`.
+    pub fn spread(
+        &self,
+        points: &[[f64; 2]],
+        forces: &[[f64; 2]],
+        density: &mut [[f64; 2]],
+        scratch: &mut [BlobAxis; 2],
+    ) {
+        let inv_area = 1.0 / (self.h[0] * self.h[1]);
+        for (p, f) in points.iter().zip(forces) {
+            let g = [f[0] * inv_area, f[1] * inv_area];
+            self.for_each(*p, self.n[0], scratch, |k, w| {
+                density[k][0] += g[0] * w;
+                density[k][1] += g[1] * w;
+            });
+        }
+    }
+}

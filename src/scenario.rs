@@ -112,8 +112,18 @@ pub struct FluidSection {
     /// A point inside the channel from which its fluid region is flood-filled
     /// (µm). Default: the centre of the box.
     pub channel_point_um: Option<[f64; 2]>,
-    /// Discrete delta function: `"cosine"` (paper Eq. 14) or `"peskin4"`.
+    /// Discrete delta function of the grid: `"cosine"` (paper Eq. 14) or
+    /// `"peskin4"`, support 4h.
     pub delta_kernel: DeltaKernel,
+    /// How the immersed boundaries (walls, rings), the flagellar forces and
+    /// the cells' uptake and sensing meet the grid: `"fixed-width"` (a
+    /// regularised delta of support `delta_width_um`, the same on every
+    /// grid fine enough for it) or `"grid-kernel"` (`delta_kernel`, support
+    /// 4h, the paper's method, whose result changes with h).
+    pub delta_spreading: Spreading,
+    /// Support (diameter) of the fixed-width delta (µm); on a grid whose 4h
+    /// is as wide or wider, the grid kernel is used (2.5 µm: 4h at 128×64).
+    pub delta_width_um: f64,
     /// Explicit advection on (Navier–Stokes) or off (unsteady Stokes).
     pub advection: bool,
     /// Uniform initial velocity (µm/s).
@@ -128,6 +138,8 @@ impl Default for FluidSection {
             body_force_dyn_per_cm3: 0.0,
             channel_point_um: None,
             delta_kernel: DeltaKernel::Cosine,
+            delta_spreading: Spreading::FixedWidth,
+            delta_width_um: DELTA_WIDTH_UM,
             advection: true,
             initial_velocity_um_s: [0.0, 0.0],
         }
@@ -196,6 +208,26 @@ pub enum Chemotaxis {
 
 /// Default link spring constant S_L (dyn/cm²) of the paper's strong links.
 pub const LINK_STIFFNESS_STRONG: f64 = 100.0;
+
+/// How the immersed boundaries, the flagellar forces and the cells' uptake
+/// and sensing meet the grid (scenario key `fluid.delta_spreading`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Spreading {
+    /// Over a fixed physical width (the matching `…_width_um` key), never
+    /// narrower than the grid's kernel: the result does not change when the
+    /// grid is refined (docs/NUMERICS.md, "Grid-independent swimming").
+    #[default]
+    FixedWidth,
+    /// With the grid's own delta kernel, support 4h, as the paper did: the
+    /// result changes with h.
+    GridKernel,
+}
+
+/// Default support (µm) of the fixed-width delta: the grid kernel's 4h
+/// at the paper's 128×64 (h = 0.625 µm), so the paper's runs are unchanged
+/// on its grid.
+pub const DELTA_WIDTH_UM: f64 = 2.5;
 
 /// Adhesion links (SPEC §5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -287,7 +319,7 @@ pub struct MotilitySection {
     pub tumble_rate_per_s: f64,
     /// Λ₁: tumble rate after a sensed increase (1/s).
     pub tumble_rate_increase_per_s: f64,
-    /// What cells sense: `"none"` or `"prescribed"`.
+    /// What cells sense: `"none"`, `"prescribed"` or `"substrate"`.
     pub chemotaxis: Chemotaxis,
     /// Interval between sensing times (s); default one flagellar period.
     pub sensing_interval_s: f64,
@@ -699,6 +731,8 @@ impl Scenario {
         )?;
         nonneg("cells.bending_modulus_dyn_cm", c.bending_modulus_dyn_cm)?;
         nonneg("cells.rest_length_ratio", c.rest_length_ratio)?;
+        pos("fluid.delta_width_um", self.fluid.delta_width_um)?;
+        self.delta_width("fluid.delta_width_um", self.fluid.delta_width_um)?;
         if c.points != 0 && c.points < 3 {
             return Err(invalid(
                 "cells.points",
@@ -913,6 +947,23 @@ impl Scenario {
         v.sort_unstable();
         v.dedup();
         v
+    }
+
+    /// The fixed-width delta's support (µm, already checked positive and finite): within
+    /// the box and within what [`crate::ib::Blob`] covers on this grid.
+    fn delta_width(&self, key: &str, width_um: f64) -> Result<(), ScenarioError> {
+        let d = &self.domain;
+        if width_um >= 0.5 * d.length_x_um.min(d.length_y_um) {
+            return Err(invalid(
+                key,
+                width_um,
+                "must be below half the box's shorter side",
+            ));
+        }
+        let grid = crate::grid::Grid::new(d.nx, d.ny, d.length_x_um * UM, d.length_y_um * UM);
+        crate::ib::Blob::new(&grid, width_um * UM)
+            .map(|_| ())
+            .map_err(|why| invalid(key, width_um, &format!("on this grid the blob {why}")))
     }
 
     fn inside_box(&self, key: &str, p: [f64; 2]) -> Result<(), ScenarioError> {

@@ -8,12 +8,12 @@
 
 use crate::fluid::FluidSolver;
 use crate::grid::Grid;
-use crate::ib::{self, DeltaKernel, KernelWeights};
+use crate::ib::{self, Blob, BlobAxis, DeltaKernel, KernelWeights};
 use crate::links::{self, Link, LinkParams, LinkWorkspace};
 use crate::microbe::{self, LinearField, Motility, Purpose, SwimParams, TumbleParams};
 use crate::scenario::{Scenario, ScenarioError, UM};
 use crate::structure::{self, polyline_points, Ring, RingConstants, Wall};
-use crate::substrate::{SubstrateParams, SubstrateSolver, WallSubstrate};
+use crate::substrate::{Footprints, SubstrateParams, SubstrateSolver, WallSubstrate};
 use rand::Rng;
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
@@ -65,6 +65,11 @@ pub struct Params {
     pub seed: u64,
     /// Swimming.
     pub swim: SwimParams,
+    /// How every immersed-boundary point and flagellar force, and each
+    /// cell's uptake and sensing, meet the grid: a blob of fixed physical
+    /// width, or `None` for the grid's kernel (the paper's choice, and what
+    /// a fixed width of at most 4h is).
+    pub fixed_delta: Option<Blob>,
     /// Run and tumble, chemotaxis.
     pub tumble: TumbleParams,
     /// The prescribed field sensed by chemotactic cells, if any.
@@ -353,8 +358,13 @@ pub struct Workspace {
     links: LinkWorkspace,
     /// The substrate solver, if any.
     substrate: Option<SubstrateSolver>,
-    /// Kernel weights at the cell centroids (uptake, sensing).
+    /// Kernel weights at the cell centroids (uptake, sensing), when the
+    /// footprint is the grid kernel.
     centroid_weights: Vec<KernelWeights>,
+    /// The cell centroids (cm), when the footprint is a blob.
+    centroids: Vec<[f64; 2]>,
+    /// Scratch of a blob's two axes (swimming forces, sensing).
+    blob: Box<[BlobAxis; 2]>,
     /// Per-stage wall time.
     pub timers: StageTimers,
 }
@@ -410,6 +420,21 @@ impl Model {
             sc.cells.bending_modulus_dyn_cm,
             ds,
         );
+        let footprint = match sc.fluid.delta_spreading {
+            crate::scenario::Spreading::GridKernel => None,
+            crate::scenario::Spreading::FixedWidth => {
+                let kernel_um = 4.0 * grid.hx.max(grid.hy) / UM;
+                let width_um = sc.fluid.delta_width_um;
+                if width_um < kernel_um * (1.0 - 1e-9) {
+                    tracing::warn!(
+                        "fluid.delta_width_um = {width_um} µm is narrower than the grid kernel's 4h = {kernel_um} µm on this grid: the grid kernel is used, so swimming, the walls' no-slip, uptake and sensing differ from runs on grids fine enough for the width"
+                    );
+                }
+                Blob::new(&grid, width_um * UM).map_err(|why| {
+                    invalid("fluid.delta_width_um".into(), width_um.to_string(), why)
+                })?
+            }
+        };
         let params = Params {
             grid,
             dt,
@@ -438,6 +463,7 @@ impl Model {
                 period: sc.motility.flagellar_period_s,
                 radius,
             },
+            fixed_delta: footprint,
             tumble: TumbleParams {
                 rate0: sc.motility.tumble_rate_per_s,
                 rate1: sc.motility.tumble_rate_increase_per_s,
@@ -602,6 +628,8 @@ impl Model {
                 SubstrateSolver::new(grid, p, &region, &edges, &params.wall_substrate)
             }),
             centroid_weights: Vec::with_capacity(256),
+            centroids: Vec::with_capacity(256),
+            blob: Box::default(),
             timers: StageTimers::default(),
         };
         Model {
@@ -770,15 +798,8 @@ impl Model {
         w.density_is_body = true;
         let t5 = w.timers.lap(Stage::Fluid, t4);
         // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
-        let np = w.vel.len();
-        ib::interpolate(
-            &self.params.grid,
-            &w.weights[..np],
-            w.fluid.packed_velocity(),
-            w.fluid.row_stride(),
-            &mut w.vel,
-        );
-        let t6 = w.timers.lap(Stage::Interpolate, t5);
+        self.interpolate_velocity();
+        let t6 = self.work.timers.lap(Stage::Interpolate, t5);
         self.move_points()?;
         let t7 = self.work.timers.lap(Stage::Move, t6);
         // 7. Substrate: advect–diffuse with uⁿ⁺¹, uptake at the new centroids.
@@ -807,16 +828,22 @@ impl Model {
         counts
     }
 
-    /// Kernel weights at every cell centroid, into the workspace.
+    /// Every cell's footprint, into the workspace: its centroid, and with
+    /// the grid-kernel footprint the kernel weights there.
     fn centroid_weights(&mut self) {
-        let w = &mut self.work.centroid_weights;
-        w.clear();
-        for c in &self.state.cells {
-            w.push(KernelWeights::compute(
-                self.params.kernel,
-                &self.params.grid,
-                c.ring.centroid(),
-            ));
+        let w = &mut self.work;
+        w.centroids.clear();
+        w.centroids
+            .extend(self.state.cells.iter().map(|c| c.ring.centroid()));
+        if self.params.fixed_delta.is_none() {
+            w.centroid_weights.clear();
+            for &c in &w.centroids {
+                w.centroid_weights.push(KernelWeights::compute(
+                    self.params.kernel,
+                    &self.params.grid,
+                    c,
+                ));
+            }
         }
     }
 
@@ -827,12 +854,16 @@ impl Model {
         }
         self.centroid_weights();
         let w = &mut self.work;
+        let footprints = match &self.params.fixed_delta {
+            None => Footprints::Kernel(&w.centroid_weights),
+            Some(b) => Footprints::Blob(b, &w.centroids),
+        };
         if let Some(sub) = &mut w.substrate {
             sub.step(
                 &mut self.state.c,
                 &self.state.u,
                 &self.state.v,
-                &w.centroid_weights,
+                footprints,
                 self.params.dt,
             );
         }
@@ -874,11 +905,15 @@ impl Model {
             if self.params.senses_substrate {
                 self.centroid_weights();
             }
+            let w = &mut self.work;
             for (k, cell) in self.state.cells.iter_mut().enumerate() {
-                let c = match (signal, &self.work.substrate) {
-                    (Some(f), _) => f.at(cell.ring.centroid()),
-                    (None, Some(sub)) if self.params.senses_substrate => {
-                        sub.sense(&self.state.c, &self.region, &self.work.centroid_weights[k])
+                let c = match (signal, &w.substrate, &self.params.fixed_delta) {
+                    (Some(f), _, _) => f.at(cell.ring.centroid()),
+                    (None, Some(sub), None) if self.params.senses_substrate => {
+                        sub.sense(&self.state.c, &self.region, &w.centroid_weights[k])
+                    }
+                    (None, Some(sub), Some(b)) if self.params.senses_substrate => {
+                        sub.sense_blob(&self.state.c, &self.region, b, w.centroids[k], &mut w.blob)
                     }
                     _ => 0.0,
                 };
@@ -1063,24 +1098,65 @@ impl Model {
             }
         }
         w.density_is_body = false;
-        let mut o = 0;
-        let structures = self.state.walls.iter().map(|w| &w.points[..]);
+        let walls = self.state.walls.iter().map(|w| &w.points[..]);
         let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
-        for pts in structures.chain(cells).chain([&w.swim_points[..]]) {
-            w.positions[o..o + pts.len()].copy_from_slice(pts);
-            o += pts.len();
+        let all = walls.chain(cells).chain([&w.swim_points[..]]);
+        match &self.params.fixed_delta {
+            // Every point under the grid kernel: its weights, computed once
+            // and kept for the interpolation, spread batch by batch.
+            None => {
+                let mut o = 0;
+                for pts in all {
+                    w.positions[o..o + pts.len()].copy_from_slice(pts);
+                    o += pts.len();
+                }
+                let (forces, density) = (&w.force, &mut w.force_density);
+                ib::compute_weights_then(
+                    self.params.kernel,
+                    grid,
+                    &w.positions[..o],
+                    &mut w.weights,
+                    |first, batch| {
+                        let f = &forces[first..first + batch.len()];
+                        ib::spread(grid, batch, f, density);
+                    },
+                );
+            }
+            // Every point under the fixed-width footprint.
+            Some(blob) => {
+                let mut o = 0;
+                for pts in all {
+                    let n = pts.len();
+                    blob.spread(pts, &w.force[o..o + n], &mut w.force_density, &mut w.blob);
+                    o += n;
+                }
+            }
         }
-        let (forces, density) = (&w.force, &mut w.force_density);
-        ib::compute_weights_then(
-            self.params.kernel,
-            grid,
-            &w.positions[..o],
-            &mut w.weights,
-            |first, batch| {
-                let f = &forces[first..first + batch.len()];
-                ib::spread(grid, batch, f, density);
-            },
-        );
+    }
+
+    /// Step 6, first half: the velocity `U = J uⁿ⁺¹` of every structure
+    /// point, with the kernel weights of `Xⁿ` or under the fixed-width
+    /// footprint at `Xⁿ`.
+    fn interpolate_velocity(&mut self) {
+        let w = &mut self.work;
+        let uv = w.fluid.packed_velocity();
+        let stride = w.fluid.row_stride();
+        match &self.params.fixed_delta {
+            None => {
+                let np = w.vel.len();
+                ib::interpolate(&self.params.grid, &w.weights[..np], uv, stride, &mut w.vel);
+            }
+            Some(blob) => {
+                let mut o = 0;
+                let walls = self.state.walls.iter().map(|w| &w.points[..]);
+                let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
+                for pts in walls.chain(cells) {
+                    let n = pts.len();
+                    blob.interpolate(pts, uv, stride, &mut w.vel[o..o + n], &mut w.blob);
+                    o += n;
+                }
+            }
+        }
     }
 
     /// Step 6: `Xⁿ⁺¹ = Xⁿ + Δt U`, with the blow-up check on `U`.

@@ -6,8 +6,13 @@
 //!
 //! ```text
 //! c* = cᵏ + Δt [ D Σ_f (c_f − cᵏ)/h_f²  +  Σ_{f inflow} |u_f| (c_f − cᵏ)/h_f ]   (FTCS + first-order upwind)
-//! cⁿ⁺¹ = c* / (1 + R Δt),   R(x) = a Σᵢ δ_h(x − X̄ᵢ)                         (implicit uptake)
+//! cⁿ⁺¹ = c* / (1 + R Δt),   R(x) = a Σᵢ δ(x − X̄ᵢ)                           (implicit uptake)
 //! ```
+//!
+//! `δ` is the cell's footprint ([`Footprints`]): by default a cosine bump of
+//! fixed physical width about the centroid ([`crate::ib::Blob`]), so that the
+//! peak rate `R` — and with it how much of `c` the implicit uptake removes
+//! per step — does not grow as `1/h²` under refinement; or the paper's `δ_h`.
 //!
 //! over the four faces `f` of each node, `c_f` the neighbour's value;
 //! `u_f = ½(u_k + u_nb)·n_f` is the face velocity (inflow where `u_f·n_f < 0`).
@@ -31,7 +36,7 @@
 //! (δ_h is per area, SPEC §6), velocities in cm/s.
 
 use crate::grid::Grid;
-use crate::ib::KernelWeights;
+use crate::ib::{Blob, BlobAxis, KernelWeights};
 use crate::structure::BlockedEdges;
 use serde::{Deserialize, Serialize};
 
@@ -68,6 +73,15 @@ pub struct SubstrateParams {
     pub wall_value: f64,
 }
 
+/// Where the cells take up (and sense) substrate, one entry per centroid.
+#[derive(Clone, Copy, Debug)]
+pub enum Footprints<'a> {
+    /// The grid kernel δ_h at each centroid (the paper's Eq. 15): its weights.
+    Kernel(&'a [KernelWeights]),
+    /// A fixed-width blob about each centroid (cm).
+    Blob(&'a Blob, &'a [[f64; 2]]),
+}
+
 /// The substrate's workspace: the region's nodes and faces, scratch.
 #[derive(Debug)]
 pub struct SubstrateSolver {
@@ -87,6 +101,8 @@ pub struct SubstrateSolver {
     /// Uptake rate R (1/s), nonzero only under the centroids during a step.
     rate: Vec<f64>,
     in_region: Vec<bool>,
+    /// Scratch of a blob footprint's two axes.
+    blob: Box<[BlobAxis; 2]>,
     /// Sub-steps used in the last step.
     pub substeps: u32,
 }
@@ -166,6 +182,7 @@ impl SubstrateSolver {
             next: vec![0.0; grid.len()],
             rate: vec![0.0; grid.len()],
             in_region: region.to_vec(),
+            blob: Box::default(),
             substeps: 1,
         }
     }
@@ -195,16 +212,9 @@ impl SubstrateSolver {
         ((dt * rate / 0.9).ceil() as u32).max(1)
     }
 
-    /// Advances `c` by `dt` in the flow `(u, v)` (cm/s) with uptake at the
-    /// centroids whose kernel weights are `centroids`.
-    pub fn step(
-        &mut self,
-        c: &mut [f64],
-        u: &[f64],
-        v: &[f64],
-        centroids: &[KernelWeights],
-        dt: f64,
-    ) {
+    /// Advances `c` by `dt` in the flow `(u, v)` (cm/s) with uptake under
+    /// the cells' footprints `centroids`.
+    pub fn step(&mut self, c: &mut [f64], u: &[f64], v: &[f64], centroids: Footprints, dt: f64) {
         let n = self.substeps_for(dt, u, v);
         if n != self.substeps {
             tracing::info!(
@@ -224,7 +234,10 @@ impl SubstrateSolver {
                 c[k] = self.next[k];
             }
         }
-        self.uptake(c, centroids, dt);
+        match centroids {
+            Footprints::Kernel(w) => self.uptake(c, w, dt),
+            Footprints::Blob(b, p) => self.uptake_blob(c, b, p, dt),
+        }
     }
 
     fn advect_diffuse(&mut self, c: &[f64], u: &[f64], v: &[f64], dt: f64) -> &mut Self {
@@ -318,6 +331,57 @@ impl SubstrateSolver {
                     }
                 }
             }
+        }
+    }
+
+    /// [`SubstrateSolver::uptake`] under a blob about each centroid `points`:
+    /// the rate `R = a Σᵢ d_W d_W /(hx hy)` accumulated, then `c ← c/(1 + RΔt)`
+    /// on the region nodes it covers, and the rate zeroed again.
+    fn uptake_blob(&mut self, c: &mut [f64], blob: &Blob, points: &[[f64; 2]], dt: f64) {
+        if self.p.uptake == 0.0 || points.is_empty() {
+            return;
+        }
+        let nx = self.grid.nx;
+        let a = self.p.uptake * (1.0 / self.grid.cell_area());
+        let rate = &mut self.rate;
+        for &p in points {
+            blob.for_each(p, nx, &mut self.blob, |k, w| rate[k] += a * w);
+        }
+        let in_region = &self.in_region;
+        for &p in points {
+            blob.for_each(p, nx, &mut self.blob, |k, _| {
+                let r = rate[k];
+                if r != 0.0 {
+                    if in_region[k] {
+                        c[k] /= 1.0 + r * dt;
+                    }
+                    rate[k] = 0.0;
+                }
+            });
+        }
+    }
+
+    /// The concentration sensed under a blob about `p` (cm), the blob
+    /// renormalised over the region's nodes as in [`SubstrateSolver::sense`].
+    pub fn sense_blob(
+        &self,
+        c: &[f64],
+        region: &[bool],
+        blob: &Blob,
+        p: [f64; 2],
+        scratch: &mut [BlobAxis; 2],
+    ) -> f64 {
+        let (mut s, mut m) = (0.0, 0.0);
+        blob.for_each(p, self.grid.nx, scratch, |k, w| {
+            if region[k] {
+                s += w * c[k];
+                m += w;
+            }
+        });
+        if m > 0.0 {
+            s / m
+        } else {
+            0.0
         }
     }
 

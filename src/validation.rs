@@ -123,9 +123,12 @@ pub fn spread_interpolate_identities(kernel: DeltaKernel, seed: u64) -> (f64, f6
 }
 
 /// The paper's straight channel: walls at y = 10 and 30 µm in an
-/// 80 × 40 µm box, body force `g` (dyn/cm³), no cells.
+/// 80 × 40 µm box, body force `g` (dyn/cm³), no cells; the walls under
+/// the grid kernel on every grid (a test of the IB method itself, whose
+/// sharp-wall limit is plane Poiseuille flow).
 pub fn channel_scenario(nx: usize, ny: usize, g: f64, end_s: f64) -> Scenario {
     let mut sc = Scenario::default();
+    sc.fluid.delta_spreading = crate::scenario::Spreading::GridKernel;
     sc.domain.nx = nx;
     sc.domain.ny = ny;
     sc.time.end_s = end_s;
@@ -169,7 +172,25 @@ pub struct Poiseuille {
 /// Runs the empty channel to steady state and compares with plane Poiseuille
 /// flow `u = G/(2μ) (y − 10 µm)(30 µm − y)`.
 pub fn poiseuille(nx: usize, ny: usize, g: f64, end_s: f64) -> Poiseuille {
-    let sc = channel_scenario(nx, ny, g, end_s);
+    poiseuille_run(channel_scenario(nx, ny, g, end_s))
+}
+
+/// [`poiseuille`] with the walls meeting the grid as `spreading` says
+/// (the `channel-flow` preset's default is the fixed-width delta).
+pub fn channel_flow(
+    nx: usize,
+    ny: usize,
+    g: f64,
+    end_s: f64,
+    spreading: crate::scenario::Spreading,
+) -> Poiseuille {
+    let mut sc = channel_scenario(nx, ny, g, end_s);
+    sc.fluid.delta_spreading = spreading;
+    poiseuille_run(sc)
+}
+
+fn poiseuille_run(sc: Scenario) -> Poiseuille {
+    let (nx, ny, g) = (sc.domain.nx, sc.domain.ny, sc.fluid.body_force_dyn_per_cm3);
     let mut model = Model::from_scenario(&sc).expect("valid channel scenario");
     let end = sc.end_step();
     let probe = end - end / 10;
@@ -525,6 +546,20 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         e <= 0.01,
     ));
 
+    progress("channel flow under refinement");
+    let cal_fixed = channel_flow(128, 64, g, 1.5e-3, crate::scenario::Spreading::FixedWidth);
+    for (nx, ny) in [(256, 128), (512, 256)] {
+        let p = channel_flow(nx, ny, g, 1.5e-3, crate::scenario::Spreading::FixedWidth);
+        let d = p.u_max_um_s / cal_fixed.u_max_um_s - 1.0;
+        rows.push(row(
+            &format!("channel-flow preset (fixed-width delta, walls over 2.5 µm), G = {g} dyn/cm³: u_max against 128×64 ({:.2} µm/s)", cal_fixed.u_max_um_s),
+            format!("{nx}×{ny}"),
+            "within 1 % of 128×64".into(),
+            format!("{:.2} µm/s ({:+.2} %)", p.u_max_um_s, 100.0 * d),
+            d.abs() <= 0.01,
+        ));
+    }
+
     progress("ring at rest");
     let r = ring_at_rest(128, 64);
     rows.push(row(
@@ -582,6 +617,53 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         "70 µm/s ± 10 %; lateral < 10 % of it".into(),
         format!("{:.2} µm/s along, {:+.2} µm/s across", ls.speed_um_s, ls.lateral_um_s),
         (ls.speed_um_s - 70.0).abs() <= 7.0 && ls.lateral_um_s.abs() < 0.1 * ls.speed_um_s,
+    ));
+
+    progress("lone swimmer under refinement");
+    let width = crate::scenario::DELTA_WIDTH_UM;
+    let mut fixed = Vec::new();
+    for (nx, ny) in [(64, 32), (128, 64), (256, 128), (512, 256)] {
+        let four_h = 4.0 * 80.0 / nx as f64;
+        let ls = lone_swimmer(nx, ny, 2);
+        let measured = format!(
+            "{:.2} µm/s along, {:+.2} µm/s across",
+            ls.speed_um_s, ls.lateral_um_s
+        );
+        if four_h > width * (1.0 + 1e-9) {
+            // The width is below this grid's kernel: the grid kernel is used
+            // and the cell (R = 0.5 µm) is unresolved (h = 1.25 µm).
+            rows.push(row(
+                &format!("Lone swimmer under refinement, fixed-width delta ({width} µm): not applicable here, 4h = {four_h} µm is wider than the delta (the grid kernel is used, a warning is logged)"),
+                format!("{nx}×{ny}"),
+                "reported only".into(),
+                measured,
+                true,
+            ));
+            continue;
+        }
+        let ok = (ls.speed_um_s - 70.0).abs() <= 7.0 && ls.lateral_um_s.abs() < 0.1 * ls.speed_um_s;
+        fixed.push((nx, ls.speed_um_s));
+        rows.push(row(
+            &format!("Lone swimmer under refinement, fixed-width delta ({width} µm, the default): net speed over 2 periods, F_s unchanged"),
+            format!("{nx}×{ny}"),
+            "70 µm/s ± 10 %; lateral < 10 % of it".into(),
+            measured,
+            ok,
+        ));
+    }
+    let paper = lone_swimmer_with(256, 128, 2, crate::scenario::Spreading::GridKernel);
+    let fixed256 = fixed.iter().find(|f| f.0 == 256).map_or(f64::NAN, |f| f.1);
+    rows.push(row(
+        "Lone swimmer with the paper's grid-kernel spreading (fluid.delta_spreading = \"grid-kernel\"): the speed changes with h, as the paper's method does",
+        "256×128".into(),
+        "differs from the fixed-width speed by > 10 %".into(),
+        format!(
+            "{:.2} µm/s along ({:+.1} % against the fixed-width {:.2})",
+            paper.speed_um_s,
+            100.0 * (paper.speed_um_s / fixed256 - 1.0),
+            fixed256
+        ),
+        (paper.speed_um_s / fixed256 - 1.0).abs() > 0.1,
     ));
 
     progress("swimming forces");
@@ -732,11 +814,23 @@ pub struct LoneSwimmer {
 /// The `lone-swimmer` preset on an `nx × ny` grid: net velocity over
 /// `periods` whole flagellar periods from t = 0.
 pub fn lone_swimmer(nx: usize, ny: usize, periods: u32) -> LoneSwimmer {
-    let sc = Scenario::load(
+    lone_swimmer_with(nx, ny, periods, crate::scenario::Spreading::FixedWidth)
+}
+
+/// [`lone_swimmer`] with the flagellar forces, the ring and the walls
+/// meeting the grid as `spreading` says.
+pub fn lone_swimmer_with(
+    nx: usize,
+    ny: usize,
+    periods: u32,
+    spreading: crate::scenario::Spreading,
+) -> LoneSwimmer {
+    let mut sc = Scenario::load(
         "lone-swimmer",
         &[format!("domain.nx={nx}"), format!("domain.ny={ny}")],
     )
     .expect("preset is valid");
+    sc.fluid.delta_spreading = spreading;
     let mut m = Model::from_scenario(&sc).expect("valid");
     let steps = (periods as f64 * sc.motility.flagellar_period_s / sc.time.dt_s).round() as u64;
     let c0 = m.state.cells[0].ring.centroid();
@@ -1082,7 +1176,13 @@ pub fn substrate_diffusion_error(ny: usize) -> f64 {
     let zero = vec![0.0; g.len()];
     let (dt, t) = (1e-5f64, 0.01f64);
     for _ in 0..(t / dt).round() as usize {
-        s.step(&mut c, &zero, &zero, &[], dt);
+        s.step(
+            &mut c,
+            &zero,
+            &zero,
+            crate::substrate::Footprints::Kernel(&[]),
+            dt,
+        );
     }
     let h = 20e-4;
     let mut err: f64 = 0.0;
@@ -1118,7 +1218,13 @@ pub fn substrate_conservation() -> f64 {
     }
     let m0 = s.total(&c);
     for _ in 0..2000 {
-        s.step(&mut c, &u, &v, &[], 1.25e-6);
+        s.step(
+            &mut c,
+            &u,
+            &v,
+            crate::substrate::Footprints::Kernel(&[]),
+            1.25e-6,
+        );
     }
     (s.total(&c) - m0) / m0
 }

@@ -24,7 +24,13 @@ fn saturated_walls_fill_the_channel_to_the_uniform_steady_state() {
     let mut c = vec![0.0; g.len()];
     let zero = vec![0.0; g.len()];
     for _ in 0..60_000 {
-        s.step(&mut c, &zero, &zero, &[], 2e-5);
+        s.step(
+            &mut c,
+            &zero,
+            &zero,
+            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            2e-5,
+        );
     }
     let (mean, min) = s.mean_min(&c);
     assert!(
@@ -70,7 +76,13 @@ fn a_blob_is_carried_at_the_flow_speed() {
     let c0 = moment(&c);
     let (dt, n) = (1e-4, 200); // t = 0.02 s: 10 µm along x, 5 along y, well inside the box
     for _ in 0..n {
-        s.step(&mut c, &u, &v, &[], dt);
+        s.step(
+            &mut c,
+            &u,
+            &v,
+            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            dt,
+        );
     }
     let c1 = moment(&c);
     let t = dt * n as f64;
@@ -164,7 +176,13 @@ fn a_step_beyond_the_explicit_limit_is_split_into_substeps() {
     );
     let mut c = vec![0.0; g.len()];
     for _ in 0..20 {
-        s.step(&mut c, &zero, &zero, &[], 1e-3);
+        s.step(
+            &mut c,
+            &zero,
+            &zero,
+            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            1e-3,
+        );
     }
     assert!(s.substeps >= 10);
     let inside: Vec<f64> = region
@@ -200,9 +218,21 @@ fn substeps_advance_the_whole_step() {
     let dt = 1e-3;
     let n = a.substeps_for(dt, &zero, &zero);
     assert!(n >= 10);
-    a.step(&mut ca, &zero, &zero, &[], dt);
+    a.step(
+        &mut ca,
+        &zero,
+        &zero,
+        biofilm_ib::substrate::Footprints::Kernel(&[]),
+        dt,
+    );
     for _ in 0..n {
-        b.step(&mut cb, &zero, &zero, &[], dt / n as f64);
+        b.step(
+            &mut cb,
+            &zero,
+            &zero,
+            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            dt / n as f64,
+        );
     }
     assert_eq!(b.substeps, 1);
     assert_eq!(ca, cb);
@@ -232,7 +262,13 @@ fn uptake_is_implicit_with_the_kernel_rate() {
     let mut c = vec![1.0; g.len()];
     let zero = vec![0.0; g.len()];
     let dt = 1.25e-6;
-    s.step(&mut c, &zero, &zero, &[w], dt);
+    s.step(
+        &mut c,
+        &zero,
+        &zero,
+        biofilm_ib::substrate::Footprints::Kernel(&[w]),
+        dt,
+    );
     let mut touched = 0;
     for b in 0..4 {
         for q in 0..4 {
