@@ -204,6 +204,11 @@ enum Command {
         /// from 256×128 on runs on two threads (the same numbers).
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Do not run the study a second time with the paper's grid-kernel
+        /// spreading (`fluid.delta_spreading = "grid-kernel"`, into
+        /// DIR/grid-kernel/) for the comparison section.
+        #[arg(long)]
+        no_compare: bool,
     },
     /// Time the step at several grids and regenerate docs/PERFORMANCE.md.
     Bench {
@@ -415,6 +420,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             sets,
             fixed_point_constants,
             threads,
+            no_compare,
         } => {
             let mut opts = biofilm_ib::convergence::Options {
                 sets,
@@ -427,7 +433,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             if !grids.is_empty() {
                 opts.grids = parse_grids(&grids, 4)?;
             }
-            convergence(&opts, &out, (!no_doc).then_some(doc.as_path()))
+            convergence(&opts, &out, (!no_doc).then_some(doc.as_path()), !no_compare)
         }
         Command::Bench {
             doc,
@@ -831,6 +837,7 @@ fn convergence(
     opts: &biofilm_ib::convergence::Options,
     out: &std::path::Path,
     doc: Option<&std::path::Path>,
+    compare: bool,
 ) -> anyhow::Result<i32> {
     use biofilm_ib::convergence::{run_study, write_tables, ConvergenceError};
     if out.exists() && !out.is_dir() {
@@ -840,16 +847,36 @@ fn convergence(
         ))
         .into());
     }
-    let study = match run_study(opts, out) {
+    let run =
+        |opts: &biofilm_ib::convergence::Options, out: &std::path::Path| match run_study(opts, out)
+        {
+            Ok(s) => Ok(Ok(s)),
+            Err(ConvergenceError::Scenario(e)) => Err(anyhow::Error::from(e)),
+            Err(e @ ConvergenceError::Invalid { .. }) => Err(InputError(e.to_string()).into()),
+            Err(e @ ConvergenceError::Run { .. }) => {
+                eprintln!("error: {e}");
+                eprintln!("outputs written so far are kept in {}", out.display());
+                Ok(Err(1))
+            }
+            Err(e) => Err(e.into()),
+        };
+    let study = match run(opts, out)? {
         Ok(s) => s,
-        Err(ConvergenceError::Scenario(e)) => return Err(e.into()),
-        Err(e @ ConvergenceError::Invalid { .. }) => return Err(InputError(e.to_string()).into()),
-        Err(e @ ConvergenceError::Run { .. }) => {
-            eprintln!("error: {e}");
-            eprintln!("outputs written so far are kept in {}", out.display());
-            return Ok(1);
+        Err(code) => return Ok(code),
+    };
+    // The paper's grid-kernel spreading beside it, unless the study already
+    // chose the spreading itself.
+    const PAPER: &str = "fluid.delta_spreading=\"grid-kernel\"";
+    let compare = compare && !opts.sets.iter().any(|s| s.contains("delta_spreading"));
+    let other = if compare {
+        let mut o = opts.clone();
+        o.sets.push(PAPER.into());
+        match run(&o, &out.join("grid-kernel"))? {
+            Ok(s) => Some(s),
+            Err(code) => return Ok(code),
         }
-        Err(e) => return Err(e.into()),
+    } else {
+        None
     };
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
@@ -863,7 +890,17 @@ fn convergence(
         &format!("{cores} cores available, one thread used"),
         &format!("{cores} cores available, {threads}"),
     );
-    let text = write_tables(&study, out, &machine)?;
+    let mut text = write_tables(&study, out, &machine)?;
+    if let Some(other) = &other {
+        write_tables(other, &out.join("grid-kernel"), &machine)?;
+        text.push('\n');
+        text.push_str(&biofilm_ib::convergence::comparison_markdown(
+            &study,
+            other,
+            "the paper's grid-kernel spreading",
+            PAPER,
+        ));
+    }
     println!("{text}");
     println!(
         "wrote {}, {}, {}",

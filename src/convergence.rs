@@ -1084,6 +1084,49 @@ fn differences(study: &Study, t1: &Table1, t2: &Table2, paper_layout: bool) -> S
     s
 }
 
+/// A section comparing `study` with `other`, the same study run another
+/// way (`what`, e.g. the paper's grid-kernel spreading): per row of the
+/// coarse grids, the mean L1 velocity error over the comparison times
+/// (Table I) and the centroid error (Table II), both beside the paper's.
+pub fn comparison_markdown(study: &Study, other: &Study, what: &str, sets: &str) -> String {
+    let (a1, a2) = (study.table1(), study.table2());
+    let (b1, b2) = (other.table1(), other.table2());
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let n = study.runs.len() - 1;
+    let paper_ok = n == 3 && other.runs.len() == study.runs.len();
+    let mut s = format!(
+        "## Beside it: {what}\n\nThe same study with `--set {sets}` (its own tables in `grid-kernel/convergence.md` of the output directory; wall time {:.0} s). Mean L1 velocity error over the {} comparison times (Table I) and the mean centroid error at the end in D (Table II), each against its own finest grid:\n\n| row | Table I, this study | Table I, {what} | Table I, paper | Table II, this study | Table II, {what} | Table II, paper |\n|---|---|---|---|---|---|---|\n",
+        other.wall_s,
+        a1.times_s.len()
+    );
+    for g in (0..n).rev() {
+        let l = study.letter(g);
+        let pi = (b'A'..=b'C').position(|c| c as char == l);
+        let paper = |t: &[f64]| match (paper_ok, pi) {
+            (true, Some(p)) => format!("{:.3}", t[p]),
+            _ => "–".into(),
+        };
+        let paper1: Vec<f64> = PAPER_TABLE1
+            .iter()
+            .map(|row| row.iter().sum::<f64>() / row.len() as f64)
+            .collect();
+        s.push_str(&format!(
+            "| {l} ({}×{}) | {:.3} | {} | {} | {:.3} | {} | {} |\n",
+            study.runs[g].grid[0],
+            study.runs[g].grid[1],
+            mean(&a1.l1[g]),
+            b1.l1
+                .get(g)
+                .map_or("–".into(), |r| format!("{:.3}", mean(r))),
+            paper(&paper1),
+            a2.mean[g],
+            b2.mean.get(g).map_or("–".into(), |m| format!("{m:.3}")),
+            paper(&PAPER_TABLE2),
+        ));
+    }
+    s
+}
+
 /// Writes `table1.csv`, `table2.csv` and `convergence.md` into `out`
 /// (atomically) and returns the markdown.
 pub fn write_tables(study: &Study, out: &Path, machine: &str) -> Result<String, OutputError> {

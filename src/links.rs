@@ -96,6 +96,9 @@ pub struct LinkParams {
     pub cw_form: f64,
     /// CW_B: cell–wall link length beyond which it breaks (cm).
     pub cw_break: f64,
+    /// A new link forms only if its length is at most this fraction of the
+    /// break distance (1: up to the break distance, the paper's rule).
+    pub form_fraction: f64,
     /// N_cc: most links between two cells.
     pub max_cc: u32,
     /// N_cw: most links between a cell and a wall.
@@ -389,7 +392,9 @@ pub fn update(
                 .enumerate()
                 .map(|(q, x)| (q, *x));
             let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ob, &ws.used);
-            if let Some((_, pi, qi)) = best.filter(|b| b.0 <= p.cc_break * p.cc_break) {
+            if let Some((_, pi, qi)) =
+                best.filter(|b| b.0 <= (p.form_fraction * p.cc_break).powi(2))
+            {
                 ws.used[oa + pi as usize] = true;
                 ws.used[ob + qi as usize] = true;
                 links.push(Link {
@@ -471,7 +476,9 @@ pub fn update(
                     .iter()
                     .map(|&q| (q as usize, wall.points[q as usize]));
                 let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ow, &ws.used);
-                if let Some((_, pi, qi)) = best.filter(|b| b.0 <= p.cw_break * p.cw_break) {
+                if let Some((_, pi, qi)) =
+                    best.filter(|b| b.0 <= (p.form_fraction * p.cw_break).powi(2))
+                {
                     ws.used[oa + pi as usize] = true;
                     ws.used[ow + qi as usize] = true;
                     links.push(Link {

@@ -77,6 +77,20 @@ pub struct SwimParams {
     pub radius: f64,
 }
 
+/// Which tumble rate follows a sensed increase (scenario key
+/// `motility.chemotaxis_response`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Response {
+    /// An increase sets `λ = Λ₁`, anything else `Λ₀` (SPEC §4: the paper's
+    /// §4.2 and biology; with Λ₁ < Λ₀ cells run longer up the gradient).
+    #[default]
+    IncreaseSetsRate1,
+    /// An increase sets `λ = Λ₀`, anything else `Λ₁`: the paper's §3 as
+    /// printed, kept for the study of the readings.
+    IncreaseSetsRate0,
+}
+
 /// Run-and-tumble and chemotaxis parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TumbleParams {
@@ -86,6 +100,8 @@ pub struct TumbleParams {
     pub rate1: f64,
     /// Chemotaxis on.
     pub chemotaxis: bool,
+    /// Which rate follows a sensed increase.
+    pub response: Response,
 }
 
 /// The two swimming point forces of a cell: positions (cm) and forces (dyn/cm).
@@ -199,10 +215,9 @@ impl Motility {
     /// the previous one and sets the tumble rate (SPEC §4).
     pub fn sense(&mut self, c: f64, p: &TumbleParams) {
         if p.chemotaxis {
-            self.rate = match self.last_signal {
-                Some(prev) if c > prev => p.rate1,
-                _ => p.rate0,
-            };
+            let increase = self.last_signal.is_some_and(|prev| c > prev);
+            let rate1 = increase == (p.response == Response::IncreaseSetsRate1);
+            self.rate = if rate1 { p.rate1 } else { p.rate0 };
         } else {
             self.rate = p.rate0;
         }

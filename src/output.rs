@@ -108,6 +108,88 @@ pub fn flux_start_end(rows: &[Vec<f64>]) -> (f64, f64) {
     (start, tail.iter().sum::<f64>() / tail.len() as f64)
 }
 
+/// What the inserted cells did before their first link, from `events.csv`:
+/// the time a cell swims freely before it is captured, against its runs
+/// (issue 16: chemotaxis acts only if cells tumble before they are caught).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CaptureStats {
+    /// Cells inserted over the run.
+    pub inserted: usize,
+    /// Of those, cells that formed a link (cell–cell or cell–wall).
+    pub captured: usize,
+    /// Mean time from insertion to the first link of the captured cells (s).
+    pub mean_time_to_capture_s: f64,
+    /// Mean time every inserted cell spent unlinked in the channel: until
+    /// its first link, its removal or the end of the run (s).
+    pub mean_free_s: f64,
+    /// Tumbles of the inserted cells per inserted cell.
+    pub tumbles_per_cell: f64,
+}
+
+/// [`CaptureStats`] of a run from its `events.csv` text and its end time (s).
+pub fn capture_stats(events: &str, end_s: f64) -> CaptureStats {
+    use std::collections::BTreeMap;
+    // per inserted cell: insertion time, and when its free time ended and
+    // whether by a link (None while it swims unlinked)
+    let mut cells: BTreeMap<u64, (f64, Option<(f64, bool)>)> = BTreeMap::new();
+    let mut tumbles = 0usize;
+    for line in events.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() < 5 {
+            continue;
+        }
+        let (Ok(t), Ok(cell)) = (f[1].parse::<f64>(), f[3].parse::<u64>()) else {
+            continue;
+        };
+        let end = |cells: &mut BTreeMap<u64, (f64, Option<(f64, bool)>)>, id: u64, link: bool| {
+            if let Some((_, e @ None)) = cells.get_mut(&id) {
+                *e = Some((t, link));
+            }
+        };
+        match f[2] {
+            "inserted" => {
+                cells.insert(cell, (t, None));
+            }
+            "tumble" if cells.get(&cell).is_some_and(|c| c.1.is_none()) => tumbles += 1,
+            "cw_link_formed" => end(&mut cells, cell, true),
+            "cc_link_formed" => {
+                end(&mut cells, cell, true);
+                // value: the other cell's identity
+                if let Ok(other) = f[4].parse::<f64>() {
+                    end(&mut cells, other as u64, true);
+                }
+            }
+            "removed_downstream" | "removed_upstream" => end(&mut cells, cell, false),
+            _ => {}
+        }
+    }
+    let n = cells.len();
+    let (mut captured, mut capture_sum, mut free_sum) = (0usize, 0.0, 0.0);
+    for (t0, e) in cells.values() {
+        let (t1, link) = e.unwrap_or((end_s, false));
+        free_sum += t1 - t0;
+        if link {
+            captured += 1;
+            capture_sum += t1 - t0;
+        }
+    }
+    CaptureStats {
+        inserted: n,
+        captured,
+        mean_time_to_capture_s: if captured > 0 {
+            capture_sum / captured as f64
+        } else {
+            f64::NAN
+        },
+        mean_free_s: if n > 0 { free_sum / n as f64 } else { f64::NAN },
+        tumbles_per_cell: if n > 0 {
+            tumbles as f64 / n as f64
+        } else {
+            f64::NAN
+        },
+    }
+}
+
 /// Header of `cells.csv` (SPEC §9).
 pub const CELLS_HEADER: &str = "step,time_s,id,x_um,y_um,motile,n_links,wall_links";
 

@@ -312,6 +312,18 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
     }
     m.insert("cells_upper_wall", up as f64);
     m.insert("cells_lower_wall", low as f64);
+    // The biofilm on each wall: attached directly or through a chain of links.
+    let (bup, blow) = model.biofilm_by_side(&upper);
+    m.insert("biofilm_upper_wall", bup as f64);
+    m.insert("biofilm_lower_wall", blow as f64);
+    // How long inserted cells swam before their first link, and how often
+    // they tumbled meanwhile (chemotaxis needs tumbles to act).
+    let events = std::fs::read_to_string(dir.join("events.csv")).unwrap_or_default();
+    let cap = crate::output::capture_stats(&events, model.time());
+    m.insert("inserted_captured", cap.captured as f64);
+    m.insert("time_to_capture_s", cap.mean_time_to_capture_s);
+    m.insert("free_time_s", cap.mean_free_s);
+    m.insert("tumbles_per_cell", cap.tumbles_per_cell);
     m.insert("near_upper_wall", near_up);
     m.insert("near_lower_wall", near_low);
     let n_cells = model.state.cells.len() as f64;
@@ -718,19 +730,27 @@ pub fn checks(results: &[RunResult]) -> Vec<Check> {
                 && (nf2.len() != nf5.len() || nf5.iter().zip(&nf2).all(|(a, c)| a > c)),
         });
     }
-    let u = values(results, "fig6-chemotaxis-upper-wall", "cells_upper_wall");
-    let l = values(results, "fig6-chemotaxis-upper-wall", "cells_lower_wall");
+    let u = values(results, "fig6-chemotaxis-upper-wall", "biofilm_upper_wall");
+    let l = values(results, "fig6-chemotaxis-upper-wall", "biofilm_lower_wall");
     if !u.is_empty() {
+        let du = values(results, "fig6-chemotaxis-upper-wall", "cells_upper_wall");
+        let dl = values(results, "fig6-chemotaxis-upper-wall", "cells_lower_wall");
         let nu = values(results, "fig6-chemotaxis-upper-wall", "near_upper_wall");
         let nl = values(results, "fig6-chemotaxis-upper-wall", "near_lower_wall");
+        let tc = values(results, "fig6-chemotaxis-upper-wall", "time_to_capture_s");
+        let tpc = values(results, "fig6-chemotaxis-upper-wall", "tumbles_per_cell");
         out.push(Check {
-            finding: "a saturated upper wall collects more cells than the insulated lower one".into(),
+            finding: "a saturated upper wall collects more cells than the insulated lower one (the biofilm on a wall: cells attached to it directly or through a chain of links)".into(),
             measured: format!(
-                "cells linked to the upper wall {} against the lower {}; centroids within 4 µm: upper {} against lower {}",
+                "biofilm on the upper wall {} against the lower {}; linked to the wall directly: upper {} against lower {}; centroids within 4 µm: upper {} against lower {}; inserted cells swam {} s before their first link, with {} tumbles each",
                 list(&u),
                 list(&l),
+                list(&du),
+                list(&dl),
                 list(&nu),
-                list(&nl)
+                list(&nl),
+                list(&tc),
+                list(&tpc)
             ),
             holds: u.iter().zip(&l).all(|(a, b)| a > b),
         });

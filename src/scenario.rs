@@ -250,6 +250,10 @@ pub struct LinksSection {
     pub cell_wall_form_um: f64,
     /// CW_B: a cell–wall link longer than this breaks (µm).
     pub cell_wall_break_um: f64,
+    /// A link forms only if the two points it joins are at most this
+    /// fraction of the break distance (CC_B or CW_B) apart; 1 lets a link be
+    /// born at its breaking length (the paper's rule read literally).
+    pub form_max_length_fraction: f64,
     /// N_cc: most links between two cells.
     pub max_cell_cell: u32,
     /// N_cw: most links between a cell and a wall.
@@ -267,6 +271,7 @@ impl Default for LinksSection {
             cell_cell_break_um: 2.6,
             cell_wall_form_um: 3.6,
             cell_wall_break_um: 3.1,
+            form_max_length_fraction: 1.0,
             max_cell_cell: 3,
             max_cell_wall: 3,
         }
@@ -321,6 +326,10 @@ pub struct MotilitySection {
     pub tumble_rate_increase_per_s: f64,
     /// What cells sense: `"none"`, `"prescribed"` or `"substrate"`.
     pub chemotaxis: Chemotaxis,
+    /// Which tumble rate follows a sensed increase:
+    /// `"increase-sets-rate1"` (λ = Λ₁ after an increase, the default: SPEC
+    /// §4) or `"increase-sets-rate0"` (the paper's §3 as printed).
+    pub chemotaxis_response: crate::microbe::Response,
     /// Interval between sensing times (s); default one flagellar period.
     pub sensing_interval_s: f64,
     /// Prescribed field: value at the origin.
@@ -342,6 +351,7 @@ impl Default for MotilitySection {
             tumble_rate_per_s: 4.0,
             tumble_rate_increase_per_s: 4.0,
             chemotaxis: Chemotaxis::None,
+            chemotaxis_response: crate::microbe::Response::IncreaseSetsRate1,
             sensing_interval_s: 0.01,
             prescribed_value: 0.0,
             prescribed_gradient_per_um: [0.0, 0.0],
@@ -875,6 +885,13 @@ impl Scenario {
         nonneg("links.cell_cell_break_um", l.cell_cell_break_um)?;
         nonneg("links.cell_wall_form_um", l.cell_wall_form_um)?;
         nonneg("links.cell_wall_break_um", l.cell_wall_break_um)?;
+        if !(l.form_max_length_fraction > 0.0 && l.form_max_length_fraction <= 1.0) {
+            return Err(invalid(
+                "links.form_max_length_fraction",
+                l.form_max_length_fraction,
+                "must be in (0, 1]: a link longer than its break distance would break at once",
+            ));
+        }
         let sb = &self.substrate;
         nonneg("substrate.diffusivity_cm2_s", sb.diffusivity_cm2_s)?;
         nonneg("substrate.uptake_cm2_s", sb.uptake_cm2_s)?;

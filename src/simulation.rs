@@ -468,6 +468,7 @@ impl Model {
                 rate0: sc.motility.tumble_rate_per_s,
                 rate1: sc.motility.tumble_rate_increase_per_s,
                 chemotaxis: sc.motility.chemotaxis != crate::scenario::Chemotaxis::None,
+                response: sc.motility.chemotaxis_response,
             },
             signal: match sc.motility.chemotaxis {
                 crate::scenario::Chemotaxis::None | crate::scenario::Chemotaxis::Substrate => None,
@@ -499,6 +500,7 @@ impl Model {
                 cc_break: sc.links.cell_cell_break_um * UM,
                 cw_form: sc.links.cell_wall_form_um * UM,
                 cw_break: sc.links.cell_wall_break_um * UM,
+                form_fraction: sc.links.form_max_length_fraction,
                 max_cc: sc.links.max_cell_cell,
                 max_cw: sc.links.max_cell_wall,
                 cell_radius: radius,
@@ -1236,6 +1238,51 @@ impl Model {
             no += usize::from(n);
         }
         (yes, no)
+    }
+
+    /// The biofilm on each side: cells attached to a wall marked `true` in
+    /// `side` directly or through a chain of cell–cell links, and the same
+    /// for the walls marked `false` (a cluster bridging both counts in
+    /// both); `side` as [`Scenario::upper_walls`]. The paper's "number of
+    /// cells in the biofilm on the upper wall" (§4.3).
+    pub fn biofilm_by_side(&self, side: &[bool]) -> (usize, usize) {
+        let cells = &self.state.cells;
+        let index: std::collections::HashMap<u64, usize> =
+            cells.iter().enumerate().map(|(k, c)| (c.id, k)).collect();
+        let mut neighbours = vec![Vec::new(); cells.len()];
+        // reached[k][s]: cell k is attached to a wall of side s (0 true, 1 false)
+        let mut reached = vec![[false; 2]; cells.len()];
+        let mut queue = Vec::new();
+        for l in &self.state.links {
+            let Some(&a) = index.get(&l.cell) else {
+                continue;
+            };
+            match l.target {
+                links::Target::Cell { cell, .. } => {
+                    if let Some(&b) = index.get(&cell) {
+                        neighbours[a].push(b);
+                        neighbours[b].push(a);
+                    }
+                }
+                links::Target::Wall { wall, .. } => {
+                    let s = usize::from(!side.get(wall as usize).copied().unwrap_or(false));
+                    if !reached[a][s] {
+                        reached[a][s] = true;
+                        queue.push((a, s));
+                    }
+                }
+            }
+        }
+        while let Some((a, s)) = queue.pop() {
+            for &b in &neighbours[a] {
+                if !reached[b][s] {
+                    reached[b][s] = true;
+                    queue.push((b, s));
+                }
+            }
+        }
+        let count = |s: usize| reached.iter().filter(|r| r[s]).count();
+        (count(0), count(1))
     }
 
     /// Which structure the flat point index `k` belongs to.

@@ -166,6 +166,30 @@ pub const METRICS: &[(&str, &str)] = &[
         "cells_lower_wall",
         "cells linked to a wall below the channel point at the end",
     ),
+    (
+        "biofilm_upper_wall",
+        "cells attached to a wall above the channel point directly or through a chain of cell–cell links, at the end",
+    ),
+    (
+        "biofilm_lower_wall",
+        "cells attached to a wall below the channel point directly or through a chain of links, at the end",
+    ),
+    (
+        "captured_fraction",
+        "fraction of the inserted cells that formed a link during the run",
+    ),
+    (
+        "time_to_capture_s",
+        "mean time from insertion to the first link of the inserted cells that formed one (s)",
+    ),
+    (
+        "free_time_s",
+        "mean time an inserted cell swam unlinked: until its first link, its removal or the end (s)",
+    ),
+    (
+        "tumbles_per_cell",
+        "tumbles of the inserted cells while unlinked, per inserted cell",
+    ),
     ("links_end", "cell–cell plus cell–wall links at the end"),
     ("links_formed", "links formed over the run"),
     ("links_broken", "links broken over the run"),
@@ -535,9 +559,11 @@ fn load_average() -> Option<f64> {
         .ok()
 }
 
-/// Metrics of a completed run from its diagnostics rows and final model.
+/// Metrics of a completed run from its diagnostics rows, its events and
+/// final model.
 fn metrics_of(
     diag: &str,
+    events: &str,
     model: &crate::simulation::Model,
     scenario: &Scenario,
     occlusion_fraction: f64,
@@ -557,11 +583,22 @@ fn metrics_of(
     // mean y of its vertices
     let (n_up, n_low) = model.wall_linked_by_side(&scenario.upper_walls());
     let (n_up, n_low) = (n_up as f64, n_low as f64);
+    let (b_up, b_low) = model.biofilm_by_side(&scenario.upper_walls());
+    let cap = crate::output::capture_stats(events, model.time());
     let values = [
         ("cells_end", last[2]),
         ("wall_linked_end", last[4]),
         ("cells_upper_wall", n_up),
         ("cells_lower_wall", n_low),
+        ("biofilm_upper_wall", b_up as f64),
+        ("biofilm_lower_wall", b_low as f64),
+        (
+            "captured_fraction",
+            cap.captured as f64 / cap.inserted.max(1) as f64,
+        ),
+        ("time_to_capture_s", cap.mean_time_to_capture_s),
+        ("free_time_s", cap.mean_free_s),
+        ("tumbles_per_cell", cap.tumbles_per_cell),
         ("links_end", last[5] + last[6]),
         ("links_formed", last[7]),
         ("links_broken", last[8]),
@@ -636,8 +673,10 @@ fn run_one(
         }
         let diag = std::fs::read_to_string(dir.join("diagnostics.csv"))
             .map_err(|e| format!("{}: {e}", dir.join("diagnostics.csv").display()))?;
+        let events = std::fs::read_to_string(dir.join("events.csv")).unwrap_or_default();
         let m = metrics_of(
             &diag,
+            &events,
             &sim.model,
             &sim.scenario,
             sweep.file.occlusion_fraction,

@@ -906,6 +906,7 @@ pub fn chemotactic_drift(
         rate0,
         rate1,
         chemotaxis: true,
+        response: Default::default(),
     };
     let steps = (t_end / dt).round() as u64;
     let every = ((sensing / dt).round() as u64).max(1);

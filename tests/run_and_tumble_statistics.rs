@@ -57,6 +57,7 @@ fn sensing_sets_the_rate_from_the_change() {
         rate0: 4.0,
         rate1: 0.1,
         chemotaxis: true,
+        response: Default::default(),
     };
     let mut m = Motility::new(true, 0.0, 4.0, stream(1, Purpose::Cell, 0));
     m.sense(1.0, &tp);
