@@ -131,7 +131,8 @@ pub fn capture_stats(events: &str, end_s: f64) -> CaptureStats {
     use std::collections::BTreeMap;
     // per inserted cell: insertion time, and when its free time ended and
     // whether by a link (None while it swims unlinked)
-    let mut cells: BTreeMap<u64, (f64, Option<(f64, bool)>)> = BTreeMap::new();
+    type Free = BTreeMap<u64, (f64, Option<(f64, bool)>)>;
+    let mut cells: Free = BTreeMap::new();
     let mut tumbles = 0usize;
     for line in events.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
@@ -141,7 +142,7 @@ pub fn capture_stats(events: &str, end_s: f64) -> CaptureStats {
         let (Ok(t), Ok(cell)) = (f[1].parse::<f64>(), f[3].parse::<u64>()) else {
             continue;
         };
-        let end = |cells: &mut BTreeMap<u64, (f64, Option<(f64, bool)>)>, id: u64, link: bool| {
+        let end = |cells: &mut Free, id: u64, link: bool| {
             if let Some((_, e @ None)) = cells.get_mut(&id) {
                 *e = Some((t, link));
             }

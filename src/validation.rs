@@ -631,13 +631,15 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         );
         if four_h > width * (1.0 + 1e-9) {
             // The width is below this grid's kernel: the grid kernel is used
-            // and the cell (R = 0.5 µm) is unresolved (h = 1.25 µm).
+            // (the cell, R = 0.5 µm, is unresolved at h = 1.25 µm), which is
+            // the grid-kernel run bit for bit.
+            let paper = lone_swimmer_with(nx, ny, 2, crate::scenario::Spreading::GridKernel);
             rows.push(row(
-                &format!("Lone swimmer under refinement, fixed-width delta ({width} µm): not applicable here, 4h = {four_h} µm is wider than the delta (the grid kernel is used, a warning is logged)"),
+                &format!("Lone swimmer under refinement, fixed-width delta ({width} µm): 4h = {four_h} µm is wider than the delta, so the grid kernel is used (a warning is logged) and 70 µm/s is not expected"),
                 format!("{nx}×{ny}"),
-                "reported only".into(),
-                measured,
-                true,
+                "the grid-kernel run bit for bit".into(),
+                format!("{measured}; grid kernel {:.2} µm/s", paper.speed_um_s),
+                paper.speed_um_s.to_bits() == ls.speed_um_s.to_bits(),
             ));
             continue;
         }
