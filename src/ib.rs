@@ -750,6 +750,8 @@ pub struct Blob {
     h: [f64; 2],
     /// Node counts.
     n: [usize; 2],
+    /// `(cos θ, sin θ)` of the phase step `θ = π h / W` between nodes.
+    rot: [[f64; 2]; 2],
 }
 
 /// The nodes and weights of one point under a [`Blob`] along one axis.
@@ -769,6 +771,83 @@ impl Default for BlobAxis {
             idx: [0; BLOB_MAX_NODES],
             w: [0.0; BLOB_MAX_NODES],
             len: 0,
+        }
+    }
+}
+
+/// [`Blob`] weights of many points, computed once per step
+/// ([`Blob::compute`]) for the spreading and the interpolation: per point
+/// the first wrapped node along x and y and the node counts, and the
+/// weights (at most `stride` per axis).
+#[derive(Clone, Debug, Default)]
+pub struct BlobWeights {
+    start: Vec<[u32; 4]>,
+    wx: Vec<f64>,
+    wy: Vec<f64>,
+    stride: [usize; 2],
+    /// Grid nodes along x and y (for the wrap).
+    n: [u32; 2],
+}
+
+impl BlobWeights {
+    /// Room for `points` points of `blob` (allocates only when it grows).
+    pub fn fit(&mut self, blob: &Blob, points: usize) {
+        let stride = blob.max_nodes();
+        self.stride = stride;
+        self.n = [blob.n[0] as u32, blob.n[1] as u32];
+        self.start.resize(points, [0; 4]);
+        self.wx.resize(points * stride[0], 0.0);
+        self.wy.resize(points * stride[1], 0.0);
+    }
+
+    /// Calls `f(k, w)` for every node `k` (row stride `stride`) under point
+    /// `q`, with its weight.
+    #[inline(always)]
+    fn nodes(&self, q: usize, stride: usize, mut f: impl FnMut(usize, f64)) {
+        let [i0, j0, lx, ly] = self.start[q];
+        let wx = &self.wx[q * self.stride[0]..][..lx as usize];
+        let wy = &self.wy[q * self.stride[1]..][..ly as usize];
+        let mut j = j0;
+        for &b in wy {
+            let row = j as usize * stride;
+            let mut i = i0;
+            for &a in wx {
+                f(row + i as usize, b * a);
+                i += 1;
+                if i == self.n[0] {
+                    i = 0;
+                }
+            }
+            j += 1;
+            if j == self.n[1] {
+                j = 0;
+            }
+        }
+    }
+
+    /// Spreads `forces[l]` (dyn/cm) of the points `at + l` onto `density`
+    /// (dyn/cm³, grid order, `nx` nodes a row), adding (as [`Blob::spread`]).
+    pub fn spread(&self, at: usize, forces: &[[f64; 2]], density: &mut [[f64; 2]], inv_area: f64) {
+        let nx = self.n[0] as usize;
+        for (l, f) in forces.iter().enumerate() {
+            let g = [f[0] * inv_area, f[1] * inv_area];
+            self.nodes(at + l, nx, |k, w| {
+                density[k][0] += g[0] * w;
+                density[k][1] += g[1] * w;
+            });
+        }
+    }
+
+    /// Interpolates the packed velocity `uv` (row stride `stride`) to the
+    /// points `at + l`, into `vel[l]` (as [`Blob::interpolate`]).
+    pub fn interpolate(&self, at: usize, uv: &[[f64; 2]], stride: usize, vel: &mut [[f64; 2]]) {
+        for (l, out) in vel.iter_mut().enumerate() {
+            let mut s = [0.0; 2];
+            self.nodes(at + l, stride, |k, w| {
+                s[0] += uv[k][0] * w;
+                s[1] += uv[k][1] * w;
+            });
+            *out = s;
         }
     }
 }
@@ -797,7 +876,16 @@ impl Blob {
                 ));
             }
         }
-        Ok(Some(Blob { half_width, h, n }))
+        let rot = [0, 1].map(|a| {
+            let (s, c) = (std::f64::consts::PI * h[a] / half_width[a]).sin_cos();
+            [c, s]
+        });
+        Ok(Some(Blob {
+            half_width,
+            h,
+            n,
+            rot,
+        }))
     }
 
     /// Half-widths W along x and y (cm).
@@ -808,24 +896,63 @@ impl Blob {
     /// The nodes strictly inside the support about `x` (cm) along `axis`
     /// and their normalised weights, into `out`.
     pub fn axis(&self, x: f64, axis: usize, out: &mut BlobAxis) {
+        let (first, len) = self.axis_weights(x, axis, &mut out.w);
+        let n = self.n[axis] as u32;
+        let mut k = first;
+        for idx in &mut out.idx[..len] {
+            *idx = k;
+            k += 1;
+            if k == n {
+                k = 0;
+            }
+        }
+        out.len = len;
+    }
+
+    /// Most nodes the support covers along x and y.
+    pub fn max_nodes(&self) -> [usize; 2] {
+        [0, 1].map(|a| (2.0 * self.half_width[a] / self.h[a]).floor() as usize + 1)
+    }
+
+    /// The weights of the nodes strictly inside the support about `x` (cm)
+    /// along `axis`, into `w`; returns the wrapped index of the first node
+    /// and the count (the nodes follow it, wrapping at the grid's end).
+    fn axis_weights(&self, x: f64, axis: usize, w: &mut [f64]) -> (u32, usize) {
         let (hw, h, n) = (self.half_width[axis], self.h[axis], self.n[axis] as i64);
         let first = ((x - hw) / h).floor() as i64 + 1;
         let last = ((x + hw) / h).ceil() as i64 - 1;
+        let count = ((last - first + 1).max(0) as usize).min(w.len());
+        // cos(π rᵢ/W) node by node by rotating the phase by θ = πh/W (one
+        // sin_cos per axis and point; the recurrence's round-off, ~1e-16 per
+        // node, stays far below the normalisation's own)
+        let (s0, c0) = (std::f64::consts::PI * (first as f64 * h - x) / hw).sin_cos();
+        let (mut c, mut s) = (c0, s0);
+        let [rc, rs] = self.rot[axis];
         let mut sum = 0.0;
-        let mut len = 0;
-        for i in first..=last.min(first + BLOB_MAX_NODES as i64 - 1) {
-            let r = (i as f64 * h - x) / hw;
-            let v = 1.0 + (std::f64::consts::PI * r).cos();
-            out.w[len] = v;
-            out.idx[len] = i.rem_euclid(n) as u32;
+        for wm in &mut w[..count] {
+            let v = 1.0 + c;
+            *wm = v;
             sum += v;
-            len += 1;
+            (c, s) = (c * rc - s * rs, s * rc + c * rs);
         }
         let inv = 1.0 / sum;
-        for w in &mut out.w[..len] {
-            *w *= inv;
+        for wm in &mut w[..count] {
+            *wm *= inv;
         }
-        out.len = len;
+        (first.rem_euclid(n) as u32, count)
+    }
+
+    /// The weights of every point of `points` (cm), into `out` from entry
+    /// `at` on (`out` sized by [`BlobWeights::fit`]): computed once per step
+    /// and used to spread and to interpolate, as the grid kernel's are.
+    pub fn compute(&self, points: &[[f64; 2]], at: usize, out: &mut BlobWeights) {
+        let [mx, my] = out.stride;
+        for (l, p) in points.iter().enumerate() {
+            let q = at + l;
+            let (i0, lx) = self.axis_weights(p[0], 0, &mut out.wx[q * mx..(q + 1) * mx]);
+            let (j0, ly) = self.axis_weights(p[1], 1, &mut out.wy[q * my..(q + 1) * my]);
+            out.start[q] = [i0, j0, lx as u32, ly as u32];
+        }
     }
 
     /// Calls `f(k, weight)` for every node `k` (grid order) under the blob

@@ -8,7 +8,7 @@
 
 use crate::fluid::FluidSolver;
 use crate::grid::Grid;
-use crate::ib::{self, Blob, BlobAxis, DeltaKernel, KernelWeights};
+use crate::ib::{self, Blob, BlobAxis, BlobWeights, DeltaKernel, KernelWeights};
 use crate::links::{self, Link, LinkParams, LinkWorkspace};
 use crate::microbe::{self, LinearField, Motility, Purpose, SwimParams, TumbleParams};
 use crate::scenario::{Scenario, ScenarioError, UM};
@@ -363,8 +363,11 @@ pub struct Workspace {
     centroid_weights: Vec<KernelWeights>,
     /// The cell centroids (cm), when the footprint is a blob.
     centroids: Vec<[f64; 2]>,
-    /// Scratch of a blob's two axes (swimming forces, sensing).
+    /// Scratch of a blob's two axes (sensing).
     blob: Box<[BlobAxis; 2]>,
+    /// Fixed-width delta weights of every point (the structures', then the
+    /// flagellar points), same order as `force`, when the cells use one.
+    blob_weights: BlobWeights,
     /// Per-stage wall time.
     pub timers: StageTimers,
 }
@@ -632,6 +635,7 @@ impl Model {
             centroid_weights: Vec::with_capacity(256),
             centroids: Vec::with_capacity(256),
             blob: Box::default(),
+            blob_weights: BlobWeights::default(),
             timers: StageTimers::default(),
         };
         Model {
@@ -1124,14 +1128,18 @@ impl Model {
                     },
                 );
             }
-            // Every point under the fixed-width footprint.
+            // Every point under the fixed-width delta: its weights, computed
+            // once and kept for the interpolation, then the spreading.
             Some(blob) => {
+                w.blob_weights.fit(blob, w.force.len());
                 let mut o = 0;
                 for pts in all {
-                    let n = pts.len();
-                    blob.spread(pts, &w.force[o..o + n], &mut w.force_density, &mut w.blob);
-                    o += n;
+                    blob.compute(pts, o, &mut w.blob_weights);
+                    o += pts.len();
                 }
+                let inv_area = 1.0 / grid.cell_area();
+                w.blob_weights
+                    .spread(0, &w.force[..o], &mut w.force_density, inv_area);
             }
         }
     }
@@ -1148,16 +1156,7 @@ impl Model {
                 let np = w.vel.len();
                 ib::interpolate(&self.params.grid, &w.weights[..np], uv, stride, &mut w.vel);
             }
-            Some(blob) => {
-                let mut o = 0;
-                let walls = self.state.walls.iter().map(|w| &w.points[..]);
-                let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
-                for pts in walls.chain(cells) {
-                    let n = pts.len();
-                    blob.interpolate(pts, uv, stride, &mut w.vel[o..o + n], &mut w.blob);
-                    o += n;
-                }
-            }
+            Some(_) => w.blob_weights.interpolate(0, uv, stride, &mut w.vel),
         }
     }
 

@@ -223,3 +223,23 @@ fn a_linked_pair_moves_together_in_shear_and_an_unlinked_pair_separates() {
         "the unlinked pair is sheared apart: {df:e} vs {dl:e} cm"
     );
 }
+
+#[test]
+fn links_form_only_below_the_formation_fraction_of_their_break_length() {
+    // centroids 3.55 µm apart: the facing points are 2.55 µm apart, inside
+    // CC_F but above 0.8 × CC_B = 2.08 µm: no link is born near its break
+    let fraction = ["links.form_max_length_fraction=0.8"];
+    let mut near_break = box_with(&[[10.0, 10.0], [13.55, 10.0]], &fraction);
+    update(&mut near_break);
+    assert!(near_break.state.links.is_empty());
+    // 3.0 µm apart: points 2.0 µm apart, below 2.08 µm: it forms
+    let mut close = box_with(&[[10.0, 10.0], [13.0, 10.0]], &fraction);
+    update(&mut close);
+    assert_eq!(close.state.links.len(), 1);
+    // and out-of-range fractions are refused with the key named
+    let err = Scenario::from_toml("", "test", &["links.form_max_length_fraction=1.5".into()])
+        .and_then(|s| s.validate())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("links.form_max_length_fraction"), "{err}");
+}

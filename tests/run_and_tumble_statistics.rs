@@ -74,4 +74,16 @@ fn sensing_sets_the_rate_from_the_change() {
     };
     m.sense(9.0, &off);
     assert_eq!(m.rate, 4.0, "without chemotaxis always Λ₀");
+    // the paper's §3 as printed: an increase sets Λ₀, anything else Λ₁
+    let printed = TumbleParams {
+        response: biofilm_ib::microbe::Response::IncreaseSetsRate0,
+        ..tp
+    };
+    let mut m = Motility::new(true, 0.0, 4.0, stream(1, Purpose::Cell, 0));
+    m.sense(1.0, &printed);
+    assert_eq!(m.rate, 0.1, "printed: nothing to compare with → Λ₁");
+    m.sense(1.5, &printed);
+    assert_eq!(m.rate, 4.0, "printed: increase → Λ₀");
+    m.sense(1.5, &printed);
+    assert_eq!(m.rate, 0.1, "printed: no increase → Λ₁");
 }
