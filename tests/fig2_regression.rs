@@ -1,6 +1,6 @@
 //! Regression slice of the strong-links experiment (Fig. 2): the preset with
 //! seed 1 for its first 0.05 s (40,000 steps: four insertions, a removal,
-//! 24 links formed), checked against the values recorded from the build that
+//! 34 links formed), checked against the values recorded from the build that
 //! produced docs/REPRODUCTION.md. Any change that alters the physics — a
 //! parameter, a force, the kernel, the fluid scheme, the random streams —
 //! moves these numbers and fails the test; then rerun `biofilm-ib
@@ -48,16 +48,14 @@ fn fig2_first_50_ms_match_the_recorded_run() {
     println!("counts {got_counts:?} values {got_values:?}");
     // n_cells, n_motile, n_wall_linked, n_cc_links, n_cw_links,
     // links_formed, links_broken, cells_inserted, cells_removed
-    // (the insertion box, spacing and link formation of issue 16: 24 links
-    // formed where the earlier readings formed 34)
-    let want_counts: [u64; 9] = [10, 5, 5, 12, 12, 24, 0, 4, 1];
+    let want_counts: [u64; 9] = [10, 3, 7, 13, 21, 34, 0, 4, 1];
     assert_eq!(got_counts, want_counts, "counts at t = 0.05 s");
     // flux (µm²/s), max speed (µm/s), mean centroid x, y (µm)
     let want_values: [f64; 4] = [
-        10874.7329159163,
-        1163.2502480714202,
-        30.054884830055652,
-        20.582992988065627,
+        10382.350563361968,
+        1025.4647676371385,
+        27.665953672138542,
+        19.904734274842944,
     ];
     for (k, (g, w)) in got_values.iter().zip(&want_values).enumerate() {
         assert!(

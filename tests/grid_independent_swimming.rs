@@ -26,7 +26,7 @@ fn lone_swimmer_speed_is_the_same_at_128x64_and_256x128() {
             s.lateral_um_s
         );
     }
-    // the measured difference is 2 % (69.8 against 71.1 µm/s); first-order
+    // the measured difference is 1.5 % (69.8 against 70.8 µm/s); first-order
     // IB error at these grids is what the 5 % allows, not the 60 % of the
     // grid-kernel swimmer
     assert!(
