@@ -145,7 +145,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Seeds 1..=N of every experiment.
-        #[arg(long, default_value_t = 3)]
+        #[arg(long, default_value_t = 5)]
         seeds: u64,
         /// Runs at a time (default: the available cores).
         #[arg(long)]

@@ -124,7 +124,7 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            seeds: vec![1, 2, 3],
+            seeds: vec![1, 2, 3, 4, 5],
             jobs: 1,
             end_s: None,
             only: Vec::new(),
