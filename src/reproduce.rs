@@ -600,8 +600,12 @@ fn shown(preset: &str) -> &'static [(&'static str, &'static str)] {
         "fig6-chemotaxis-upper-wall" => &[
             ("cells_inserted", "introduced"),
             ("cells_end", "in channel"),
+            ("biofilm_upper_wall", "biofilm on upper wall"),
+            ("biofilm_lower_wall", "biofilm on lower wall"),
             ("cells_upper_wall", "linked to upper wall"),
             ("cells_lower_wall", "linked to lower wall"),
+            ("time_to_capture_s", "s free before a link"),
+            ("tumbles_per_cell", "tumbles per cell"),
             ("near_upper_wall", "≤ 4 µm from upper"),
             ("near_lower_wall", "≤ 4 µm from lower"),
             ("substrate_bulk", "c bulk"),
