@@ -826,7 +826,8 @@ impl BlobWeights {
     }
 
     /// Spreads `forces[l]` (dyn/cm) of the points `at + l` onto `density`
-    /// (dyn/cm³, grid order, `nx` nodes a row), adding (as [`Blob::spread`]).
+    /// (dyn/cm³, grid order, `nx` nodes a row), adding:
+    /// `F(xᵢⱼ) = Σₗ fₗ d_W(xᵢ − Xₗ) d_W(yⱼ − Yₗ) · inv_area`, `inv_area = 1/(hx hy)`.
     pub fn spread(&self, at: usize, forces: &[[f64; 2]], density: &mut [[f64; 2]], inv_area: f64) {
         let nx = self.n[0] as usize;
         for (l, f) in forces.iter().enumerate() {
@@ -838,8 +839,10 @@ impl BlobWeights {
         }
     }
 
-    /// Interpolates the packed velocity `uv` (row stride `stride`) to the
-    /// points `at + l`, into `vel[l]` (as [`Blob::interpolate`]).
+    /// Interpolates the packed velocity `uv` (row stride `stride`, as
+    /// [`interpolate`] reads it) to the points `at + l`, into `vel[l]`:
+    /// `U(Xₗ) = Σᵢⱼ u(xᵢⱼ) d_W(xᵢ − Xₗ) d_W(yⱼ − Yₗ)`, the adjoint of
+    /// [`BlobWeights::spread`].
     pub fn interpolate(&self, at: usize, uv: &[[f64; 2]], stride: usize, vel: &mut [[f64; 2]]) {
         for (l, out) in vel.iter_mut().enumerate() {
             let mut s = [0.0; 2];
@@ -974,48 +977,6 @@ impl Blob {
             for a in 0..ax.len {
                 f(row + ax.idx[a] as usize, wb * ax.w[a]);
             }
-        }
-    }
-
-    /// Interpolates the packed velocity `uv` (row stride `stride`, as
-    /// [`interpolate`] reads it) to every point `points[l]` (cm):
-    /// `vel[l] = Σᵢⱼ u(xᵢⱼ) d_W(xᵢ − Xₗ) d_W(yⱼ − Yₗ)`, the adjoint of
-    /// [`Blob::spread`].
-    pub fn interpolate(
-        &self,
-        points: &[[f64; 2]],
-        uv: &[[f64; 2]],
-        stride: usize,
-        vel: &mut [[f64; 2]],
-        scratch: &mut [BlobAxis; 2],
-    ) {
-        for (p, out) in points.iter().zip(vel.iter_mut()) {
-            let mut s = [0.0; 2];
-            self.for_each(*p, stride, scratch, |k, w| {
-                s[0] += uv[k][0] * w;
-                s[1] += uv[k][1] * w;
-            });
-            *out = s;
-        }
-    }
-
-    /// Spreads point forces `forces[l]` (dyn/cm) at `points[l]` (cm) onto
-    /// the force density `density` (dyn/cm³, grid order), adding:
-    /// `F(xᵢⱼ) = Σₗ fₗ d_W(xᵢ − Xₗ) d_W(yⱼ − Yₗ) / (hx hy)`.
-    pub fn spread(
-        &self,
-        points: &[[f64; 2]],
-        forces: &[[f64; 2]],
-        density: &mut [[f64; 2]],
-        scratch: &mut [BlobAxis; 2],
-    ) {
-        let inv_area = 1.0 / (self.h[0] * self.h[1]);
-        for (p, f) in points.iter().zip(forces) {
-            let g = [f[0] * inv_area, f[1] * inv_area];
-            self.for_each(*p, self.n[0], scratch, |k, w| {
-                density[k][0] += g[0] * w;
-                density[k][1] += g[1] * w;
-            });
         }
     }
 }

@@ -5,7 +5,7 @@
 //! conserves force, is the adjoint of its interpolation and is the paper's
 //! cosine kernel where its width is 4h.
 use biofilm_ib::grid::Grid;
-use biofilm_ib::ib::{Blob, BlobAxis, DeltaKernel, KernelWeights};
+use biofilm_ib::ib::{Blob, BlobAxis, BlobWeights, DeltaKernel, KernelWeights};
 use biofilm_ib::scenario::Spreading;
 use biofilm_ib::validation::{lone_swimmer, lone_swimmer_with};
 
@@ -114,13 +114,15 @@ fn blob_weights_sum_to_one_and_keep_the_first_moment() {
 fn blob_spreading_conserves_force_and_is_adjoint_to_interpolation() {
     let g = Grid::new(256, 128, 80e-4, 40e-4);
     let blob = Blob::new(&g, 2.5e-4).unwrap().unwrap();
-    let mut scratch = [BlobAxis::default(), BlobAxis::default()];
     let pts = points(40);
+    let mut weights = BlobWeights::default();
+    weights.fit(&blob, pts.len());
+    blob.compute(&pts, 0, &mut weights);
     let forces: Vec<[f64; 2]> = (0..pts.len())
         .map(|k| [(k as f64 * 0.37).sin(), (k as f64 * 0.91).cos()])
         .collect();
     let mut density = vec![[0.0; 2]; g.len()];
-    blob.spread(&pts, &forces, &mut density, &mut scratch);
+    weights.spread(0, &forces, &mut density, 1.0 / g.cell_area());
     let area = g.cell_area();
     for c in 0..2 {
         let total: f64 = density.iter().map(|d| d[c]).sum::<f64>() * area;
@@ -135,7 +137,15 @@ fn blob_spreading_conserves_force_and_is_adjoint_to_interpolation() {
         })
         .collect();
     let mut vel = vec![[0.0; 2]; pts.len()];
-    blob.interpolate(&pts, &uv, g.nx, &mut vel, &mut scratch);
+    weights.interpolate(0, &uv, g.nx, &mut vel);
+    // the same weights as the per-point axes (substrate uptake, sensing)
+    let mut scratch = [BlobAxis::default(), BlobAxis::default()];
+    let mut one = [0.0; 2];
+    blob.for_each(pts[3], g.nx, &mut scratch, |k, w| {
+        one[0] += uv[k][0] * w;
+        one[1] += uv[k][1] * w;
+    });
+    assert_eq!(one, vel[3]);
     let lhs: f64 = density
         .iter()
         .zip(&uv)
