@@ -82,6 +82,23 @@ pub enum Footprints<'a> {
     Blob(&'a Blob, &'a [[f64; 2]]),
 }
 
+/// `Σ w c / Σ w` over the region's nodes among those `nodes` visits with
+/// their weights `(k, w)` (0 when none is in the region).
+fn region_mean(c: &[f64], region: &[bool], nodes: impl FnOnce(&mut dyn FnMut(usize, f64))) -> f64 {
+    let (mut s, mut m) = (0.0, 0.0);
+    nodes(&mut |k, w| {
+        if region[k] {
+            s += w * c[k];
+            m += w;
+        }
+    });
+    if m > 0.0 {
+        s / m
+    } else {
+        0.0
+    }
+}
+
 /// The substrate's workspace: the region's nodes and faces, scratch.
 #[derive(Debug)]
 pub struct SubstrateSolver {
@@ -371,41 +388,21 @@ impl SubstrateSolver {
         p: [f64; 2],
         scratch: &mut [BlobAxis; 2],
     ) -> f64 {
-        let (mut s, mut m) = (0.0, 0.0);
-        blob.for_each(p, self.grid.nx, scratch, |k, w| {
-            if region[k] {
-                s += w * c[k];
-                m += w;
-            }
-        });
-        if m > 0.0 {
-            s / m
-        } else {
-            0.0
-        }
+        region_mean(c, region, |f| blob.for_each(p, self.grid.nx, scratch, f))
     }
 
     /// The concentration at a point with kernel weights `w`, the kernel
     /// renormalised over the region's nodes (nodes outside carry no value).
     pub fn sense(&self, c: &[f64], region: &[bool], w: &KernelWeights) -> f64 {
         let nx = self.grid.nx;
-        let (mut s, mut m) = (0.0, 0.0);
-        for b in 0..4 {
-            let row = w.jy[b] as usize * nx;
-            for a in 0..4 {
-                let k = row + w.ix[a] as usize;
-                if region[k] {
-                    let wt = w.wx[a] * w.wy[b];
-                    s += wt * c[k];
-                    m += wt;
+        region_mean(c, region, |f| {
+            for b in 0..4 {
+                let row = w.jy[b] as usize * nx;
+                for a in 0..4 {
+                    f(row + w.ix[a] as usize, w.wx[a] * w.wy[b]);
                 }
             }
-        }
-        if m > 0.0 {
-            s / m
-        } else {
-            0.0
-        }
+        })
     }
 
     /// Total substrate `Σ c hx hy` over the region (cm²).
