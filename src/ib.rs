@@ -754,27 +754,6 @@ pub struct Blob {
     rot: [[f64; 2]; 2],
 }
 
-/// The nodes and weights of one point under a [`Blob`] along one axis.
-#[derive(Clone, Copy, Debug)]
-pub struct BlobAxis {
-    /// Wrapped node indices.
-    pub idx: [u32; BLOB_MAX_NODES],
-    /// Weights (sum 1).
-    pub w: [f64; BLOB_MAX_NODES],
-    /// How many of `idx`, `w` are used.
-    pub len: usize,
-}
-
-impl Default for BlobAxis {
-    fn default() -> Self {
-        BlobAxis {
-            idx: [0; BLOB_MAX_NODES],
-            w: [0.0; BLOB_MAX_NODES],
-            len: 0,
-        }
-    }
-}
-
 /// [`Blob`] weights of many points, computed once per step
 /// ([`Blob::compute`]) for the spreading and the interpolation: per point
 /// the first wrapped node along x and y and the node counts, and the
@@ -790,6 +769,16 @@ pub struct BlobWeights {
 }
 
 impl BlobWeights {
+    /// Points held.
+    pub fn len(&self) -> usize {
+        self.start.len()
+    }
+
+    /// True when no point is held.
+    pub fn is_empty(&self) -> bool {
+        self.start.is_empty()
+    }
+
     /// Room for `points` points of `blob` (allocates only when it grows).
     pub fn fit(&mut self, blob: &Blob, points: usize) {
         let stride = blob.max_nodes();
@@ -800,10 +789,20 @@ impl BlobWeights {
         self.wy.resize(points * stride[1], 0.0);
     }
 
+    /// Point `q`'s nodes along `axis` (0: x, 1: y): the wrapped index of the
+    /// first (the others follow it, wrapping at the grid's end) and their
+    /// weights, which sum to one.
+    pub fn axis(&self, q: usize, axis: usize) -> (u32, &[f64]) {
+        let start = self.start[q];
+        let w = if axis == 0 { &self.wx } else { &self.wy };
+        let len = start[2 + axis] as usize;
+        (start[axis], &w[q * self.stride[axis]..][..len])
+    }
+
     /// Calls `f(k, w)` for every node `k` (row stride `stride`) under point
-    /// `q`, with its weight.
+    /// `q`, with its weight `w = d_W(y) d_W(x)`; the weights sum to one.
     #[inline(always)]
-    fn nodes(&self, q: usize, stride: usize, mut f: impl FnMut(usize, f64)) {
+    pub fn nodes(&self, q: usize, stride: usize, mut f: impl FnMut(usize, f64)) {
         let [i0, j0, lx, ly] = self.start[q];
         let wx = &self.wx[q * self.stride[0]..][..lx as usize];
         let wy = &self.wy[q * self.stride[1]..][..ly as usize];
@@ -869,8 +868,17 @@ impl Blob {
         }
         let half_width = [0.5 * width.max(4.0 * h[0]), 0.5 * width.max(4.0 * h[1])];
         let n = [grid.nx, grid.ny];
-        for a in 0..2 {
-            let nodes = (2.0 * half_width[a] / h[a]).floor() as usize + 1;
+        let rot = [0, 1].map(|a| {
+            let (s, c) = (std::f64::consts::PI * h[a] / half_width[a]).sin_cos();
+            [c, s]
+        });
+        let blob = Blob {
+            half_width,
+            h,
+            n,
+            rot,
+        };
+        for (a, nodes) in blob.max_nodes().into_iter().enumerate() {
             if nodes > BLOB_MAX_NODES.min(n[a]) {
                 return Err(format!(
                     "covers {nodes} nodes along {}, more than the {} supported",
@@ -879,37 +887,12 @@ impl Blob {
                 ));
             }
         }
-        let rot = [0, 1].map(|a| {
-            let (s, c) = (std::f64::consts::PI * h[a] / half_width[a]).sin_cos();
-            [c, s]
-        });
-        Ok(Some(Blob {
-            half_width,
-            h,
-            n,
-            rot,
-        }))
+        Ok(Some(blob))
     }
 
     /// Half-widths W along x and y (cm).
     pub fn half_width(&self) -> [f64; 2] {
         self.half_width
-    }
-
-    /// The nodes strictly inside the support about `x` (cm) along `axis`
-    /// and their normalised weights, into `out`.
-    pub fn axis(&self, x: f64, axis: usize, out: &mut BlobAxis) {
-        let (first, len) = self.axis_weights(x, axis, &mut out.w);
-        let n = self.n[axis] as u32;
-        let mut k = first;
-        for idx in &mut out.idx[..len] {
-            *idx = k;
-            k += 1;
-            if k == n {
-                k = 0;
-            }
-        }
-        out.len = len;
     }
 
     /// Most nodes the support covers along x and y.
@@ -955,28 +938,6 @@ impl Blob {
             let (i0, lx) = self.axis_weights(p[0], 0, &mut out.wx[q * mx..(q + 1) * mx]);
             let (j0, ly) = self.axis_weights(p[1], 1, &mut out.wy[q * my..(q + 1) * my]);
             out.start[q] = [i0, j0, lx as u32, ly as u32];
-        }
-    }
-
-    /// Calls `f(k, weight)` for every node `k` (grid order) under the blob
-    /// centred at `p` (cm); the weights sum to one. `scratch` holds the two
-    /// axes (a workspace value, so nothing is allocated).
-    pub fn for_each(
-        &self,
-        p: [f64; 2],
-        nx: usize,
-        scratch: &mut [BlobAxis; 2],
-        mut f: impl FnMut(usize, f64),
-    ) {
-        let [ax, ay] = scratch;
-        self.axis(p[0], 0, ax);
-        self.axis(p[1], 1, ay);
-        for b in 0..ay.len {
-            let row = ay.idx[b] as usize * nx;
-            let wb = ay.w[b];
-            for a in 0..ax.len {
-                f(row + ax.idx[a] as usize, wb * ax.w[a]);
-            }
         }
     }
 }

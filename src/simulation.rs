@@ -8,7 +8,7 @@
 
 use crate::fluid::FluidSolver;
 use crate::grid::Grid;
-use crate::ib::{self, Blob, BlobAxis, BlobWeights, DeltaKernel, KernelWeights};
+use crate::ib::{self, Blob, BlobWeights, DeltaKernel, KernelWeights};
 use crate::links::{self, Link, LinkParams, LinkWorkspace};
 use crate::microbe::{self, LinearField, Motility, Purpose, SwimParams, TumbleParams};
 use crate::scenario::{Scenario, ScenarioError, UM};
@@ -361,10 +361,11 @@ pub struct Workspace {
     /// Kernel weights at the cell centroids (uptake, sensing), when the
     /// footprint is the grid kernel.
     centroid_weights: Vec<KernelWeights>,
-    /// The cell centroids (cm), when the footprint is a blob.
+    /// The cell centroids (cm).
     centroids: Vec<[f64; 2]>,
-    /// Scratch of a blob's two axes (sensing).
-    blob: Box<[BlobAxis; 2]>,
+    /// Fixed-width delta weights at the cell centroids (uptake, sensing),
+    /// when the cells use one.
+    centroid_blob: BlobWeights,
     /// Fixed-width delta weights of every point (the structures', then the
     /// flagellar points), same order as `force`, when the cells use one.
     blob_weights: BlobWeights,
@@ -634,7 +635,7 @@ impl Model {
             }),
             centroid_weights: Vec::with_capacity(256),
             centroids: Vec::with_capacity(256),
-            blob: Box::default(),
+            centroid_blob: BlobWeights::default(),
             blob_weights: BlobWeights::default(),
             timers: StageTimers::default(),
         };
@@ -834,21 +835,28 @@ impl Model {
         counts
     }
 
-    /// Every cell's footprint, into the workspace: its centroid, and with
-    /// the grid-kernel footprint the kernel weights there.
+    /// Every cell's footprint, into the workspace, once per use: its
+    /// centroid and the weights there, of the grid kernel or of the
+    /// fixed-width delta.
     fn centroid_weights(&mut self) {
         let w = &mut self.work;
         w.centroids.clear();
         w.centroids
             .extend(self.state.cells.iter().map(|c| c.ring.centroid()));
-        if self.params.fixed_delta.is_none() {
-            w.centroid_weights.clear();
-            for &c in &w.centroids {
-                w.centroid_weights.push(KernelWeights::compute(
-                    self.params.kernel,
-                    &self.params.grid,
-                    c,
-                ));
+        match &self.params.fixed_delta {
+            None => {
+                w.centroid_weights.clear();
+                for &c in &w.centroids {
+                    w.centroid_weights.push(KernelWeights::compute(
+                        self.params.kernel,
+                        &self.params.grid,
+                        c,
+                    ));
+                }
+            }
+            Some(blob) => {
+                w.centroid_blob.fit(blob, w.centroids.len());
+                blob.compute(&w.centroids, 0, &mut w.centroid_blob);
             }
         }
     }
@@ -862,7 +870,7 @@ impl Model {
         let w = &mut self.work;
         let footprints = match &self.params.fixed_delta {
             None => Footprints::Kernel(&w.centroid_weights),
-            Some(b) => Footprints::Blob(b, &w.centroids),
+            Some(_) => Footprints::Blob(&w.centroid_blob),
         };
         if let Some(sub) = &mut w.substrate {
             sub.step(
@@ -918,8 +926,8 @@ impl Model {
                     (None, Some(sub), None) if self.params.senses_substrate => {
                         sub.sense(&self.state.c, &self.region, &w.centroid_weights[k])
                     }
-                    (None, Some(sub), Some(b)) if self.params.senses_substrate => {
-                        sub.sense_blob(&self.state.c, &self.region, b, w.centroids[k], &mut w.blob)
+                    (None, Some(sub), Some(_)) if self.params.senses_substrate => {
+                        sub.sense_blob(&self.state.c, &self.region, &w.centroid_blob, k)
                     }
                     _ => 0.0,
                 };

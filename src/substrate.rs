@@ -36,7 +36,7 @@
 //! (δ_h is per area, SPEC §6), velocities in cm/s.
 
 use crate::grid::Grid;
-use crate::ib::{Blob, BlobAxis, KernelWeights};
+use crate::ib::{BlobWeights, KernelWeights};
 use crate::structure::BlockedEdges;
 use serde::{Deserialize, Serialize};
 
@@ -78,8 +78,9 @@ pub struct SubstrateParams {
 pub enum Footprints<'a> {
     /// The grid kernel δ_h at each centroid (the paper's Eq. 15): its weights.
     Kernel(&'a [KernelWeights]),
-    /// A fixed-width blob about each centroid (cm).
-    Blob(&'a Blob, &'a [[f64; 2]]),
+    /// A fixed-width blob about each centroid: their weights, one entry per
+    /// centroid.
+    Blob(&'a BlobWeights),
 }
 
 /// `Σ w c / Σ w` over the region's nodes among those `nodes` visits with
@@ -118,8 +119,6 @@ pub struct SubstrateSolver {
     /// Uptake rate R (1/s), nonzero only under the centroids during a step.
     rate: Vec<f64>,
     in_region: Vec<bool>,
-    /// Scratch of a blob footprint's two axes.
-    blob: Box<[BlobAxis; 2]>,
     /// Sub-steps used in the last step.
     pub substeps: u32,
 }
@@ -199,7 +198,6 @@ impl SubstrateSolver {
             next: vec![0.0; grid.len()],
             rate: vec![0.0; grid.len()],
             in_region: region.to_vec(),
-            blob: Box::default(),
             substeps: 1,
         }
     }
@@ -253,7 +251,7 @@ impl SubstrateSolver {
         }
         match centroids {
             Footprints::Kernel(w) => self.uptake(c, w, dt),
-            Footprints::Blob(b, p) => self.uptake_blob(c, b, p, dt),
+            Footprints::Blob(w) => self.uptake_blob(c, w, dt),
         }
     }
 
@@ -351,22 +349,22 @@ impl SubstrateSolver {
         }
     }
 
-    /// [`SubstrateSolver::uptake`] under a blob about each centroid `points`:
-    /// the rate `R = a Σᵢ d_W d_W /(hx hy)` accumulated, then `c ← c/(1 + RΔt)`
-    /// on the region nodes it covers, and the rate zeroed again.
-    fn uptake_blob(&mut self, c: &mut [f64], blob: &Blob, points: &[[f64; 2]], dt: f64) {
-        if self.p.uptake == 0.0 || points.is_empty() {
+    /// [`SubstrateSolver::uptake`] under a blob about each centroid (their
+    /// weights `w`): the rate `R = a Σᵢ d_W d_W /(hx hy)` accumulated, then
+    /// `c ← c/(1 + RΔt)` on the region nodes it covers, and the rate zeroed.
+    fn uptake_blob(&mut self, c: &mut [f64], w: &BlobWeights, dt: f64) {
+        if self.p.uptake == 0.0 || w.is_empty() {
             return;
         }
         let nx = self.grid.nx;
         let a = self.p.uptake * (1.0 / self.grid.cell_area());
         let rate = &mut self.rate;
-        for &p in points {
-            blob.for_each(p, nx, &mut self.blob, |k, w| rate[k] += a * w);
+        for q in 0..w.len() {
+            w.nodes(q, nx, |k, wt| rate[k] += a * wt);
         }
         let in_region = &self.in_region;
-        for &p in points {
-            blob.for_each(p, nx, &mut self.blob, |k, _| {
+        for q in 0..w.len() {
+            w.nodes(q, nx, |k, _| {
                 let r = rate[k];
                 if r != 0.0 {
                     if in_region[k] {
@@ -378,17 +376,11 @@ impl SubstrateSolver {
         }
     }
 
-    /// The concentration sensed under a blob about `p` (cm), the blob
-    /// renormalised over the region's nodes as in [`SubstrateSolver::sense`].
-    pub fn sense_blob(
-        &self,
-        c: &[f64],
-        region: &[bool],
-        blob: &Blob,
-        p: [f64; 2],
-        scratch: &mut [BlobAxis; 2],
-    ) -> f64 {
-        region_mean(c, region, |f| blob.for_each(p, self.grid.nx, scratch, f))
+    /// The concentration sensed under the blob of centroid `q` (weights
+    /// `w`), renormalised over the region's nodes as in
+    /// [`SubstrateSolver::sense`].
+    pub fn sense_blob(&self, c: &[f64], region: &[bool], w: &BlobWeights, q: usize) -> f64 {
+        region_mean(c, region, |f| w.nodes(q, self.grid.nx, f))
     }
 
     /// The concentration at a point with kernel weights `w`, the kernel

@@ -5,7 +5,7 @@
 //! conserves force, is the adjoint of its interpolation and is the paper's
 //! cosine kernel where its width is 4h.
 use biofilm_ib::grid::Grid;
-use biofilm_ib::ib::{Blob, BlobAxis, BlobWeights, DeltaKernel, KernelWeights};
+use biofilm_ib::ib::{Blob, BlobWeights, DeltaKernel, KernelWeights};
 use biofilm_ib::scenario::Spreading;
 use biofilm_ib::validation::{lone_swimmer, lone_swimmer_with};
 
@@ -72,11 +72,14 @@ fn blob_weights_sum_to_one_and_keep_the_first_moment() {
     for (nx, ny, width) in [(256, 128, 2.5e-4), (512, 256, 2.5e-4), (200, 90, 3.3e-4)] {
         let g = Grid::new(nx, ny, 80e-4, 40e-4);
         let blob = Blob::new(&g, width).unwrap().expect("wider than 4h");
-        let mut ax = BlobAxis::default();
-        for p in points(50) {
+        let pts = points(50);
+        let mut ws = BlobWeights::default();
+        ws.fit(&blob, pts.len());
+        blob.compute(&pts, 0, &mut ws);
+        for (q, &p) in pts.iter().enumerate() {
             for (axis, h, x) in [(0, g.hx, p[0]), (1, g.hy, p[1])] {
-                blob.axis(x, axis, &mut ax);
-                let sum: f64 = ax.w[..ax.len].iter().sum();
+                let (first_idx, w) = ws.axis(q, axis);
+                let sum: f64 = w.iter().sum();
                 assert!((sum - 1.0).abs() < 1e-14, "sum {sum}");
                 // a symmetric bump: the weighted mean node lies close to the
                 // point. Not exactly: like the paper's 4-point cosine kernel
@@ -85,8 +88,8 @@ fn blob_weights_sum_to_one_and_keep_the_first_moment() {
                 // a wider bump over more nodes satisfies it better.
                 let n = [nx, ny][axis] as f64;
                 let first = ((x - blob.half_width()[axis]) / h).floor() + 1.0;
-                let m1: f64 = (0..ax.len)
-                    .map(|m| ((first + m as f64) * h - x) * ax.w[m])
+                let m1: f64 = (0..w.len())
+                    .map(|m| ((first + m as f64) * h - x) * w[m])
                     .sum();
                 let k = KernelWeights::compute(DeltaKernel::Cosine, &g, p);
                 let (kw, kx) = if axis == 0 {
@@ -104,7 +107,7 @@ fn blob_weights_sum_to_one_and_keep_the_first_moment() {
                     m1 / h,
                     k1 / h
                 );
-                assert!(ax.idx[..ax.len].iter().all(|&i| (i as f64) < n));
+                assert_eq!(first_idx as f64, first.rem_euclid(n));
             }
         }
     }
@@ -138,14 +141,6 @@ fn blob_spreading_conserves_force_and_is_adjoint_to_interpolation() {
         .collect();
     let mut vel = vec![[0.0; 2]; pts.len()];
     weights.interpolate(0, &uv, g.nx, &mut vel);
-    // the same weights as the per-point axes (substrate uptake, sensing)
-    let mut scratch = [BlobAxis::default(), BlobAxis::default()];
-    let mut one = [0.0; 2];
-    blob.for_each(pts[3], g.nx, &mut scratch, |k, w| {
-        one[0] += uv[k][0] * w;
-        one[1] += uv[k][1] * w;
-    });
-    assert_eq!(one, vel[3]);
     let lhs: f64 = density
         .iter()
         .zip(&uv)
@@ -169,15 +164,18 @@ fn blob_of_width_8h_is_the_cosine_bump_and_4h_is_the_grid_kernel() {
     // (1 + cos(πr/W))/(2W)·h sampled at the nodes, no renormalisation needed
     let g = Grid::new(256, 128, 80e-4, 40e-4);
     let blob = Blob::new(&g, 2.5e-4).unwrap().unwrap();
-    let mut ax = BlobAxis::default();
     let x = 31.3e-4;
-    blob.axis(x, 0, &mut ax);
+    let mut ws = BlobWeights::default();
+    ws.fit(&blob, 1);
+    blob.compute(&[[x, 20e-4]], 0, &mut ws);
+    let (_, wx) = ws.axis(0, 0);
     let w = 1.25e-4;
     let first = ((x - w) / g.hx).floor() as i64 + 1;
-    for m in 0..ax.len {
+    assert_eq!(wx.len(), 8);
+    for (m, &got) in wx.iter().enumerate() {
         let r = (first + m as i64) as f64 * g.hx - x;
         let want = (1.0 + (std::f64::consts::PI * r / w).cos()) / (2.0 * w) * g.hx;
-        assert!((ax.w[m] - want).abs() < 1e-13, "node {m}");
+        assert!((got - want).abs() < 1e-13, "node {m}");
     }
     // a width of at most 4h is the grid kernel: no blob
     let paper = Grid::new(128, 64, 80e-4, 40e-4);
