@@ -5,6 +5,7 @@
 //! 2 bad input (scenario, arguments, output directory).
 
 use anyhow::Context;
+use biofilm_ib::output::{format_time, plural};
 use biofilm_ib::scenario::{Scenario, ScenarioError, PRESETS};
 use biofilm_ib::simulation::{RunError, Simulation};
 use clap::{Parser, Subcommand};
@@ -113,19 +114,16 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
-    /// Run the fast validation cases, print expected beside measured and
-    /// regenerate docs/VALIDATION.md.
+    /// Run the fast validation cases and print expected beside measured;
+    /// with --doc, also write the report (docs/VALIDATION.md).
     Validate {
-        /// Where to write the report.
-        #[arg(long, default_value = "docs/VALIDATION.md")]
-        doc: PathBuf,
-        /// Do not write the report.
-        #[arg(long)]
-        no_doc: bool,
+        /// Write the report, to PATH or (without one) docs/VALIDATION.md.
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/VALIDATION.md")]
+        doc: Option<PathBuf>,
     },
     /// The link-stiffness study (SPEC §5) and the substrate contrast of the
-    /// saturated-walls case: full paper runs, two at a time; writes
-    /// docs/LINK_STIFFNESS.md (included in docs/VALIDATION.md).
+    /// saturated-walls case: full paper runs, two at a time; with --doc,
+    /// writes docs/LINK_STIFFNESS.md (included in docs/VALIDATION.md).
     Study {
         /// Where the runs go.
         #[arg(long)]
@@ -133,13 +131,14 @@ enum Command {
         /// Shorten every run to this end time (s).
         #[arg(long)]
         end_s: Option<f64>,
-        /// Where to write the report.
-        #[arg(long, default_value = "docs/LINK_STIFFNESS.md")]
-        doc: PathBuf,
+        /// Write the report, to PATH or (without one) docs/LINK_STIFFNESS.md.
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/LINK_STIFFNESS.md")]
+        doc: Option<PathBuf>,
     },
     /// The paper's six experiments (Figs. 2–7) over several seeds: full runs
     /// into DIR/<preset>/seed<N> (complete ones are reused), the measured
-    /// outcomes beside the paper's claims → docs/REPRODUCTION.md.
+    /// outcomes beside the paper's claims; with --doc, the report
+    /// (docs/REPRODUCTION.md).
     Reproduce {
         /// Where the runs go.
         #[arg(long)]
@@ -157,31 +156,24 @@ enum Command {
         /// Only this experiment (preset name; repeatable).
         #[arg(long = "only", value_name = "PRESET")]
         only: Vec<String>,
-        /// Where to write the report (pictures go to `repro/` beside it);
-        /// default docs/REPRODUCTION.md for a full reproduction, none when
-        /// shortened (`--end-s`) or partial (`--only`).
-        #[arg(long)]
+        /// Write the report, to PATH or (without one)
+        /// docs/REPRODUCTION.md; its pictures go to `repro/` beside it.
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/REPRODUCTION.md")]
         doc: Option<PathBuf>,
-        /// Do not write the report.
-        #[arg(long)]
-        no_doc: bool,
     },
     /// The paper's Appendix convergence study: the `appendix-convergence`
     /// scenario on 64×32 … 512×256 (Δt halved on the finest), Table I
     /// (relative velocity errors at eight times) and Table II (centroid
-    /// errors) → DIR/table1.csv, table2.csv, convergence.md and
-    /// docs/CONVERGENCE.md.
+    /// errors) → DIR/table1.csv, table2.csv, convergence.md; with --doc,
+    /// also docs/CONVERGENCE.md.
     Convergence {
         /// Where the runs (one directory per grid, `NXxNY/`) and the tables
         /// go; files of an earlier study there are overwritten.
         #[arg(long)]
         out: PathBuf,
-        /// Where to copy the report.
-        #[arg(long, default_value = "docs/CONVERGENCE.md")]
-        doc: PathBuf,
-        /// Do not write the report copy.
-        #[arg(long)]
-        no_doc: bool,
+        /// Copy the report, to PATH or (without one) docs/CONVERGENCE.md.
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/CONVERGENCE.md")]
+        doc: Option<PathBuf>,
         /// Steps of the coarse Δt between the comparison times (the paper:
         /// 1250; the finest grid takes twice as many).
         #[arg(long, default_value_t = 1250)]
@@ -210,14 +202,12 @@ enum Command {
         #[arg(long)]
         no_compare: bool,
     },
-    /// Time the step at several grids and regenerate docs/PERFORMANCE.md.
+    /// Time the step at several grids; with --doc, write the report
+    /// (docs/PERFORMANCE.md).
     Bench {
-        /// Where to write the report.
-        #[arg(long, default_value = "docs/PERFORMANCE.md")]
-        doc: PathBuf,
-        /// Do not write the report.
-        #[arg(long)]
-        no_doc: bool,
+        /// Write the report, to PATH or (without one) docs/PERFORMANCE.md.
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/PERFORMANCE.md")]
+        doc: Option<PathBuf>,
         /// Steps timed at 128×64 (scaled down on larger grids).
         #[arg(long, default_value_t = 2000)]
         steps: u64,
@@ -266,6 +256,7 @@ pub fn main() -> i32 {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(filter)),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false)
         .try_init();
     match dispatch(cli.command) {
@@ -280,6 +271,17 @@ pub fn main() -> i32 {
                 1
             }
         }
+    }
+}
+
+/// `--end-s T` is a positive finite time (checked before it becomes a
+/// `--set`, so that the message names the option).
+fn check_end_s(end_s: Option<f64>) -> Result<(), InputError> {
+    match end_s {
+        Some(t) if !(t.is_finite() && t > 0.0) => Err(InputError(format!(
+            "--end-s {t}: must be a positive finite time (s)"
+        ))),
+        _ => Ok(()),
     }
 }
 
@@ -340,6 +342,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             threads,
         } => {
             check_threads(threads)?;
+            check_end_s(end_s)?;
             let sets: Vec<String> = end_s
                 .map(|t| format!("time.end_s={t:e}"))
                 .into_iter()
@@ -351,11 +354,13 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
                     return Err(InputError(format!("cannot resume {}: {e}", dir.display())).into())
                 }
             };
+            let dt = sim.model.params.dt;
             tracing::info!(
-                "resuming {} at step {} (t = {:e} s)",
+                "resuming {} at step {} (t = {} s) to t = {} s",
                 dir.display(),
                 sim.model.state.step,
-                sim.model.time()
+                format_time(sim.model.time(), dt),
+                format_time(sim.scenario.time.end_s, dt)
             );
             set_threads(&mut sim, threads)?;
             let end = sim.scenario.end_step();
@@ -374,17 +379,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             end_s,
             only,
             doc,
-            no_doc,
-        } => {
-            let doc = match doc {
-                Some(d) => Some(d),
-                None if end_s.is_none() && only.is_empty() => {
-                    Some(PathBuf::from("docs/REPRODUCTION.md"))
-                }
-                None => None,
-            };
-            reproduce(out, seeds, jobs, end_s, only, doc.filter(|_| !no_doc))
-        }
+        } => reproduce(out, seeds, jobs, end_s, only, doc),
         Command::Sweep {
             file,
             out,
@@ -400,20 +395,21 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             }
             Ok(0)
         }
-        Command::Validate { doc, no_doc } => validate(doc, no_doc),
+        Command::Validate { doc } => validate(doc),
         Command::Study { out, end_s, doc } => {
             let start = std::time::Instant::now();
             let runs = biofilm_ib::validation::link_stiffness_study(&out, end_s)?;
             let text = biofilm_ib::validation::link_study_markdown(&runs);
             println!("{text}");
             eprintln!("study took {:.0} s", start.elapsed().as_secs_f64());
-            write_doc(&doc, &text)?;
+            if let Some(doc) = doc {
+                write_doc(&doc, &text)?;
+            }
             Ok(0)
         }
         Command::Convergence {
             out,
             doc,
-            no_doc,
             steps,
             snapshots,
             grids,
@@ -433,17 +429,16 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             if !grids.is_empty() {
                 opts.grids = parse_grids(&grids, 4)?;
             }
-            convergence(&opts, &out, (!no_doc).then_some(doc.as_path()), !no_compare)
+            convergence(&opts, &out, doc.as_deref(), !no_compare)
         }
         Command::Bench {
             doc,
-            no_doc,
             steps,
             grids,
             no_cells,
             full,
             threads,
-        } => bench(doc, no_doc, steps, &grids, no_cells, full, threads),
+        } => bench(doc, steps, &grids, no_cells, full, threads),
     }
 }
 
@@ -461,6 +456,10 @@ fn run(
     threads: Option<usize>,
 ) -> anyhow::Result<i32> {
     check_threads(threads)?;
+    check_end_s(end_s)?;
+    if steps == Some(0) {
+        return Err(InputError("--steps 0: a run takes at least one step".into()).into());
+    }
     let mut sets = sets.to_vec();
     if let Some(t) = end_s {
         sets.push(format!("time.end_s={t:e}"));
@@ -482,9 +481,9 @@ fn run(
     }
     let scenario = Scenario::load(name, &sets)?;
     let end_step = steps.unwrap_or_else(|| scenario.end_step());
-    let probe = biofilm_ib::simulation::Model::from_scenario(&scenario)?;
+    let model = biofilm_ib::simulation::Model::from_scenario(&scenario)?;
     let dt = scenario.time.dt_s;
-    for (what, limit) in probe.stability_limits() {
+    for (what, limit) in model.stability_limits() {
         if dt > limit {
             let msg = format!(
                 "time.dt_s = {dt:e} exceeds the stability estimate {limit:.3e} s of the {what}; the run may blow up"
@@ -495,7 +494,6 @@ fn run(
             tracing::warn!("{msg}");
         }
     }
-    drop(probe);
     if out.is_dir()
         && !force
         && std::fs::read_dir(&out)
@@ -515,7 +513,24 @@ fn run(
         ))
         .into());
     }
-    let mut sim = match Simulation::new(scenario, Some(&out)) {
+    if force && out.is_dir() {
+        let kept = biofilm_ib::output::clear_run_outputs(&out)
+            .map_err(|e| InputError(format!("--force: cannot clear the earlier run: {e}")))?;
+        if !kept.is_empty() {
+            tracing::warn!(
+                "--force: the earlier run's outputs in {} were removed; {} left as {} ({})",
+                out.display(),
+                plural(kept.len(), "other entry").replace("entrys", "entries"),
+                if kept.len() == 1 { "it is" } else { "they are" },
+                kept.iter()
+                    .take(3)
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    let mut sim = match Simulation::from_model(model, scenario, Some(&out)) {
         Ok(s) => s,
         Err(RunError::Scenario(e)) => return Err(e.into()),
         Err(RunError::Output(e)) => {
@@ -525,16 +540,17 @@ fn run(
     };
     set_threads(&mut sim, threads)?;
     let g = sim.model.params.grid;
+    let dt = sim.model.params.dt;
     tracing::info!(
-        "{}: {}×{} grid, Δt = {:e} s, {} steps to t = {:e} s, {} cells, {} walls → {}",
+        "{}: {}×{} grid, Δt = {:e} s, {} to t = {} s, {}, {} → {}",
         name,
         g.nx,
         g.ny,
-        sim.model.params.dt,
-        end_step,
-        end_step as f64 * sim.model.params.dt,
-        sim.model.state.cells.len(),
-        sim.model.state.walls.len(),
+        dt,
+        plural(end_step as usize, "step"),
+        format_time(end_step as f64 * dt, dt),
+        plural(sim.model.state.cells.len(), "cell"),
+        plural(sim.model.state.walls.len(), "wall"),
         out.display()
     );
     drive(sim, end_step, &out, quiet)
@@ -556,7 +572,7 @@ fn drive(
         let b = ProgressBar::new(end_step);
         b.set_style(
             ProgressStyle::with_template(
-                "{bar:40.cyan/blue} {msg} [{elapsed_precise} < {eta_precise}] {per_sec}",
+                "{bar:32.cyan/blue} {percent:>3}% {msg} [{elapsed_precise}, ETA {eta_precise}]",
             )
             .expect("valid template")
             .progress_chars("=> "),
@@ -566,13 +582,16 @@ fn drive(
     };
     let dt = sim.model.params.dt;
     let every = (end_step / 500).max(1);
+    let (first, started) = (sim.model.state.step, std::time::Instant::now());
+    let end_text = format_time(end_step as f64 * dt, dt);
     let result = sim.run_until(end_step, &mut |m| {
         if m.state.step % every == 0 {
             bar.set_position(m.state.step);
+            let rate = (m.state.step - first) as f64 / started.elapsed().as_secs_f64().max(1e-9);
             bar.set_message(format!(
-                "t = {:.4e} s, {} cells",
-                m.state.step as f64 * dt,
-                m.state.cells.len()
+                "t = {} of {end_text} s, {}, {rate:.0} steps/s",
+                format_time(m.state.step as f64 * dt, dt),
+                plural(m.state.cells.len(), "cell"),
             ));
         }
     });
@@ -580,20 +599,21 @@ fn drive(
     match result {
         Ok(s) if s.status == "interrupted" => {
             eprintln!(
-                "interrupted at step {} (t = {:.6e} s): checkpoint written; continue with `biofilm-ib resume {}`",
+                "interrupted at step {} (t = {} s): checkpoint written; continue with `biofilm-ib resume {}`",
                 s.final_step,
-                s.simulated_time_s,
+                format_time(s.simulated_time_s, dt),
                 out.display()
             );
             Ok(130)
         }
         Ok(s) => {
             tracing::info!(
-                "done: {} steps in {:.2} s ({:.1} µs/step), {} cells, max speed {:.1} µm/s, flux {:.4e} µm²/s",
-                s.steps,
+                "done: t = {} s, {} in {:.2} s ({:.1} µs/step), {}, max speed {:.1} µm/s, flux {:.4e} µm²/s",
+                format_time(s.simulated_time_s, dt),
+                plural(s.steps_this_invocation as usize, "step"),
                 s.wall_s,
                 s.us_per_step,
-                s.last.n_cells,
+                plural(s.last.n_cells, "cell"),
                 s.last.max_speed_um_s,
                 s.last.flow_rate_um2_s
             );
@@ -667,7 +687,7 @@ fn write_doc(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn validate(doc: PathBuf, no_doc: bool) -> anyhow::Result<i32> {
+fn validate(doc: Option<PathBuf>) -> anyhow::Result<i32> {
     let start = std::time::Instant::now();
     let rows = biofilm_ib::validation::run_all(&mut |name| eprintln!("… {name}"));
     let mut failed = 0;
@@ -684,7 +704,7 @@ fn validate(doc: PathBuf, no_doc: bool) -> anyhow::Result<i32> {
     }
     let secs = start.elapsed().as_secs_f64();
     println!("{} passed, {} failed", rows.len() - failed, failed);
-    if !no_doc {
+    if let Some(doc) = doc {
         let header = format!(
             "{} cases, {} failed, in {:.1} s on {} ({}).",
             rows.len(),
@@ -915,8 +935,7 @@ fn convergence(
 }
 
 fn bench(
-    doc: PathBuf,
-    no_doc: bool,
+    doc: Option<PathBuf>,
     steps: u64,
     grid_args: &[String],
     no_cells: bool,
@@ -1030,11 +1049,11 @@ fn bench(
         }
         extra.push('\n');
     }
-    if let Ok(text) = std::fs::read_to_string(
-        doc.parent()
-            .unwrap_or(std::path::Path::new("."))
-            .join("SWEEP.md"),
-    ) {
+    let docs_dir = doc
+        .as_deref()
+        .and_then(|d| d.parent())
+        .unwrap_or(std::path::Path::new("docs"));
+    if let Ok(text) = std::fs::read_to_string(docs_dir.join("SWEEP.md")) {
         let (a, b) = ("<!-- timings", "<!-- /timings -->");
         if let (Some(i), Some(j)) = (text.find(a), text.find(b)) {
             let table: String = text[i..j]
@@ -1045,7 +1064,7 @@ fn bench(
             extra.push_str(&format!("\n## Sweeps\n\nThe example sweep `sweeps/links-x-motility.toml` (16 runs of 0.1 s at 128×64), timed by `biofilm-ib sweep … --jobs N --doc docs/SWEEP.md` (copied from docs/SWEEP.md; the load average says how busy the shared machine was):\n\n{table}"));
         }
     }
-    if !no_doc {
+    if let Some(doc) = doc {
         write_doc(
             &doc,
             &biofilm_ib::bench::markdown(&rows, &cell_rows, &thread_rows, &machine(), &extra),

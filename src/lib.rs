@@ -21,6 +21,7 @@ pub mod fluid;
 pub mod grid;
 pub mod ib;
 pub mod links;
+pub mod memory;
 pub mod microbe;
 pub mod output;
 pub mod pool;

@@ -30,6 +30,44 @@ fn err(path: &Path, source: std::io::Error) -> OutputError {
     }
 }
 
+/// Decimal places that resolve a multiple of `dt` (s): the fewest `d` for
+/// which `dt·10^d` is an integer to 1e-6, at most 15.
+pub fn time_decimals(dt: f64) -> usize {
+    if !(dt.is_finite() && dt > 0.0) {
+        return 6;
+    }
+    (0..=15)
+        .find(|&d| {
+            let x = dt * 10f64.powi(d as i32);
+            (x - x.round()).abs() <= 1e-6 * x.max(1.0)
+        })
+        .unwrap_or(15)
+}
+
+/// A time `t` (s) printed to the precision of the time step `dt` (s),
+/// trailing zeros removed: `format_time(0.15000000000000002, 1.25e-6)` is
+/// `"0.15"`, `format_time(0.00125, 1.25e-6)` is `"0.00125"`.
+pub fn format_time(t: f64, dt: f64) -> String {
+    if !t.is_finite() {
+        return t.to_string();
+    }
+    let s = format!("{:.*}", time_decimals(dt), t);
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// `n` and the noun, singular for one: `plural(1, "cell")` is `"1 cell"`.
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// Writes `bytes` to `path` atomically (temporary file + rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let tmp = path.with_extension(format!(
@@ -42,6 +80,76 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         f.sync_all().map_err(|e| err(&tmp, e))?;
     }
     std::fs::rename(&tmp, path).map_err(|e| err(path, e))
+}
+
+/// The files of one run directly in its directory (SPEC §9, `render`).
+pub const RUN_FILES: [&str; 8] = [
+    "scenario.toml",
+    "diagnostics.csv",
+    "cells.csv",
+    "events.csv",
+    "checkpoint.json",
+    "summary.json",
+    "animation.gif",
+    "diagnostics.png",
+];
+
+/// Whether `name` (a file name) is one a run writes: [`RUN_FILES`], their
+/// temporary names, or in `frames/` and `vtk/` the pictures and ParaView
+/// files.
+fn is_run_file(sub: Option<&str>, name: &str) -> bool {
+    let base = name.strip_suffix(".tmp").unwrap_or(name);
+    match sub {
+        None => RUN_FILES.contains(&base),
+        Some("frames") => base.starts_with("frame_") && base.ends_with(".png"),
+        Some("vtk") => {
+            (base.starts_with("fields_") && base.ends_with(".vti"))
+                || (base.starts_with("structures_") && base.ends_with(".vtp"))
+                || base == "fields.pvd"
+                || base == "structures.pvd"
+        }
+        Some(_) => false,
+    }
+}
+
+/// Removes an earlier run's outputs from `dir` (for `run --force`), so that
+/// no stale frame or ParaView file lies beside the new run's: the files of
+/// [`RUN_FILES`], `frames/frame_*.png` and `vtk/` frames and collections.
+/// Anything else — a user's own files — is left where it is; the returned
+/// list names them.
+pub fn clear_run_outputs(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
+    let mut kept = Vec::new();
+    let entries = std::fs::read_dir(dir).map_err(|e| err(dir, e))?;
+    for entry in entries {
+        let entry = entry.map_err(|e| err(dir, e))?;
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let ty = entry.file_type().map_err(|e| err(&path, e))?;
+        if ty.is_dir() && (name == "frames" || name == "vtk") {
+            let mut left = false;
+            for sub in std::fs::read_dir(&path).map_err(|e| err(&path, e))? {
+                let sub = sub.map_err(|e| err(&path, e))?;
+                let p = sub.path();
+                let n = sub.file_name().to_string_lossy().into_owned();
+                let file = sub.file_type().map_err(|e| err(&p, e))?.is_file();
+                if file && is_run_file(Some(&name), &n) {
+                    std::fs::remove_file(&p).map_err(|e| err(&p, e))?;
+                } else {
+                    kept.push(p);
+                    left = true;
+                }
+            }
+            if !left {
+                std::fs::remove_dir(&path).map_err(|e| err(&path, e))?;
+            }
+        } else if ty.is_file() && is_run_file(None, &name) {
+            std::fs::remove_file(&path).map_err(|e| err(&path, e))?;
+        } else {
+            kept.push(path);
+        }
+    }
+    kept.sort();
+    Ok(kept)
 }
 
 /// A CSV file written row by row.

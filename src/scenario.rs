@@ -581,6 +581,37 @@ fn parse_override_value(text: &str) -> toml::Value {
     }
 }
 
+/// Every dotted key of a scenario (`domain.nx`, `links.stiffness_dyn_per_cm2`,
+/// …), from the defaults and the sections of the presets' array entries.
+fn dotted_keys() -> Vec<String> {
+    fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(sub) => walk(&key, sub, out),
+                toml::Value::Array(a) => {
+                    for sub in a.iter().filter_map(|x| x.as_table()) {
+                        walk(&key, sub, out);
+                    }
+                    out.push(key);
+                }
+                _ => out.push(key),
+            }
+        }
+    }
+    let mut out = Vec::new();
+    if let Ok(t) = Scenario::default().to_toml().parse::<toml::Table>() {
+        walk("", &t, &mut out);
+    }
+    out.sort();
+    out.dedup();
+    out
+}
+
 /// Adds "did you mean …?" to an unknown-field message: the valid key
 /// nearest to the unknown one (Levenshtein distance).
 fn with_suggestion(message: &str) -> String {
@@ -590,6 +621,21 @@ fn with_suggestion(message: &str) -> String {
     let Some((bad, tail)) = rest.split_once('`') else {
         return message.to_string();
     };
+    // A key given without its section (`nx` for `domain.nx`): name the
+    // dotted keys that end in it.
+    let full: Vec<String> = dotted_keys()
+        .into_iter()
+        .filter(|k| k.rsplit('.').next() == Some(bad) && k.contains('.'))
+        .collect();
+    if !full.is_empty() {
+        return format!(
+            "{message}\ndid you mean {}?",
+            full.iter()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>()
+                .join(" or ")
+        );
+    }
     let valid: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
     match valid.iter().min_by_key(|v| strsim::levenshtein(bad, v)) {
         Some(best) => format!("{message}\ndid you mean `{best}`?"),
@@ -659,6 +705,12 @@ impl Scenario {
         if name_or_path.ends_with(".toml") || path.exists() {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| ScenarioError::Io(name_or_path.to_string(), e))?;
+            if text.parse::<toml::Table>().is_ok_and(|t| t.is_empty()) {
+                return Err(ScenarioError::Parse {
+                    origin: name_or_path.to_string(),
+                    message: "the file sets no key, so every value would be a default: write the keys of the scenario (e.g. start from `biofilm-ib show fig2-motile-strong`), or at least a `description`, to run the defaults on purpose".into(),
+                });
+            }
             Scenario::from_toml(&text, name_or_path, sets)
         } else {
             let p = preset(name_or_path)?;
@@ -713,6 +765,16 @@ impl Scenario {
         pos("time.dt_s", t.dt_s)?;
         pos("time.end_s", t.end_s)?;
         pos("time.max_cfl", t.max_cfl)?;
+        if self.end_step() == 0 {
+            return Err(invalid(
+                "time.end_s",
+                t.end_s,
+                &format!(
+                    "shorter than one time step (time.dt_s = {}): the run would take no step",
+                    t.dt_s
+                ),
+            ));
+        }
         let f = &self.fluid;
         pos("fluid.density_g_cm3", f.density_g_cm3)?;
         pos("fluid.viscosity_g_cm_s", f.viscosity_g_cm_s)?;
@@ -742,7 +804,9 @@ impl Scenario {
         nonneg("cells.bending_modulus_dyn_cm", c.bending_modulus_dyn_cm)?;
         nonneg("cells.rest_length_ratio", c.rest_length_ratio)?;
         pos("fluid.delta_width_um", self.fluid.delta_width_um)?;
-        self.delta_width("fluid.delta_width_um", self.fluid.delta_width_um)?;
+        if self.fluid.delta_spreading == Spreading::FixedWidth {
+            self.delta_width("fluid.delta_width_um", self.fluid.delta_width_um)?;
+        }
         if c.points != 0 && c.points < 3 {
             return Err(invalid(
                 "cells.points",
@@ -927,9 +991,17 @@ impl Scenario {
     }
 
     /// The scenario as a run writes it to `scenario.toml`: defaults that
-    /// depend on other keys filled in (the channel point: the box centre).
+    /// depend on other keys filled in (the channel point: the box centre;
+    /// the ring points: the automatic count on this grid, the same ring).
+    /// A wall's automatic `points = 0` stays: an explicit count spaces the
+    /// points along a polyline differently.
     pub fn resolved(&self) -> Scenario {
         let mut r = self.clone();
+        if r.cells.points == 0 {
+            let d = &r.domain;
+            let grid = crate::grid::Grid::new(d.nx, d.ny, d.length_x_um * UM, d.length_y_um * UM);
+            r.cells.points = crate::structure::auto_ring_points(r.cells.radius_um * UM, grid.h());
+        }
         if r.fluid.channel_point_um.is_none() {
             r.fluid.channel_point_um =
                 Some([0.5 * r.domain.length_x_um, 0.5 * r.domain.length_y_um]);

@@ -24,12 +24,7 @@ use std::time::{Duration, Instant};
 /// than one, at 128×64 not (docs/PERFORMANCE.md, "Threads").
 pub const AUTO_THREADS_MIN_NODES: usize = 256 * 128;
 
-/// Points per ring for the automatic choice: `N = round(15 R / h)`, the
-/// paper's 12 points for R = 0.5 µm at h = 0.625 µm (spacing ≈ 0.42 h ≈ h/2),
-/// giving 6, 12, 24, 48 points on the 64×32 … 512×256 grids.
-pub fn auto_ring_points(radius: f64, h: f64) -> usize {
-    ((15.0 * radius / h).round() as usize).max(3)
-}
+pub use crate::structure::auto_ring_points;
 
 /// Physical and numerical parameters of a run, in CGS.
 #[derive(Clone, Debug, PartialEq)]
@@ -408,6 +403,17 @@ impl Model {
     /// Builds the model of a (validated) scenario.
     pub fn from_scenario(sc: &Scenario) -> Result<Model, ScenarioError> {
         sc.validate()?;
+        match crate::memory::check(sc) {
+            Err(why) => {
+                return Err(invalid(
+                    "domain.nx, domain.ny".into(),
+                    format!("{}, {}", sc.domain.nx, sc.domain.ny),
+                    why,
+                ))
+            }
+            Ok(Some(warning)) => tracing::warn!("{warning}"),
+            Ok(None) => {}
+        }
         let d = &sc.domain;
         let grid = Grid::new(d.nx, d.ny, d.length_x_um * UM, d.length_y_um * UM);
         let h = grid.h();
@@ -580,6 +586,51 @@ impl Model {
             });
         }
 
+        // Overlapping rings cannot be separated by the flow, and rings
+        // within the capture distance link at the first link update.
+        for j in 0..cells.len() {
+            for i in 0..j {
+                let (a, b) = (&cells[i].ring, &cells[j].ring);
+                let d = grid.min_image(a.centroid(), b.centroid());
+                let reach = |r: &Ring| {
+                    let c = r.centroid();
+                    r.points
+                        .iter()
+                        .map(|p| (p[0] - c[0]).hypot(p[1] - c[1]))
+                        .fold(0.0, f64::max)
+                };
+                let shift = {
+                    let (ca, cb) = (a.centroid(), b.centroid());
+                    [ca[0] + d[0] - cb[0], ca[1] + d[1] - cb[1]]
+                };
+                let ic = |k: usize| {
+                    let c = sc.initial_cells[k].center_um;
+                    format!("[{}, {}]", c[0], c[1])
+                };
+                if d[0].hypot(d[1]) <= reach(a) + reach(b)
+                    && structure::polygons_overlap(&a.points, &b.points, shift)
+                {
+                    return Err(invalid(
+                        format!("initial_cells[{j}].center_um"),
+                        ic(j),
+                        format!(
+                            "the cell's ring overlaps that of initial_cells[{i}] (centre {}, {:.3} µm apart); move one of them",
+                            ic(i),
+                            d[0].hypot(d[1]) / UM
+                        ),
+                    ));
+                }
+                let gap = structure::polygons_gap(&a.points, &b.points, shift);
+                if sc.links.cell_cell && gap < params.links.cc_form {
+                    tracing::warn!(
+                        "initial_cells[{i}] and initial_cells[{j}] are {:.3} µm apart, within links.cell_cell_form_um = {} µm: they link at the first link update",
+                        gap / UM,
+                        sc.links.cell_cell_form_um
+                    );
+                }
+            }
+        }
+
         let n = grid.len();
         let u0 = sc.fluid.initial_velocity_um_s;
         let state = State {
@@ -726,14 +777,17 @@ impl Model {
                 ));
             }
         }
-        for w in &self.state.walls {
+        // One limit per mechanism: the stiffest wall's.
+        let walls = &self.state.walls;
+        if !walls.is_empty() {
+            let stiffest = |f: fn(&Wall) -> f64| walls.iter().map(f).fold(0.0, f64::max);
             out.push((
                 "wall tethers (walls[].tether_modulus_dyn_per_cm3)",
-                3.75 * mu / w.tether.max(1e-300),
+                3.75 * mu / stiffest(|w| w.tether).max(1e-300),
             ));
             out.push((
                 "wall stretching (walls[].stretch_modulus_dyn_per_cm)",
-                125.0 * mu / w.stretch.max(1e-300),
+                125.0 * mu / stiffest(|w| w.stretch).max(1e-300),
             ));
         }
         let g = p.grid;
@@ -1399,6 +1453,17 @@ pub enum RunError {
     /// Writing an output failed.
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
+    /// `resume` of a run that has already reached its end time: nothing is
+    /// run and no file is touched.
+    #[error("the run is already at step {step} (t = {time_s} s), not before the end time {end_s} s: nothing to run, no file changed; give a later end time (`--end-s`) to extend it")]
+    NothingToResume {
+        /// The checkpoint's step.
+        step: u64,
+        /// The checkpoint's time (s), to the precision of Δt.
+        time_s: String,
+        /// The end time asked for (s).
+        end_s: String,
+    },
 }
 
 /// Final figures of a run, written as `summary.json`.
@@ -1412,15 +1477,22 @@ pub struct Summary {
     pub grid: [usize; 2],
     /// Time step (s).
     pub dt_s: f64,
-    /// Steps taken in this invocation (a resumed run counts from its checkpoint).
+    /// Steps of the run from t = 0 to `final_step` (a resumed run counts its
+    /// earlier invocations too).
     pub steps: u64,
+    /// Steps taken in this invocation (differs from `steps` after `resume`).
+    pub steps_this_invocation: u64,
+    /// The checkpoint step this invocation resumed from (`null`: it started
+    /// at t = 0).
+    pub resumed_from_step: Option<u64>,
     /// The step reached.
     pub final_step: u64,
     /// Simulated time (s).
     pub simulated_time_s: f64,
-    /// Wall-clock time of the stepping loop, outputs included (s).
+    /// Wall-clock time of this invocation's stepping loop, outputs
+    /// included (s).
     pub wall_s: f64,
-    /// Wall-clock microseconds per step.
+    /// Wall-clock microseconds per step of this invocation.
     pub us_per_step: f64,
     /// Lagrangian points at the end.
     pub n_points: usize,
@@ -1459,6 +1531,34 @@ fn picture_schedule(scenario: &Scenario) -> (Option<u64>, Vec<u64>) {
     (every, scenario.png_steps())
 }
 
+/// The scenario as a run writes it into `scenario.toml`: every key, the
+/// automatic choices resolved. The ring point count is written as the
+/// number used (the same ring); a wall's automatic `points = 0` stays 0,
+/// since an explicit count spaces the points along a polyline differently,
+/// and the count used is written beside it as a comment.
+pub fn resolved_toml(model: &Model, scenario: &Scenario) -> String {
+    let mut sc = scenario.resolved();
+    sc.cells.points = model.params.ring_points;
+    let text = sc.to_toml();
+    let mut out = String::with_capacity(text.len() + 256);
+    let mut wall = None::<usize>;
+    for line in text.lines() {
+        if line.trim() == "[[walls]]" {
+            wall = Some(wall.map_or(0, |w| w + 1));
+        } else if line.starts_with('[') {
+            wall = None;
+        }
+        out.push_str(line);
+        if let (Some(w), "points = 0") = (wall, line.trim()) {
+            if let Some(n) = model.state.walls.get(w).map(|w| w.len()) {
+                out.push_str(&format!(" # automatic: {n} points on this grid"));
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// A model with its output schedule and files: the run loop.
 pub struct Simulation {
     /// The model.
@@ -1482,13 +1582,24 @@ impl Simulation {
     /// Builds the model and, if `out_dir` is given, creates the output files.
     pub fn new(scenario: Scenario, out_dir: Option<&std::path::Path>) -> Result<Self, RunError> {
         let model = Model::from_scenario(&scenario)?;
+        Self::from_model(model, scenario, out_dir)
+    }
+
+    /// [`Simulation::new`] with the model already built from `scenario`
+    /// (e.g. to check its stability limits before any file is written).
+    pub fn from_model(
+        model: Model,
+        scenario: Scenario,
+        out_dir: Option<&std::path::Path>,
+    ) -> Result<Self, RunError> {
         let output_every =
             ((scenario.output.interval_s / scenario.time.dt_s).round() as u64).max(1);
-        // Automatic point counts stay 0: they follow the grid and are
-        // reproduced from it (the counts used are in summary.json).
         let resolved = scenario.resolved();
         let outputs = match out_dir {
-            Some(d) => Some(crate::output::Outputs::create(d, &resolved.to_toml())?),
+            Some(d) => Some(crate::output::Outputs::create(
+                d,
+                &resolved_toml(&model, &resolved),
+            )?),
             None => None,
         };
         let checkpoint_every = scenario
@@ -1571,6 +1682,14 @@ impl Simulation {
                 message: "the checkpoint does not match the scenario (grid, walls, ring points, substrate or links differ, or the format)".into(),
             }
             .into());
+        }
+        if scenario.end_step() <= ck.state.step {
+            let dt = scenario.time.dt_s;
+            return Err(RunError::NothingToResume {
+                step: ck.state.step,
+                time_s: crate::output::format_time(ck.state.step as f64 * dt, dt),
+                end_s: crate::output::format_time(scenario.time.end_s, dt),
+            });
         }
         model.state = ck.state;
         let output_every =
@@ -1728,7 +1847,9 @@ impl Simulation {
             message: failure.as_ref().map(|f| f.to_string()),
             grid: [self.model.params.grid.nx, self.model.params.grid.ny],
             dt_s: self.model.params.dt,
-            steps,
+            steps: self.model.state.step,
+            steps_this_invocation: steps,
+            resumed_from_step: (first > 0).then_some(first),
             final_step: self.model.state.step,
             simulated_time_s: self.model.time(),
             wall_s: wall,

@@ -55,6 +55,13 @@ pub struct Ring {
     pub k: RingConstants,
 }
 
+/// Points per ring for the automatic choice: `N = round(15 R / h)`, the
+/// paper's 12 points for R = 0.5 µm at h = 0.625 µm (spacing ≈ 0.42 h ≈ h/2),
+/// giving 6, 12, 24, 48 points on the 64×32 … 512×256 grids.
+pub fn auto_ring_points(radius: f64, h: f64) -> usize {
+    ((15.0 * radius / h).round() as usize).max(3)
+}
+
 /// The regular `n`-gon of radius `r` about `c`, first point at angle `phase`.
 pub fn circle_points(c: [f64; 2], r: f64, n: usize, phase: f64) -> Vec<[f64; 2]> {
     (0..n)
@@ -578,4 +585,55 @@ pub fn channel_region(
         }
     }
     Some(inside)
+}
+
+/// Whether two closed polygons overlap: a vertex of one lies inside the
+/// other, or two edges cross. `b` is shifted by `shift` (cm) first (the
+/// periodic image nearest `a`).
+pub fn polygons_overlap(a: &[[f64; 2]], b: &[[f64; 2]], shift: [f64; 2]) -> bool {
+    let b: Vec<[f64; 2]> = b
+        .iter()
+        .map(|p| [p[0] + shift[0], p[1] + shift[1]])
+        .collect();
+    let inside = |p: [f64; 2], poly: &[[f64; 2]]| {
+        let mut odd = false;
+        let n = poly.len();
+        for i in 0..n {
+            let (q, r) = (poly[i], poly[(i + 1) % n]);
+            if (q[1] > p[1]) != (r[1] > p[1])
+                && p[0] < q[0] + (p[1] - q[1]) * (r[0] - q[0]) / (r[1] - q[1])
+            {
+                odd = !odd;
+            }
+        }
+        odd
+    };
+    let cross = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| {
+        (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
+    };
+    let edges_cross = |p1, p2, q1, q2| {
+        let d1 = cross(q1, q2, p1);
+        let d2 = cross(q1, q2, p2);
+        let d3 = cross(p1, p2, q1);
+        let d4 = cross(p1, p2, q2);
+        d1 * d2 < 0.0 && d3 * d4 < 0.0
+    };
+    if a.iter().any(|&p| inside(p, &b)) || b.iter().any(|&p| inside(p, a)) {
+        return true;
+    }
+    let (na, nb) = (a.len(), b.len());
+    (0..na).any(|i| (0..nb).any(|j| edges_cross(a[i], a[(i + 1) % na], b[j], b[(j + 1) % nb])))
+}
+
+/// The smallest distance between the points of two polygons (cm), `b`
+/// shifted by `shift`.
+pub fn polygons_gap(a: &[[f64; 2]], b: &[[f64; 2]], shift: [f64; 2]) -> f64 {
+    a.iter()
+        .flat_map(|p| {
+            b.iter().map(move |q| {
+                let (dx, dy) = (q[0] + shift[0] - p[0], q[1] + shift[1] - p[1]);
+                dx.hypot(dy)
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
 }

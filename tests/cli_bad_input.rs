@@ -122,11 +122,7 @@ fn bad_values_name_key_and_value() {
         2,
         &["walls[0].vertices_um", "zero length"],
     );
-    run_expect(
-        &["bench", "--steps", "0", "--no-doc", "--grid", "16x8"],
-        0,
-        &[],
-    );
+    run_expect(&["bench", "--steps", "0", "--grid", "16x8"], 0, &[]);
     // a time step beyond the stability estimate: error with --strict …
     run_expect(
         &[
@@ -273,7 +269,11 @@ fn a_run_writes_the_outputs_of_spec_9() {
         "--steps is written into time.end_s: the file reruns this run"
     );
     assert_eq!(sc.fluid.channel_point_um, Some([40.0, 20.0]));
-    assert_eq!(sc.cells.points, 0, "automatic counts stay automatic");
+    assert_eq!(sc.cells.points, 12, "the ring points used are written");
+    assert!(
+        resolved.contains("points = 0 # automatic: 256 points on this grid"),
+        "a wall's automatic count stays automatic, the count used beside it"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "completed");

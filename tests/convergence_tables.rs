@@ -148,7 +148,7 @@ fn bad_study_options_exit_with_code_2() {
             "--fixed-point-constants",
         ),
     ] {
-        let mut a = vec!["convergence", "--out", o, "--no-doc"];
+        let mut a = vec!["convergence", "--out", o];
         a.extend(args.iter().copied());
         let (code, err) = cli(&a);
         assert_eq!(code, Some(2), "{a:?}: {err}");

@@ -1,0 +1,57 @@
+//! Helpers shared by the tests that drive the `biofilm-ib` binary.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The binary under test.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
+}
+
+/// Runs the binary with `args`; panics with its stderr unless it exits with
+/// `code`; returns the output.
+pub fn run_code(args: &[&str], code: i32) -> Output {
+    let out = bin().args(args).output().expect("binary runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "args {args:?}: stderr {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    out
+}
+
+/// Runs the binary and checks the exit code and that stderr contains every
+/// needle; returns stderr.
+pub fn run_expect(args: &[&str], code: i32, needles: &[&str]) -> String {
+    let out = run_code(args, code);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    for n in needles {
+        assert!(err.contains(n), "args {args:?}: `{n}` not in {err}");
+    }
+    err
+}
+
+/// Every file under `dir` (relative path → bytes).
+pub fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// Parsed `summary.json` of a run.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
