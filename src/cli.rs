@@ -161,6 +161,25 @@ enum Command {
         #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/REPRODUCTION.md")]
         doc: Option<PathBuf>,
     },
+    /// Figures of the paper's Figs. 2, 5 and 7 (seed 1, runs into
+    /// DIR/<preset>/seed1, complete ones reused): frames at the paper's
+    /// panel times and the diagnostics → DIR/gallery/GALLERY.md; with
+    /// --doc, docs/GALLERY.md and docs/gallery/.
+    Gallery {
+        /// Where the runs go (a `reproduce --out` directory is reused).
+        #[arg(long)]
+        out: PathBuf,
+        /// Runs at a time (default: the available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Shorten every run to this end time (s) (a quick look).
+        #[arg(long)]
+        end_s: Option<f64>,
+        /// Write the gallery to PATH or (without one) docs/GALLERY.md, its
+        /// pictures into `gallery/` beside it.
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/GALLERY.md")]
+        doc: Option<PathBuf>,
+    },
     /// The paper's Appendix convergence study: the `appendix-convergence`
     /// scenario on 64×32 … 512×256 (Δt halved on the finest), Table I
     /// (relative velocity errors at eight times) and Table II (centroid
@@ -380,6 +399,12 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             only,
             doc,
         } => reproduce(out, seeds, jobs, end_s, only, doc),
+        Command::Gallery {
+            out,
+            jobs,
+            end_s,
+            doc,
+        } => gallery(out, jobs, end_s, doc),
         Command::Sweep {
             file,
             out,
@@ -630,6 +655,18 @@ fn drive(
 
 fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
     let vtk = dir.join("vtk");
+    if !vtk.join("fields.pvd").exists() {
+        // no ParaView frames: the diagnostics can still be drawn
+        if let Ok(diag) = std::fs::read_to_string(dir.join("diagnostics.csv")) {
+            biofilm_ib::render::diagnostics_plot(&diag).save_png(&dir.join("diagnostics.png"))?;
+            println!(
+                "wrote {}; no ParaView frames in {} to redraw (run with --set output.vtk_interval_s=…)",
+                dir.join("diagnostics.png").display(),
+                vtk.display()
+            );
+            return Ok(0);
+        }
+    }
     let fields = std::fs::read_to_string(vtk.join("fields.pvd")).map_err(|e| {
         InputError(format!(
             "{}: no ParaView frames to render ({e}); run with --set output.vtk_interval_s=…",
@@ -641,12 +678,17 @@ fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
     let entries = biofilm_ib::output::pvd_entries;
     let frames_dir = dir.join("frames");
     std::fs::create_dir_all(&frames_dir)?;
+    // the run's time step names the pictures by time, as the run does
+    let dt = std::fs::read_to_string(dir.join("scenario.toml"))
+        .ok()
+        .and_then(|t| Scenario::from_toml(&t, "scenario.toml", &[]).ok())
+        .map_or(1e-7, |sc| sc.time.dt_s);
     let mut images = Vec::new();
     for ((t, f), (_, s)) in entries(&fields).into_iter().zip(entries(&structures)) {
         let frame = biofilm_ib::render::Frame::from_vtk(&vtk.join(&f), &vtk.join(&s), t)
             .map_err(|e| InputError(format!("cannot render: {e}")))?;
         let img = frame.draw();
-        let name = f.replace("fields_", "frame_").replace(".vti", ".png");
+        let name = biofilm_ib::output::frame_file_name((t / dt).round() as u64, dt);
         img.save_png(&frames_dir.join(&name))?;
         images.push(img);
     }
@@ -850,6 +892,82 @@ fn reproduce(
         );
         write_doc(&doc, &md)?;
     }
+    Ok(0)
+}
+
+fn gallery(
+    out: PathBuf,
+    jobs: Option<usize>,
+    end_s: Option<f64>,
+    doc: Option<PathBuf>,
+) -> anyhow::Result<i32> {
+    use biofilm_ib::reproduce::{self, ReproduceError};
+    check_end_s(end_s)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = jobs.unwrap_or(cores);
+    if jobs == 0 {
+        return Err(InputError("--jobs 0: at least one run at a time".into()).into());
+    }
+    let opts = reproduce::Options {
+        seeds: vec![1],
+        jobs,
+        end_s,
+        only: reproduce::GALLERY.iter().map(|s| s.to_string()).collect(),
+        stop: Default::default(),
+    };
+    {
+        let stop = opts.stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
+    }
+    let bar = ProgressBar::new(reproduce::GALLERY.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} (ETA {eta}) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    tracing::info!(
+        "{} runs, {jobs} at a time → {} (complete runs are reused)",
+        reproduce::GALLERY.len(),
+        out.display()
+    );
+    let results = match reproduce::run(&out, &opts, &|n, _total, what| {
+        bar.set_position(n as u64);
+        bar.set_message(format!("done: {what}"));
+    }) {
+        Ok(r) => r,
+        Err(ReproduceError::Scenario(e)) => return Err(e.into()),
+        Err(e @ (ReproduceError::Foreign(_) | ReproduceError::Output(_))) => {
+            bar.abandon();
+            return Err(InputError(e.to_string()).into());
+        }
+        Err(e) => {
+            bar.abandon();
+            eprintln!("error: {e}");
+            eprintln!("runs finished so far are kept in {}", out.display());
+            return Ok(1);
+        }
+    };
+    bar.finish_and_clear();
+    if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("interrupted: rerun the same command to continue");
+        return Ok(130);
+    }
+    let path = doc.unwrap_or_else(|| out.join("GALLERY.md"));
+    let doc_dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."))
+        .to_path_buf();
+    let mut command = format!("biofilm-ib gallery --out {}", out.display());
+    if let Some(t) = end_s {
+        command.push_str(&format!(" --end-s {t}"));
+    }
+    let cpu = machine().replace(
+        &format!("{cores} cores available, one thread used"),
+        &format!("{cores} cores"),
+    );
+    let md =
+        reproduce::gallery_markdown(&results, &command, &cpu, &doc_dir.join("gallery"), &doc_dir);
+    write_doc(&path, &md)?;
     Ok(0)
 }
 

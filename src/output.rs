@@ -31,7 +31,8 @@ fn err(path: &Path, source: std::io::Error) -> OutputError {
 }
 
 /// Decimal places that resolve a multiple of `dt` (s): the fewest `d` for
-/// which `dt·10^d` is an integer to 1e-6, at most 15.
+/// which `dt·10^d` is a whole number (≥ 1) to a relative 1e-6, at most 15:
+/// 8 for Δt = 1.25e-6 s, 7 for 1e-7 s, 0 for 2 s.
 pub fn time_decimals(dt: f64) -> usize {
     if !(dt.is_finite() && dt > 0.0) {
         return 6;
@@ -39,7 +40,7 @@ pub fn time_decimals(dt: f64) -> usize {
     (0..=15)
         .find(|&d| {
             let x = dt * 10f64.powi(d as i32);
-            (x - x.round()).abs() <= 1e-6 * x.max(1.0)
+            x.round() >= 1.0 && (x - x.round()).abs() <= 1e-6 * x
         })
         .unwrap_or(15)
 }
@@ -57,6 +58,14 @@ pub fn format_time(t: f64, dt: f64) -> String {
     } else {
         s
     }
+}
+
+/// The file name of the picture at `step` (time step `dt`, s), named by its
+/// time, zero-padded so that the names sort in time order:
+/// `frame_0000.06250000s.png` at t = 0.0625 s with Δt = 1.25 µs.
+pub fn frame_file_name(step: u64, dt: f64) -> String {
+    let d = time_decimals(dt);
+    format!("frame_{:0w$.d$}s.png", step as f64 * dt, w = d + 5, d = d)
 }
 
 /// `n` and the noun, singular for one: `plural(1, "cell")` is `"1 cell"`.
@@ -183,7 +192,8 @@ impl CsvWriter {
 }
 
 /// Header of `diagnostics.csv` (SPEC §9).
-pub const DIAGNOSTICS_HEADER: &str = "step,time_s,n_cells,n_motile,n_wall_linked,n_cc_links,n_cw_links,links_formed,links_broken,cells_inserted,cells_removed,max_speed_um_s,flow_rate_um2_s,mean_substrate,min_substrate";
+/// A column that does not apply (no substrate, no cell) is empty.
+pub const DIAGNOSTICS_HEADER: &str = "step,time_s,n_cells,n_motile,n_wall_linked,n_cc_links,n_cw_links,links_formed,links_broken,cells_inserted,cells_removed,max_speed_um_s,flow_rate_um2_s,mean_substrate,min_substrate,mean_aspect_ratio,mean_cell_area_um2";
 
 /// Rows of a `diagnostics.csv` text as numbers (header dropped; rows with
 /// fewer than the 15 columns of [`DIAGNOSTICS_HEADER`] skipped; an
@@ -299,6 +309,12 @@ pub fn capture_stats(events: &str, end_s: f64) -> CaptureStats {
     }
 }
 
+/// The mean of `xs`, `None` if empty.
+fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
+    let (n, sum) = xs.fold((0usize, 0.0), |(n, s), x| (n + 1, s + x));
+    (n > 0).then(|| sum / n as f64)
+}
+
 /// Header of `cells.csv` (SPEC §9).
 pub const CELLS_HEADER: &str = "step,time_s,id,x_um,y_um,motile,n_links,wall_links";
 
@@ -331,10 +347,15 @@ pub struct Diagnostics {
     pub max_speed_um_s: f64,
     /// Volume flux through the channel (µm²/s).
     pub flow_rate_um2_s: f64,
-    /// Mean substrate over the channel region (0 without substrate).
-    pub mean_substrate: f64,
-    /// Minimum substrate over the channel region (0 without substrate).
-    pub min_substrate: f64,
+    /// Mean substrate over the channel region (`None` without substrate).
+    pub mean_substrate: Option<f64>,
+    /// Minimum substrate over the channel region (`None` without substrate).
+    pub min_substrate: Option<f64>,
+    /// Mean aspect ratio of the cells' rings ([`crate::structure::Ring::aspect_ratio`];
+    /// `None` without cells).
+    pub mean_aspect_ratio: Option<f64>,
+    /// Mean area enclosed by the cells' rings (µm²; `None` without cells).
+    pub mean_cell_area_um2: Option<f64>,
 }
 
 impl Diagnostics {
@@ -367,8 +388,10 @@ impl Diagnostics {
             n_cw_links: model.state.links.iter().filter(|l| l.is_wall()).count(),
             links_formed: model.state.links_formed,
             links_broken: model.state.links_broken,
-            mean_substrate: model.substrate_stats().0,
-            min_substrate: model.substrate_stats().1,
+            mean_substrate: model.params.substrate.map(|_| model.substrate_stats().0),
+            min_substrate: model.params.substrate.map(|_| model.substrate_stats().1),
+            mean_aspect_ratio: mean(model.state.cells.iter().map(|c| c.ring.aspect_ratio())),
+            mean_cell_area_um2: mean(model.state.cells.iter().map(|c| c.ring.area() / (UM * UM))),
             cells_inserted: model.state.cells_inserted,
             cells_removed: model.state.cells_removed,
             max_speed_um_s: max_speed / UM,
@@ -378,8 +401,9 @@ impl Diagnostics {
 
     /// The CSV row.
     pub fn csv(&self) -> String {
+        let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.9e}"));
         format!(
-            "{},{:.9e},{},{},{},{},{},{},{},{},{},{:.9e},{:.9e},{:.9e},{:.9e}",
+            "{},{:.9e},{},{},{},{},{},{},{},{},{},{:.9e},{:.9e},{},{},{},{}",
             self.step,
             self.time_s,
             self.n_cells,
@@ -393,8 +417,10 @@ impl Diagnostics {
             self.cells_removed,
             self.max_speed_um_s,
             self.flow_rate_um2_s,
-            self.mean_substrate,
-            self.min_substrate
+            opt(self.mean_substrate),
+            opt(self.min_substrate),
+            opt(self.mean_aspect_ratio),
+            opt(self.mean_cell_area_um2)
         )
     }
 }
@@ -758,5 +784,26 @@ impl VtkWriter {
             write_atomic(&self.dir.join(name), p.as_bytes())?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn times_print_to_the_precision_of_the_step() {
+        assert_eq!(time_decimals(1.25e-6), 8);
+        assert_eq!(time_decimals(1e-7), 7);
+        assert_eq!(time_decimals(2.0), 0);
+        assert_eq!(time_decimals(0.5), 1);
+        assert_eq!(format_time(0.15000000000000002, 1.25e-6), "0.15");
+        assert_eq!(format_time(0.02, 1e-7), "0.02");
+        assert_eq!(format_time(1.25e-6 * 3.0, 1.25e-6), "0.00000375");
+        assert_eq!(format_time(0.0, 1.25e-6), "0");
+        assert_eq!(format_time(12.0, 2.0), "12");
+        assert_eq!(frame_file_name(50_000, 1.25e-6), "frame_0000.06250000s.png");
+        assert_eq!(plural(1, "cell"), "1 cell");
+        assert_eq!(plural(0, "cell"), "0 cells");
     }
 }

@@ -1,7 +1,10 @@
-//! Pictures drawn like the paper's figures: walls, rings, links, velocity
-//! arrows on a coarse sub-grid, the substrate as a colour map with a legend,
-//! the time in the corner. A small software rasteriser (lines, arrows, a
-//! 5×7 digit font) writing PNG (`png`) and animated GIF (`gif`), pure Rust.
+//! Pictures drawn like the paper's figures, as a scientist would put them
+//! in a paper: walls, rings, links, velocity arrows with a scale, the
+//! substrate or the speed as a colour map with a colour bar in units, axes
+//! in µm, the time in the corner (`plotters` with its bitmap backend and the
+//! bundled DejaVu Sans font, see [`figure`]); PNG (`png`) and animated GIF
+//! (`gif`), pure Rust. A small rasteriser with a 5×7 font remains for the
+//! sweep plots.
 //!
 //! A [`Frame`] is what a picture needs; it is taken from a running model
 //! ([`Frame::of`]) or read back from the ParaView files of a finished run
@@ -9,6 +12,8 @@
 
 use crate::scenario::UM;
 use std::path::Path;
+
+pub mod figure;
 
 /// What one picture shows, in µm and µm/s.
 #[derive(Clone, Debug, Default)]
@@ -32,8 +37,6 @@ pub struct Frame {
     /// Polylines to draw: (kind 0 wall / 1 ring / 2 link, points in µm).
     pub lines: Vec<(u8, Vec<[f64; 2]>)>,
 }
-
-const SCALE: f64 = 8.0; // pixels per µm
 
 /// An RGB image.
 pub struct Image {
@@ -171,7 +174,7 @@ fn glyph(c: char) -> [u8; 7] {
 }
 
 /// A perceptual blue–green–yellow ramp for c ∈ [0, 1].
-fn ramp(c: f64) -> [u8; 3] {
+pub(crate) fn ramp(c: f64) -> [u8; 3] {
     let t = c.clamp(0.0, 1.0);
     let stops = [
         [68.0, 1.0, 84.0],
@@ -303,99 +306,12 @@ impl Frame {
         })
     }
 
-    /// Draws the frame.
+    /// Draws the frame as a figure: the box in µm with ticked axes, the
+    /// substrate (or, without substrate, the fluid speed) as a colour map
+    /// with its colour bar and units, velocity arrows with a scale arrow,
+    /// walls, cells and links with a legend, and the time in the corner.
     pub fn draw(&self) -> Image {
-        let (w, h) = (
-            (self.size[0] * SCALE) as usize,
-            (self.size[1] * SCALE) as usize,
-        );
-        let legend = if self.c.len() == self.nx * self.ny && self.size[1] * SCALE > 60.0 {
-            60
-        } else {
-            0
-        };
-        let mut img = Image::new(w + legend, h);
-        let (hx, hy) = (self.size[0] / self.nx as f64, self.size[1] / self.ny as f64);
-        let to_px = |p: [f64; 2]| [p[0] * SCALE, (self.size[1] - p[1]) * SCALE];
-        if legend > 0 {
-            for py in 0..h {
-                for px in 0..w {
-                    let x = px as f64 / SCALE;
-                    let y = self.size[1] - py as f64 / SCALE;
-                    let i = ((x / hx).round() as usize) % self.nx;
-                    let j = ((y / hy).round() as usize) % self.ny;
-                    let k = j * self.nx + i;
-                    if self.region.get(k).copied().unwrap_or(false) {
-                        img.put(px as i64, py as i64, ramp(self.c[k]));
-                    }
-                }
-            }
-            // legend: colour bar from 0 (bottom) to 1 (top)
-            for py in 20..h - 20 {
-                let c = 1.0 - (py - 20) as f64 / (h - 40) as f64;
-                for px in w + 15..w + 30 {
-                    img.put(px as i64, py as i64, ramp(c));
-                }
-            }
-            img.text("1", (w + 34) as i64, 16, [0, 0, 0]);
-            img.text("0", (w + 34) as i64, (h - 28) as i64, [0, 0, 0]);
-            img.text("c", (w + 18) as i64, 2, [0, 0, 0]);
-        }
-        // velocity arrows every 4 µm, longest = 3 µm
-        let umax = self
-            .u
-            .iter()
-            .zip(&self.v)
-            .map(|(a, b)| a.hypot(*b))
-            .fold(0.0, f64::max);
-        if umax > 0.0 {
-            let step = 4.0;
-            let mut y = step / 2.0;
-            while y < self.size[1] {
-                let mut x = step / 2.0;
-                while x < self.size[0] {
-                    let i = ((x / hx).round() as usize) % self.nx;
-                    let j = ((y / hy).round() as usize) % self.ny;
-                    let k = j * self.nx + i;
-                    let s = 3.0 / umax;
-                    let (dx, dy) = (self.u[k] * s, self.v[k] * s);
-                    if dx.hypot(dy) > 0.15 {
-                        let a = to_px([x, y]);
-                        let b = to_px([x + dx, y + dy]);
-                        img.line(a, b, [110, 110, 110], 1);
-                        let (ux, uy) = (
-                            (b[0] - a[0]) / (dx.hypot(dy) * SCALE),
-                            (b[1] - a[1]) / (dx.hypot(dy) * SCALE),
-                        );
-                        for sgn in [-1.0, 1.0] {
-                            let hd = [
-                                b[0] - 4.0 * ux + sgn * 3.0 * uy,
-                                b[1] - 4.0 * uy - sgn * 3.0 * ux,
-                            ];
-                            img.line(b, hd, [110, 110, 110], 1);
-                        }
-                    }
-                    x += step;
-                }
-                y += step;
-            }
-        }
-        for (kind, pts) in &self.lines {
-            let (col, thick) = match kind {
-                0 => ([0, 0, 0], 2),
-                1 => ([20, 40, 200], 2),
-                _ => ([220, 30, 30], 1),
-            };
-            for seg in pts.windows(2) {
-                let (a, b) = (to_px(seg[0]), to_px(seg[1]));
-                // do not draw across the periodic seam
-                if (a[0] - b[0]).abs() < 0.5 * w as f64 && (a[1] - b[1]).abs() < 0.5 * h as f64 {
-                    img.line(a, b, col, thick);
-                }
-            }
-        }
-        img.text(&format!("t={:.4}s", self.time), 6, 6, [0, 0, 0]);
-        img
+        figure::frame(self)
     }
 }
 
@@ -436,70 +352,11 @@ pub fn save_gif(images: &[Image], path: &Path) -> std::io::Result<()> {
     crate::output::write_atomic(path, &buf).map_err(|e| e.source)
 }
 
-/// A time-series plot of `diagnostics.csv`: cells (blue), wall-linked cells
-/// (red), links (green) on one axis scaled to their maximum, and the volume
-/// flux (black) scaled to its maximum; time along x.
+/// The diagnostics of a run as labelled panels against time (s): cells
+/// (in the box, motile, wall-linked), links (cell–cell, cell–wall), the
+/// volume flux (µm²/s), the substrate (mean and minimum over the channel),
+/// and the cells' mean aspect ratio and area (µm²); a panel whose columns
+/// are empty (no substrate, no cells) says so.
 pub fn diagnostics_plot(csv: &str) -> Image {
-    let rows: Vec<Vec<f64>> = csv
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(0.0))
-                .collect::<Vec<f64>>()
-        })
-        .filter(|r| r.len() >= 15)
-        .collect();
-    let (w, h, m) = (640usize, 320usize, 30.0);
-    let mut img = Image::new(w, h);
-    img.line(
-        [m, h as f64 - m],
-        [w as f64 - m, h as f64 - m],
-        [0, 0, 0],
-        1,
-    );
-    img.line([m, m], [m, h as f64 - m], [0, 0, 0], 1);
-    let Some(t_end) = rows.last().map(|r| r[1]).filter(|t| *t > 0.0) else {
-        return img;
-    };
-    // (column extractor, colour): cells, wall-linked cells, links, flux
-    type Column = fn(&[f64]) -> f64;
-    let series: [(Column, [u8; 3]); 4] = [
-        (|r| r[2], [20, 40, 200]),
-        (|r| r[4], [220, 30, 30]),
-        (|r| r[5] + r[6], [30, 150, 30]),
-        (|r| r[12], [0, 0, 0]),
-    ];
-    for (f, col) in &series {
-        let max = rows
-            .iter()
-            .map(|r| f(r).abs())
-            .fold(0.0, f64::max)
-            .max(1e-300);
-        let pts: Vec<[f64; 2]> = rows
-            .iter()
-            .map(|r| {
-                [
-                    m + (w as f64 - 2.0 * m) * r[1] / t_end,
-                    h as f64 - m - (h as f64 - 2.0 * m) * f(r) / max,
-                ]
-            })
-            .collect();
-        for s in pts.windows(2) {
-            img.line(s[0], s[1], *col, 2);
-        }
-    }
-    img.text(
-        "0",
-        (m - 6.0) as i64,
-        (h as f64 - m + 6.0) as i64,
-        [0, 0, 0],
-    );
-    img.text(
-        &format!("t={t_end:.3}s"),
-        (w as f64 - m - 110.0) as i64,
-        (h as f64 - m + 6.0) as i64,
-        [0, 0, 0],
-    );
-    img
+    figure::diagnostics(csv)
 }

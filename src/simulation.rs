@@ -588,6 +588,7 @@ impl Model {
 
         // Overlapping rings cannot be separated by the flow, and rings
         // within the capture distance link at the first link update.
+        let mut close = Vec::new();
         for j in 0..cells.len() {
             for i in 0..j {
                 let (a, b) = (&cells[i].ring, &cells[j].ring);
@@ -622,13 +623,17 @@ impl Model {
                 }
                 let gap = structure::polygons_gap(&a.points, &b.points, shift);
                 if sc.links.cell_cell && gap < params.links.cc_form {
-                    tracing::warn!(
-                        "initial_cells[{i}] and initial_cells[{j}] are {:.3} µm apart, within links.cell_cell_form_um = {} µm: they link at the first link update",
-                        gap / UM,
-                        sc.links.cell_cell_form_um
-                    );
+                    close.push((i, j, gap));
                 }
             }
+        }
+        if let Some(&(i, j, gap)) = close.first() {
+            tracing::info!(
+                "{} of initial cells within links.cell_cell_form_um = {} µm of each other (initial_cells[{i}] and [{j}]: {:.3} µm): they link at the first link update",
+                crate::output::plural(close.len(), "pair"),
+                sc.links.cell_cell_form_um,
+                gap / UM
+            );
         }
 
         let n = grid.len();
@@ -1762,7 +1767,10 @@ impl Simulation {
                     path: dir.clone(),
                     source: e,
                 })?;
-                let path = dir.join(format!("frame_{:09}.png", self.model.state.step));
+                let path = dir.join(crate::output::frame_file_name(
+                    self.model.state.step,
+                    self.model.params.dt,
+                ));
                 crate::render::Frame::of(&self.model)
                     .draw()
                     .save_png(&path)

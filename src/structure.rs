@@ -146,6 +146,21 @@ impl Ring {
             .sum::<f64>()
     }
 
+    /// Aspect ratio: the largest over the smallest distance of a point from
+    /// the centroid (1 for a regular polygon; a/b for points on an ellipse
+    /// of semi-axes a ≥ b that include its vertices).
+    pub fn aspect_ratio(&self) -> f64 {
+        let c = self.centroid();
+        let (lo, hi) = self
+            .points
+            .iter()
+            .map(|p| (p[0] - c[0]).hypot(p[1] - c[1]))
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), d| {
+                (lo.min(d), hi.max(d))
+            });
+        hi / lo
+    }
+
     /// The ring's own orientation (rad): the phase of the first Fourier mode
     /// of the points about the centroid, `arg Σₘ (Xₘ − X̄) e^{−2πim/N}`.
     /// A rigid rotation by β of the reference circle gives β. `basis[m]`

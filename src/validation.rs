@@ -388,15 +388,7 @@ pub fn ellipse_relaxation(n: usize) -> Relaxation {
     )
     .expect("preset is valid");
     let mut m = Model::from_scenario(&sc).expect("valid");
-    let aspect = |r: &crate::structure::Ring| {
-        let c = r.centroid();
-        let d: Vec<f64> = r
-            .points
-            .iter()
-            .map(|p| (p[0] - c[0]).hypot(p[1] - c[1]))
-            .collect();
-        d.iter().cloned().fold(f64::MIN, f64::max) / d.iter().cloned().fold(f64::MAX, f64::min)
-    };
+    let aspect = |r: &crate::structure::Ring| r.aspect_ratio();
     let a0 = m.state.cells[0].ring.area();
     let initial_aspect = aspect(&m.state.cells[0].ring);
     for _ in 0..sc.end_step() {

@@ -251,7 +251,7 @@ fn a_run_writes_the_outputs_of_spec_9() {
         .unwrap();
     assert!(st.success());
     let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
-    assert!(diag.starts_with("step,time_s,n_cells,n_motile,n_wall_linked,n_cc_links,n_cw_links,links_formed,links_broken,cells_inserted,cells_removed,max_speed_um_s,flow_rate_um2_s,mean_substrate,min_substrate\n"));
+    assert!(diag.starts_with("step,time_s,n_cells,n_motile,n_wall_linked,n_cc_links,n_cw_links,links_formed,links_broken,cells_inserted,cells_removed,max_speed_um_s,flow_rate_um2_s,mean_substrate,min_substrate,mean_aspect_ratio,mean_cell_area_um2\n"));
     assert_eq!(
         diag.lines().count(),
         1 + 5,

@@ -1,7 +1,8 @@
 //! What cannot run is refused before it starts, with a message naming the
 //! key, the value and why (issue 17): a grid too large for the machine's
 //! memory, cells whose rings overlap, an empty scenario file, a run shorter
-//! than one step; and messages that name the option the user gave.
+//! than one step (cells within the capture distance are accepted, with a
+//! line saying they link at once); and messages that name the option the user gave.
 mod common;
 use common::{bin, run_expect};
 
@@ -166,14 +167,13 @@ fn overlapping_cells_are_refused_and_close_ones_warned() {
             o,
             "--steps",
             "2",
-            "--quiet",
             "--set",
             "inflow.enabled=false",
             "--set",
             "initial_cells=[{center_um=[40.0, 20.0]}, {center_um=[42.5, 20.0]}]",
         ],
         0,
-        &["link at the first link update"],
+        &["1 pair of initial cells", "link at the first link update"],
     );
 }
 

@@ -182,13 +182,16 @@ fn render_redraws_frames_and_writes_an_animation() {
         .unwrap();
     assert!(st.success());
     for step in [0, 100, 200] {
-        let f =
-            std::fs::File::open(out.join("frames").join(format!("frame_{step:09}.png"))).unwrap();
+        let name = biofilm_ib::output::frame_file_name(step, 1.25e-6);
+        let f = std::fs::File::open(out.join("frames").join(name)).unwrap();
         let dec = png::Decoder::new(f);
         let reader = dec.read_info().unwrap();
         let info = reader.info();
-        // 80 × 40 µm at 8 px/µm, plus the colour legend
-        assert_eq!((info.width, info.height), (640 + 60, 320));
+        // 80 × 40 µm at 10 px/µm, axes around it, the colour bar beside
+        assert_eq!(
+            (info.width, info.height),
+            (62 + 800 + 16 + 120, 44 + 400 + 50)
+        );
     }
     let g = std::fs::File::open(out.join("animation.gif")).unwrap();
     let mut dec = gif::DecodeOptions::new().read_info(g).unwrap();
