@@ -59,7 +59,8 @@ fn time_text(t: f64) -> String {
 const WALL: RGBColor = RGBColor(0, 0, 0);
 const CELL: RGBColor = RGBColor(20, 60, 220);
 const LINK: RGBColor = RGBColor(230, 30, 30);
-const ARROW: RGBColor = RGBColor(60, 60, 60);
+const ARROW: RGBColor = RGBColor(20, 20, 20);
+const HALO: RGBColor = RGBColor(235, 235, 235);
 
 /// Pixels per µm of a frame: the box 800 px wide, at most 480 px high.
 fn frame_scale(size: [f64; 2]) -> f64 {
@@ -155,9 +156,16 @@ fn draw_frame(
                 let j = ((y / hy).round() as usize) % f.ny;
                 let k = j * f.nx + i;
                 let (dx, dy) = (f.u[k] * um_per_speed, f.v[k] * um_per_speed);
-                if dx.hypot(dy) > 0.15 {
-                    for seg in arrow([x, y], [dx, dy]) {
-                        chart.draw_series(std::iter::once(PathElement::new(seg, ARROW)))?;
+                let inside = f.region.get(k).copied().unwrap_or(true);
+                if inside && dx.hypot(dy) > 0.15 {
+                    // a light halo keeps the arrow visible on dark and light colours
+                    for (colour, width) in [(HALO, 3), (ARROW, 1)] {
+                        for seg in arrow([x, y], [dx, dy]) {
+                            chart.draw_series(std::iter::once(PathElement::new(
+                                seg,
+                                colour.stroke_width(width),
+                            )))?;
+                        }
                     }
                 }
                 x += step;
