@@ -951,6 +951,7 @@ fn gallery(
         eprintln!("interrupted: rerun the same command to continue");
         return Ok(130);
     }
+    let asked_doc = doc.is_some();
     let path = doc.unwrap_or_else(|| out.join("GALLERY.md"));
     let doc_dir = path
         .parent()
@@ -960,6 +961,9 @@ fn gallery(
     let mut command = format!("biofilm-ib gallery --out {}", out.display());
     if let Some(t) = end_s {
         command.push_str(&format!(" --end-s {t}"));
+    }
+    if asked_doc {
+        command.push_str(&format!(" --doc {}", path.display()));
     }
     let cpu = machine().replace(
         &format!("{cores} cores available, one thread used"),

@@ -174,7 +174,7 @@ fn glyph(c: char) -> [u8; 7] {
 }
 
 /// A perceptual blue–green–yellow ramp for c ∈ [0, 1].
-pub(crate) fn ramp(c: f64) -> [u8; 3] {
+pub fn ramp(c: f64) -> [u8; 3] {
     let t = c.clamp(0.0, 1.0);
     let stops = [
         [68.0, 1.0, 84.0],

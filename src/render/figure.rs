@@ -306,12 +306,16 @@ fn number(x: f64) -> String {
     }
 }
 
-/// One panel of the diagnostics: its title, y label and curves
-/// (label, colour, column index of `diagnostics.csv` or a derived value).
+/// One curve of a panel: its label, colour and the value of a
+/// `diagnostics.csv` row it plots.
+type Curve = (&'static str, RGBColor, fn(&[f64]) -> f64);
+
+/// One panel of the diagnostics: its title, y label and curves, and what it
+/// says when they have no value.
 struct Panel {
     title: &'static str,
     y: &'static str,
-    curves: Vec<(&'static str, RGBColor, fn(&[f64]) -> f64)>,
+    curves: Vec<Curve>,
     empty: &'static str,
 }
 
