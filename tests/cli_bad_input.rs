@@ -217,7 +217,10 @@ fn a_blow_up_says_when_and_where_and_keeps_outputs() {
     let lines: Vec<&str> = diag.lines().collect();
     assert!(lines.len() >= 2, "rows written before the blow-up are kept");
     let columns = lines[0].split(',').count();
-    assert_eq!(columns, 17, "the columns of SPEC §9 and the two shape columns");
+    assert_eq!(
+        columns, 17,
+        "the columns of SPEC §9 and the two shape columns"
+    );
     for l in &lines[1..] {
         assert_eq!(l.split(',').count(), columns, "complete row: {l}");
         assert!(
