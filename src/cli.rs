@@ -5,9 +5,9 @@
 //! 2 bad input (scenario, arguments, output directory).
 
 use anyhow::Context;
-use biofilm_ib::output::{format_time, plural};
+use biofilm_ib::run::output::{format_time, plural};
+use biofilm_ib::run::{RunError, Simulation};
 use biofilm_ib::scenario::{Scenario, ScenarioError, PRESETS};
-use biofilm_ib::simulation::{RunError, Simulation};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -307,16 +307,18 @@ fn check_end_s(end_s: Option<f64>) -> Result<(), InputError> {
 /// `--threads N` is 1 to `MAX_THREADS` (checked before any output is written).
 fn check_threads(threads: Option<usize>) -> Result<(), InputError> {
     match threads {
-        Some(n) if n == 0 || n > biofilm_ib::pool::MAX_THREADS => Err(InputError(format!(
-            "--threads {n}: the fluid step runs on 1 to {} threads",
-            biofilm_ib::pool::MAX_THREADS
-        ))),
+        Some(n) if n == 0 || n > biofilm_ib::numerics::pool::MAX_THREADS => {
+            Err(InputError(format!(
+                "--threads {n}: the fluid step runs on 1 to {} threads",
+                biofilm_ib::numerics::pool::MAX_THREADS
+            )))
+        }
         _ => Ok(()),
     }
 }
 
 /// The fluid-step threads of a run: `--threads` (checked by
-/// [`check_threads`]), or [`biofilm_ib::simulation::Model::auto_threads`].
+/// [`check_threads`]), or [`biofilm_ib::model::Model::auto_threads`].
 fn set_threads(sim: &mut Simulation, threads: Option<usize>) -> anyhow::Result<()> {
     check_threads(threads)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -329,7 +331,7 @@ fn set_threads(sim: &mut Simulation, threads: Option<usize>) -> anyhow::Result<(
             }
             n
         }
-        None => biofilm_ib::simulation::Model::auto_threads(&sim.model.params.grid, cores),
+        None => biofilm_ib::model::Model::auto_threads(&sim.model.params.grid, cores),
     };
     sim.model.set_threads(n);
     if n > 1 {
@@ -423,8 +425,8 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
         Command::Validate { doc } => validate(doc),
         Command::Study { out, end_s, doc } => {
             let start = std::time::Instant::now();
-            let runs = biofilm_ib::validation::link_stiffness_study(&out, end_s)?;
-            let text = biofilm_ib::validation::link_study_markdown(&runs);
+            let runs = biofilm_ib::studies::validation::link_stiffness_study(&out, end_s)?;
+            let text = biofilm_ib::studies::validation::link_study_markdown(&runs);
             println!("{text}");
             eprintln!("study took {:.0} s", start.elapsed().as_secs_f64());
             if let Some(doc) = doc {
@@ -443,7 +445,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             threads,
             no_compare,
         } => {
-            let mut opts = biofilm_ib::convergence::Options {
+            let mut opts = biofilm_ib::studies::convergence::Options {
                 sets,
                 interval_steps: steps,
                 snapshots,
@@ -506,7 +508,7 @@ fn run(
     }
     let scenario = Scenario::load(name, &sets)?;
     let end_step = steps.unwrap_or_else(|| scenario.end_step());
-    let model = biofilm_ib::simulation::Model::from_scenario(&scenario)?;
+    let model = biofilm_ib::model::Model::from_scenario(&scenario)?;
     let dt = scenario.time.dt_s;
     for (what, limit) in model.stability_limits() {
         if dt > limit {
@@ -539,7 +541,7 @@ fn run(
         .into());
     }
     if force && out.is_dir() {
-        let kept = biofilm_ib::output::clear_run_outputs(&out)
+        let kept = biofilm_ib::run::output::clear_run_outputs(&out)
             .map_err(|e| InputError(format!("--force: cannot clear the earlier run: {e}")))?;
         if !kept.is_empty() {
             tracing::warn!(
@@ -658,7 +660,8 @@ fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
     if !vtk.join("fields.pvd").exists() {
         // no ParaView frames: the diagnostics can still be drawn
         if let Ok(diag) = std::fs::read_to_string(dir.join("diagnostics.csv")) {
-            biofilm_ib::render::diagnostics_plot(&diag).save_png(&dir.join("diagnostics.png"))?;
+            biofilm_ib::run::render::diagnostics_plot(&diag)
+                .save_png(&dir.join("diagnostics.png"))?;
             println!(
                 "wrote {}; no ParaView frames in {} to redraw (run with --set output.vtk_interval_s=…)",
                 dir.join("diagnostics.png").display(),
@@ -675,7 +678,7 @@ fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
     })?;
     let structures =
         std::fs::read_to_string(vtk.join("structures.pvd")).context("structures.pvd")?;
-    let entries = biofilm_ib::output::pvd_entries;
+    let entries = biofilm_ib::run::output::pvd_entries;
     let frames_dir = dir.join("frames");
     std::fs::create_dir_all(&frames_dir)?;
     // the run's time step names the pictures by time, as the run does
@@ -685,16 +688,16 @@ fn render(dir: &std::path::Path) -> anyhow::Result<i32> {
         .map_or(1e-7, |sc| sc.time.dt_s);
     let mut images = Vec::new();
     for ((t, f), (_, s)) in entries(&fields).into_iter().zip(entries(&structures)) {
-        let frame = biofilm_ib::render::Frame::from_vtk(&vtk.join(&f), &vtk.join(&s), t)
+        let frame = biofilm_ib::run::render::Frame::from_vtk(&vtk.join(&f), &vtk.join(&s), t)
             .map_err(|e| InputError(format!("cannot render: {e}")))?;
         let img = frame.draw();
-        let name = biofilm_ib::output::frame_file_name((t / dt).round() as u64, dt);
+        let name = biofilm_ib::run::output::frame_file_name((t / dt).round() as u64, dt);
         img.save_png(&frames_dir.join(&name))?;
         images.push(img);
     }
-    biofilm_ib::render::save_gif(&images, &dir.join("animation.gif"))?;
+    biofilm_ib::run::render::save_gif(&images, &dir.join("animation.gif"))?;
     let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).context("diagnostics.csv")?;
-    biofilm_ib::render::diagnostics_plot(&diag).save_png(&dir.join("diagnostics.png"))?;
+    biofilm_ib::run::render::diagnostics_plot(&diag).save_png(&dir.join("diagnostics.png"))?;
     println!(
         "{} frames → {}, animation.gif, diagnostics.png",
         images.len(),
@@ -724,14 +727,14 @@ fn write_doc(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
     }
-    biofilm_ib::output::write_atomic(path, text.as_bytes())?;
+    biofilm_ib::run::output::write_atomic(path, text.as_bytes())?;
     println!("wrote {}", path.display());
     Ok(())
 }
 
 fn validate(doc: Option<PathBuf>) -> anyhow::Result<i32> {
     let start = std::time::Instant::now();
-    let rows = biofilm_ib::validation::run_all(&mut |name| eprintln!("… {name}"));
+    let rows = biofilm_ib::studies::validation::run_all(&mut |name| eprintln!("… {name}"));
     let mut failed = 0;
     for r in &rows {
         println!(
@@ -755,7 +758,7 @@ fn validate(doc: Option<PathBuf>) -> anyhow::Result<i32> {
             machine(),
             env!("CARGO_PKG_VERSION")
         );
-        let mut text = biofilm_ib::validation::markdown(&rows, &header);
+        let mut text = biofilm_ib::studies::validation::markdown(&rows, &header);
         if let Ok(study) = std::fs::read_to_string(doc.with_file_name("LINK_STIFFNESS.md")) {
             text.push('\n');
             text.push_str(&study);
@@ -793,7 +796,7 @@ fn reproduce(
     only: Vec<String>,
     doc: Option<PathBuf>,
 ) -> anyhow::Result<i32> {
-    use biofilm_ib::reproduce::{self, ReproduceError};
+    use biofilm_ib::studies::reproduce::{self, ReproduceError};
     if seeds == 0 || seeds > 1000 {
         return Err(InputError(format!("--seeds {seeds}: must be between 1 and 1000")).into());
     }
@@ -901,7 +904,7 @@ fn gallery(
     end_s: Option<f64>,
     doc: Option<PathBuf>,
 ) -> anyhow::Result<i32> {
-    use biofilm_ib::reproduce::{self, ReproduceError};
+    use biofilm_ib::studies::reproduce::{self, ReproduceError};
     check_end_s(end_s)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = jobs.unwrap_or(cores);
@@ -976,12 +979,12 @@ fn gallery(
 }
 
 fn convergence(
-    opts: &biofilm_ib::convergence::Options,
+    opts: &biofilm_ib::studies::convergence::Options,
     out: &std::path::Path,
     doc: Option<&std::path::Path>,
     compare: bool,
 ) -> anyhow::Result<i32> {
-    use biofilm_ib::convergence::{run_study, write_tables, ConvergenceError};
+    use biofilm_ib::studies::convergence::{run_study, write_tables, ConvergenceError};
     if out.exists() && !out.is_dir() {
         return Err(InputError(format!(
             "--out {}: exists and is not a directory",
@@ -990,8 +993,9 @@ fn convergence(
         .into());
     }
     let run =
-        |opts: &biofilm_ib::convergence::Options, out: &std::path::Path| match run_study(opts, out)
-        {
+        |opts: &biofilm_ib::studies::convergence::Options, out: &std::path::Path| match run_study(
+            opts, out,
+        ) {
             Ok(s) => Ok(Ok(s)),
             Err(ConvergenceError::Scenario(e)) => Err(anyhow::Error::from(e)),
             Err(e @ ConvergenceError::Invalid { .. }) => Err(InputError(e.to_string()).into()),
@@ -1036,7 +1040,7 @@ fn convergence(
     if let Some(other) = &other {
         write_tables(other, &out.join("grid-kernel"), &machine)?;
         text.push('\n');
-        text.push_str(&biofilm_ib::convergence::comparison_markdown(
+        text.push_str(&biofilm_ib::studies::convergence::comparison_markdown(
             &study,
             other,
             "the paper's grid-kernel spreading",
@@ -1077,7 +1081,7 @@ fn bench(
         let n = (steps.saturating_mul(8192) / (nx * ny) as u64)
             .clamp(50, steps.saturating_mul(4).max(50));
         eprintln!("… {nx}×{ny}, {n} steps");
-        let r = biofilm_ib::bench::run_bench(nx, ny, 64, 12, 20, n);
+        let r = biofilm_ib::studies::bench::run_bench(nx, ny, 64, 12, 20, n);
         println!(
             "{nx}×{ny}: {:.1} µs/step ({} points), FFT pair {:.1} µs, step/FFT pair {:.2}; fastest block {:.1} µs/step, fastest FFT pair {:.1} µs; clock {:.2} GHz, {:.0} kcycles/step",
             r.us_per_step,
@@ -1096,7 +1100,7 @@ fn bench(
         for r in &rows {
             let (nx, ny) = (r.nx, r.ny);
             eprintln!("… {nx}×{ny}, one thread against {threads}");
-            let t = biofilm_ib::bench::run_thread_comparison(nx, ny, threads, 20, r.steps);
+            let t = biofilm_ib::studies::bench::run_thread_comparison(nx, ny, threads, 20, r.steps);
             println!(
                 "{nx}×{ny}: one thread {:.1} µs/step (fastest {:.1}), {} threads {:.1} (fastest {:.1}), speed-up {:.2}, bit for bit: {}",
                 t.serial_us.0, t.serial_us.1, t.threads, t.threaded_us.0, t.threaded_us.1, t.speedup, t.identical
@@ -1111,9 +1115,9 @@ fn bench(
         eprintln!("… {}×64, {counts:?} cells, blocks in turn", 128 * periods);
         let scs: Vec<_> = counts
             .iter()
-            .map(|&n| biofilm_ib::bench::long_channel_scenario(128, 64, periods, n, 12))
+            .map(|&n| biofilm_ib::studies::bench::long_channel_scenario(128, 64, periods, n, 12))
             .collect();
-        for r in biofilm_ib::bench::run_bench_scenarios(&scs, 20, (steps / 8).max(100)) {
+        for r in biofilm_ib::studies::bench::run_bench_scenarios(&scs, 20, (steps / 8).max(100)) {
             println!(
                 "{}×64, {} cells: {:.1} µs/step (fastest block {:.1}), {:.1} µs above 0 cells",
                 128 * periods,
@@ -1142,7 +1146,11 @@ fn bench(
         eprintln!("… the full Fig. 2 run into {}", dir.display());
         let clock = |n: usize| {
             let mut g: Vec<f64> = (0..n)
-                .map(|_| biofilm_ib::bench::effective_clock_ghz(biofilm_ib::bench::CLOCK_CHAIN))
+                .map(|_| {
+                    biofilm_ib::studies::bench::effective_clock_ghz(
+                        biofilm_ib::studies::bench::CLOCK_CHAIN,
+                    )
+                })
                 .collect();
             g.sort_by(f64::total_cmp);
             g[n / 2]
@@ -1150,7 +1158,7 @@ fn bench(
         let before = clock(5);
         let mut sim = Simulation::new(sc.clone(), Some(&dir))?;
         let s = sim.run_until(sc.end_step(), &mut |_| {})?;
-        let fft = biofilm_ib::bench::fft_pair_us(128, 64, 400);
+        let fft = biofilm_ib::studies::bench::fft_pair_us(128, 64, 400);
         let after = clock(5);
         let ghz = 0.5 * (before + after);
         println!(
@@ -1189,7 +1197,13 @@ fn bench(
     if let Some(doc) = doc {
         write_doc(
             &doc,
-            &biofilm_ib::bench::markdown(&rows, &cell_rows, &thread_rows, &machine(), &extra),
+            &biofilm_ib::studies::bench::markdown(
+                &rows,
+                &cell_rows,
+                &thread_rows,
+                &machine(),
+                &extra,
+            ),
         )?;
     }
     Ok(0)
@@ -1203,7 +1217,7 @@ fn sweep(
     quiet: bool,
     doc: Option<&std::path::Path>,
 ) -> anyhow::Result<i32> {
-    use biofilm_ib::sweep;
+    use biofilm_ib::studies::sweep;
     let sw = sweep::Sweep::load(file).map_err(|e| InputError(e.to_string()))?;
     let jobs = match jobs {
         Some(0) => return Err(InputError("--jobs 0: needs at least one worker".into()).into()),
@@ -1323,7 +1337,7 @@ fn sweep(
             std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
         }
         let bytes = std::fs::read(&overview).with_context(|| overview.display().to_string())?;
-        biofilm_ib::output::write_atomic(&dest, &bytes)?;
+        biofilm_ib::run::output::write_atomic(&dest, &bytes)?;
         let previous = std::fs::read_to_string(doc).ok();
         let command = format!(
             "biofilm-ib sweep {} --out {} --jobs {}{} --doc {}",

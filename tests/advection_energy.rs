@@ -1,7 +1,7 @@
 //! The skew-symmetric advection term does no work on a discretely
 //! divergence-free field: Σ u·S(u) = 0 to round-off (why the form is used).
-use biofilm_ib::fluid::{advection, neighbour_tables, FluidSolver};
-use biofilm_ib::grid::Grid;
+use biofilm_ib::numerics::fluid::{advection, neighbour_tables, FluidSolver};
+use biofilm_ib::numerics::grid::Grid;
 
 #[test]
 fn skew_symmetric_advection_conserves_kinetic_energy() {

@@ -2,10 +2,10 @@
 //! attached to that wall directly or through a chain of cell–cell links,
 //! beside the cells linked to it directly; and the capture statistics read
 //! from `events.csv` (how long inserted cells swim before their first link).
-use biofilm_ib::links::{Link, Target};
-use biofilm_ib::output::capture_stats;
-use biofilm_ib::simulation::Model;
-use biofilm_ib::validation::{cell_at, channel_scenario};
+use biofilm_ib::model::links::{Link, Target};
+use biofilm_ib::model::Model;
+use biofilm_ib::run::output::capture_stats;
+use biofilm_ib::studies::validation::{cell_at, channel_scenario};
 
 fn cc(a: u64, b: u64, p: u32) -> Link {
     Link {

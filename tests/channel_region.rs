@@ -1,7 +1,7 @@
 //! The channel's fluid region by flood fill: the straight channel's rows,
 //! and a polyline expansion (SPEC §6, §8).
-use biofilm_ib::grid::Grid;
-use biofilm_ib::structure::{channel_region, polyline_points, Wall};
+use biofilm_ib::model::structure::{channel_region, polyline_points, Wall};
+use biofilm_ib::numerics::grid::Grid;
 
 fn wall(verts: &[[f64; 2]], g: &Grid) -> Wall {
     let (p, c) = polyline_points(verts, g.h() / 2.0, None, [g.lx, g.ly]);

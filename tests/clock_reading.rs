@@ -1,6 +1,6 @@
 //! The bench's effective-clock reading (`bench::effective_clock_ghz`):
 //! a real chain of dependent multiplies, timed, not folded away.
-use biofilm_ib::bench::effective_clock_ghz;
+use biofilm_ib::studies::bench::effective_clock_ghz;
 
 fn median_of_five(n: u64) -> f64 {
     let mut g: Vec<f64> = (0..5).map(|_| effective_clock_ghz(n)).collect();

@@ -5,7 +5,7 @@
 //! insertion events can be compared across grids. Checks that Tables I and
 //! II are finite and fall under refinement, that the table files have the
 //! expected rows, and that bad study options are refused with exit code 2.
-use biofilm_ib::convergence::{run_study, write_tables, Options};
+use biofilm_ib::studies::convergence::{run_study, write_tables, Options};
 use std::process::Command;
 
 const STEPS: u64 = 40;

@@ -1,6 +1,6 @@
 //! The 2D FFT wrapper: round trip, agreement of the packed complex
 //! transform of `a + i b` with two real ones, and a known spectrum.
-use biofilm_ib::fft::Fft2;
+use biofilm_ib::numerics::fft::Fft2;
 use num_complex::Complex64;
 
 fn field(nx: usize, ny: usize, seed: f64) -> Vec<f64> {

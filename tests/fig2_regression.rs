@@ -12,8 +12,8 @@
 //! stay many orders of magnitude smaller over this slice of a dissipative
 //! flow, while any change of the model itself moves them far more.
 
+use biofilm_ib::run::Simulation;
 use biofilm_ib::scenario::Scenario;
-use biofilm_ib::simulation::Simulation;
 
 #[test]
 fn fig2_first_50_ms_match_the_recorded_run() {

@@ -1,7 +1,7 @@
 //! The pictures a run draws (issue 17): the colour map shows the field it
 //! names at the right place, the colour bar spans the map's colours, and
 //! frames are named so that they sort in time order.
-use biofilm_ib::render::{ramp, Frame};
+use biofilm_ib::run::render::{ramp, Frame};
 
 /// A synthetic 80 × 40 µm frame on a 128×64 grid whose substrate rises
 /// linearly with y from 0 to 1, with no flow.
@@ -26,7 +26,7 @@ fn linear_frame() -> Frame {
     }
 }
 
-fn pixel(img: &biofilm_ib::render::Image, x: usize, y: usize) -> [u8; 3] {
+fn pixel(img: &biofilm_ib::run::render::Image, x: usize, y: usize) -> [u8; 3] {
     let k = 3 * (y * img.w + x);
     [img.rgb[k], img.rgb[k + 1], img.rgb[k + 2]]
 }
@@ -72,7 +72,7 @@ fn frames_are_named_in_time_order() {
     let steps = [0u64, 8, 80, 800, 8_000, 80_000, 992_000, 1_992_000];
     let names: Vec<String> = steps
         .iter()
-        .map(|&s| biofilm_ib::output::frame_file_name(s, dt))
+        .map(|&s| biofilm_ib::run::output::frame_file_name(s, dt))
         .collect();
     let mut sorted = names.clone();
     sorted.sort();

@@ -4,10 +4,10 @@
 //! paper's grid-kernel spreading does not; and the fixed-width delta itself
 //! conserves force, is the adjoint of its interpolation and is the paper's
 //! cosine kernel where its width is 4h.
-use biofilm_ib::grid::Grid;
-use biofilm_ib::ib::{Blob, BlobWeights, DeltaKernel, KernelWeights};
+use biofilm_ib::numerics::delta::{Blob, BlobWeights, DeltaKernel, KernelWeights};
+use biofilm_ib::numerics::grid::Grid;
 use biofilm_ib::scenario::Spreading;
-use biofilm_ib::validation::{lone_swimmer, lone_swimmer_with};
+use biofilm_ib::studies::validation::{lone_swimmer, lone_swimmer_with};
 
 #[test]
 fn lone_swimmer_speed_is_the_same_at_128x64_and_256x128() {

@@ -1,9 +1,9 @@
 //! Adhesion links (SPEC §5): formed only inside CC_F / CW_F, broken only
 //! beyond CC_B / CW_B, never more than N per pair nor two on one point,
 //! removed with their cell, and strong enough to hold a pair in shear.
-use biofilm_ib::links::{self, Target};
+use biofilm_ib::model::links::{self, Target};
+use biofilm_ib::model::Model;
 use biofilm_ib::scenario::Scenario;
-use biofilm_ib::simulation::Model;
 
 /// A quiet periodic box (no walls, no flow, no swimming) with cells at `centres` (µm).
 fn box_with(centres: &[[f64; 2]], extra: &[&str]) -> Model {

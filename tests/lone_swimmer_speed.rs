@@ -2,7 +2,7 @@
 //! channel centre, no background flow, no tumbling, swims 70 µm/s ± 10 %
 //! along its axis, averaged over whole flagellar periods, at 128×64.
 use biofilm_ib::scenario::SWIM_FORCE;
-use biofilm_ib::validation::lone_swimmer;
+use biofilm_ib::studies::validation::lone_swimmer;
 
 #[test]
 fn lone_swimmer_swims_70_um_per_s_along_its_axis() {

@@ -1,7 +1,7 @@
 //! Swimming switched off per scenario, and the linked/unlinked hook for
 //! adhesion (SPEC §4: a linked cell is nonmotile; re-motility is a setting).
+use biofilm_ib::model::Model;
 use biofilm_ib::scenario::Scenario;
-use biofilm_ib::simulation::Model;
 
 #[test]
 fn nonmotile_cells_do_not_swim() {

@@ -2,7 +2,7 @@
 //! profile, u_max within 5 % of GH²/(8μ) at 128×64, and errors falling from
 //! 64×32 to 128×64 to 256×128. The IB walls are smeared over ~2h, which
 //! narrows the effective channel by O(h): first-order convergence.
-use biofilm_ib::validation::{poiseuille, preset_body_force};
+use biofilm_ib::studies::validation::{poiseuille, preset_body_force};
 
 #[test]
 fn poiseuille_profile_converges_to_the_analytic_parabola() {
@@ -10,7 +10,7 @@ fn poiseuille_profile_converges_to_the_analytic_parabola() {
         .iter()
         .map(|&(nx, ny)| poiseuille(nx, ny, 2000.0, 1.5e-3))
         .collect();
-    let err = |p: &biofilm_ib::validation::Poiseuille| {
+    let err = |p: &biofilm_ib::studies::validation::Poiseuille| {
         (p.u_max_um_s - p.expected_um_s).abs() / p.expected_um_s
     };
     for p in &runs {

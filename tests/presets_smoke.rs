@@ -1,8 +1,8 @@
 //! Every preset runs its first 0.01 s (or its whole length if shorter) with
 //! the invariants of a healthy run: cell counts consistent with insertions
 //! and removals, finite fields, substrate within [0, 1], links on live cells.
+use biofilm_ib::run::Simulation;
 use biofilm_ib::scenario::{Scenario, PRESETS};
-use biofilm_ib::simulation::Simulation;
 
 fn check(name: &str) {
     let sc = Scenario::load(name, &[]).unwrap();

@@ -1,9 +1,9 @@
 //! The exact projection: D₀·u = 0 to round-off on any grid, and the modes
 //! where the centred-difference symbol vanishes (k = 0, Nyquist) handled
 //! explicitly (SPEC §3).
-use biofilm_ib::fluid::FluidSolver;
-use biofilm_ib::grid::Grid;
-use biofilm_ib::validation::projection_divergence;
+use biofilm_ib::numerics::fluid::FluidSolver;
+use biofilm_ib::numerics::grid::Grid;
+use biofilm_ib::studies::validation::projection_divergence;
 
 /// The force density as the solver takes it: `(fx, fy)` per node.
 fn pack(fx: &[f64], fy: &[f64]) -> Vec<[f64; 2]> {

@@ -45,7 +45,7 @@ fn a_grid_larger_than_the_memory_is_refused_before_allocating() {
     assert!(!out.exists(), "nothing written");
     // on this machine itself, when it has less than the estimate
     let need = 10u64 * (1 << 20) + 16384 * 16384 * 200;
-    if biofilm_ib::memory::available_bytes().is_some_and(|a| a < need) {
+    if biofilm_ib::scenario::memory::available_bytes().is_some_and(|a| a < need) {
         run_expect(&big, 2, &["needs about", "available"]);
         assert!(!out.exists());
     }
@@ -74,7 +74,7 @@ fn the_memory_estimate_is_above_the_measured_peak() {
         &["domain.nx=768".into(), "domain.ny=384".into()],
     )
     .unwrap();
-    let est = biofilm_ib::memory::estimate_bytes(&sc);
+    let est = biofilm_ib::scenario::memory::estimate_bytes(&sc);
     let r = std::process::Command::new("/usr/bin/time")
         .args(["-f", "%M"])
         .arg(env!("CARGO_BIN_EXE_biofilm-ib"))

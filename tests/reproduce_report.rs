@@ -2,7 +2,7 @@
 //! runs into its own directory, is measured, reused when complete, and the
 //! report sets the measurements beside the paper's claims.
 
-use biofilm_ib::reproduce::{self, Options};
+use biofilm_ib::studies::reproduce::{self, Options};
 
 #[test]
 fn reproduce_runs_measures_reuses_and_reports() {

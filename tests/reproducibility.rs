@@ -1,8 +1,8 @@
 //! Randomness keyed by purpose and identity (SPEC §4): the same seed gives
 //! the same run bit for bit, another seed another run, and the insertion
 //! stream is independent of the grid.
+use biofilm_ib::run::Simulation;
 use biofilm_ib::scenario::Scenario;
-use biofilm_ib::simulation::Simulation;
 use std::path::Path;
 
 fn scenario(nx: usize, ny: usize, seed: u64) -> Scenario {

@@ -2,7 +2,7 @@
 //! elastic energy, sum to zero without torque, are invariant under rotation
 //! and translation, and vanish at the reference shape; point constants are
 //! derived from continuum moduli.
-use biofilm_ib::structure::{
+use biofilm_ib::model::structure::{
     circle_points, polygon_spacing, polyline_points, Ring, RingConstants, Wall,
 };
 

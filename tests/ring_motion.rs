@@ -1,7 +1,7 @@
 //! Rings in the coupled solver: at rest they stay at rest, in a uniform flow
 //! they are carried with it, and a stretched ellipse relaxes to a circle
 //! losing little area, less on finer grids (SPEC §10).
-use biofilm_ib::validation::{ellipse_relaxation, ring_at_rest, ring_in_uniform_flow};
+use biofilm_ib::studies::validation::{ellipse_relaxation, ring_at_rest, ring_in_uniform_flow};
 
 #[test]
 fn a_ring_at_rest_stays_at_rest() {

@@ -1,7 +1,7 @@
 //! Run-and-tumble and chemotaxis statistics with fixed seeds; tolerances are
 //! four standard errors of the sample (false-alarm rate ~6e-5 per check).
-use biofilm_ib::microbe::{stream, Motility, Purpose, TumbleParams};
-use biofilm_ib::validation::{chemotactic_drift, mean_run_time, mean_tumble_angle};
+use biofilm_ib::model::microbe::{stream, Motility, Purpose, TumbleParams};
+use biofilm_ib::studies::validation::{chemotactic_drift, mean_run_time, mean_tumble_angle};
 
 #[test]
 fn mean_run_time_is_one_over_lambda() {
@@ -31,7 +31,7 @@ fn tumble_signs_are_balanced() {
     let mut rng = stream(4, Purpose::Cell, 2);
     let n = 100_000;
     let pos = (0..n)
-        .filter(|_| biofilm_ib::microbe::tumble_angle(&mut rng) > 0.0)
+        .filter(|_| biofilm_ib::model::microbe::tumble_angle(&mut rng) > 0.0)
         .count() as f64;
     let se = (0.25 / n as f64).sqrt();
     assert!((pos / n as f64 - 0.5).abs() <= 4.0 * se);
@@ -76,7 +76,7 @@ fn sensing_sets_the_rate_from_the_change() {
     assert_eq!(m.rate, 4.0, "without chemotaxis always Λ₀");
     // the paper's §3 as printed: an increase sets Λ₀, anything else Λ₁
     let printed = TumbleParams {
-        response: biofilm_ib::microbe::Response::IncreaseSetsRate0,
+        response: biofilm_ib::model::microbe::Response::IncreaseSetsRate0,
         ..tp
     };
     let mut m = Motility::new(true, 0.0, 4.0, stream(1, Purpose::Cell, 0));

@@ -4,7 +4,7 @@
 //! (the portable code and `rustfft` alone) write byte-identical files.
 //! On a CPU without AVX-512 both runs take the portable paths and the
 //! comparison holds trivially (the test says so).
-use biofilm_ib::simd;
+use biofilm_ib::numerics::simd;
 use std::path::Path;
 use std::process::Command;
 

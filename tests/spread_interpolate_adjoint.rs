@@ -1,9 +1,9 @@
 //! Discrete delta functions: spreading conserves total force, spreading and
 //! interpolation are adjoint, for both kernels (SPEC §3, §10); the kernels
 //! match their formulas and their moment conditions.
-use biofilm_ib::grid::Grid;
-use biofilm_ib::ib::{sin_cos_quarter, DeltaKernel, KernelWeights};
-use biofilm_ib::validation::spread_interpolate_identities;
+use biofilm_ib::numerics::delta::{sin_cos_quarter, DeltaKernel, KernelWeights};
+use biofilm_ib::numerics::grid::Grid;
+use biofilm_ib::studies::validation::spread_interpolate_identities;
 
 #[test]
 fn spreading_conserves_force_and_is_adjoint_to_interpolation() {
@@ -106,7 +106,7 @@ fn batched_weights_equal_point_by_point_weights() {
     pts.extend([[64.0 * hx, 32.0 * hy], [63.0 * hx, 31.0 * hy]]);
     for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
         let mut w = vec![KernelWeights::default(); pts.len()];
-        biofilm_ib::ib::compute_weights(kernel, &g, &pts, &mut w);
+        biofilm_ib::numerics::delta::compute_weights(kernel, &g, &pts, &mut w);
         for (p, wk) in pts.iter().zip(&w) {
             assert_eq!(
                 *wk,

@@ -1,13 +1,13 @@
 //! The substrate (SPEC §6, §10): diffusion between saturated walls against
 //! the analytic solution, conservation with insulated walls, transport of a
 //! blob at the flow speed, and bounds under uptake.
-use biofilm_ib::grid::Grid;
-use biofilm_ib::ib::KernelWeights;
+use biofilm_ib::model::structure::blocked_edges;
+use biofilm_ib::model::substrate::{SubstrateParams, SubstrateSolver, WallSubstrate};
+use biofilm_ib::model::Model;
+use biofilm_ib::numerics::delta::KernelWeights;
+use biofilm_ib::numerics::grid::Grid;
 use biofilm_ib::scenario::Scenario;
-use biofilm_ib::simulation::Model;
-use biofilm_ib::structure::blocked_edges;
-use biofilm_ib::substrate::{SubstrateParams, SubstrateSolver, WallSubstrate};
-use biofilm_ib::validation::{
+use biofilm_ib::studies::validation::{
     channel_substrate, substrate_conservation, substrate_diffusion_error,
 };
 
@@ -28,7 +28,7 @@ fn saturated_walls_fill_the_channel_to_the_uniform_steady_state() {
             &mut c,
             &zero,
             &zero,
-            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            biofilm_ib::model::substrate::Footprints::Kernel(&[]),
             2e-5,
         );
     }
@@ -80,7 +80,7 @@ fn a_blob_is_carried_at_the_flow_speed() {
             &mut c,
             &u,
             &v,
-            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            biofilm_ib::model::substrate::Footprints::Kernel(&[]),
             dt,
         );
     }
@@ -180,7 +180,7 @@ fn a_step_beyond_the_explicit_limit_is_split_into_substeps() {
             &mut c,
             &zero,
             &zero,
-            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            biofilm_ib::model::substrate::Footprints::Kernel(&[]),
             1e-3,
         );
     }
@@ -222,7 +222,7 @@ fn substeps_advance_the_whole_step() {
         &mut ca,
         &zero,
         &zero,
-        biofilm_ib::substrate::Footprints::Kernel(&[]),
+        biofilm_ib::model::substrate::Footprints::Kernel(&[]),
         dt,
     );
     for _ in 0..n {
@@ -230,7 +230,7 @@ fn substeps_advance_the_whole_step() {
             &mut cb,
             &zero,
             &zero,
-            biofilm_ib::substrate::Footprints::Kernel(&[]),
+            biofilm_ib::model::substrate::Footprints::Kernel(&[]),
             dt / n as f64,
         );
     }
@@ -258,7 +258,7 @@ fn uptake_is_implicit_with_the_kernel_rate() {
     };
     let mut s = SubstrateSolver::new(g, p, &region, &edges, &[WallSubstrate::Insulated; 2]);
     let centre = [31.3e-4, 19.6e-4];
-    let w = KernelWeights::compute(biofilm_ib::ib::DeltaKernel::Cosine, &g, centre);
+    let w = KernelWeights::compute(biofilm_ib::numerics::delta::DeltaKernel::Cosine, &g, centre);
     let mut c = vec![1.0; g.len()];
     let zero = vec![0.0; g.len()];
     let dt = 1.25e-6;
@@ -266,7 +266,7 @@ fn uptake_is_implicit_with_the_kernel_rate() {
         &mut c,
         &zero,
         &zero,
-        biofilm_ib::substrate::Footprints::Kernel(&[w]),
+        biofilm_ib::model::substrate::Footprints::Kernel(&[w]),
         dt,
     );
     let mut touched = 0;

@@ -4,7 +4,7 @@
 //! resumes after a stop without redoing finished runs; a failing point is
 //! recorded with its message while the others finish; bad sweep files are
 //! refused naming the key.
-use biofilm_ib::sweep::{self, Options, Sweep};
+use biofilm_ib::studies::sweep::{self, Options, Sweep};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;

@@ -1,7 +1,7 @@
 //! The two flagellar point forces (Eqs. 5–7 as corrected in SPEC §4): equal
 //! and opposite, behind the cell at the paper's offsets, transverse to the
 //! axis, pointing toward it, flipping every half period.
-use biofilm_ib::microbe::{swim_forces, SwimParams};
+use biofilm_ib::model::microbe::{swim_forces, SwimParams};
 
 fn params() -> SwimParams {
     SwimParams {
@@ -18,10 +18,10 @@ fn params() -> SwimParams {
 fn the_model_spreads_exactly_the_swimming_forces_and_no_net_force() {
     // A lone swimmer at rest in its reference shape: in the first step the
     // spread force density is that of its two swimming points alone.
-    use biofilm_ib::grid::Grid;
-    use biofilm_ib::ib::{spread, KernelWeights};
+    use biofilm_ib::model::Model;
+    use biofilm_ib::numerics::delta::{spread, KernelWeights};
+    use biofilm_ib::numerics::grid::Grid;
     use biofilm_ib::scenario::Scenario;
-    use biofilm_ib::simulation::Model;
     let sc = Scenario::load(
         "lone-swimmer",
         &["domain.nx=64".into(), "domain.ny=32".into()],

@@ -1,7 +1,7 @@
 //! Taylor–Green vortex decay, fluid only (SPEC §10): the centred-difference
 //! projection scheme is second order in h when Δt ∝ h² (its first-order time
 //! error then also falls as h²), so the error ratio per halving approaches 4.
-use biofilm_ib::validation::taylor_green_error;
+use biofilm_ib::studies::validation::taylor_green_error;
 
 #[test]
 fn taylor_green_error_falls_at_second_order() {

@@ -1,8 +1,9 @@
 //! The threaded fluid step (`--threads`, `Model::set_threads`) changes the
 //! speed, never the results: whole runs of the paper's presets on one, two
 //! and three threads write byte-identical outputs, substrate included.
+use biofilm_ib::model::{Model, AUTO_THREADS_MIN_NODES};
+use biofilm_ib::run::Simulation;
 use biofilm_ib::scenario::Scenario;
-use biofilm_ib::simulation::{Model, Simulation, AUTO_THREADS_MIN_NODES};
 use std::path::Path;
 
 fn run(sc: &Scenario, dir: &Path, threads: usize) -> Vec<f64> {

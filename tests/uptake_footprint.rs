@@ -2,9 +2,9 @@
 //! one cell removes in a step does not change when the grid is refined,
 //! where under the grid kernel δ_h its peak rate grows as 1/h² and the
 //! implicit uptake `c/(1 + RΔt)` removes a different amount on each grid.
+use biofilm_ib::model::Model;
 use biofilm_ib::scenario::Spreading;
-use biofilm_ib::simulation::Model;
-use biofilm_ib::validation::{cell_at, channel_scenario};
+use biofilm_ib::studies::validation::{cell_at, channel_scenario};
 
 /// Substrate (cm²) removed by one cell at rest in a saturated channel over
 /// 10 steps (no flow, no swimming), and the smallest c afterwards.

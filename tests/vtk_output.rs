@@ -182,7 +182,7 @@ fn render_redraws_frames_and_writes_an_animation() {
         .unwrap();
     assert!(st.success());
     for step in [0, 100, 200] {
-        let name = biofilm_ib::output::frame_file_name(step, 1.25e-6);
+        let name = biofilm_ib::run::output::frame_file_name(step, 1.25e-6);
         let f = std::fs::File::open(out.join("frames").join(name)).unwrap();
         let dec = png::Decoder::new(f);
         let reader = dec.read_info().unwrap();

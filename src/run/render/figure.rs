@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 /// The bundled font (DejaVu Sans 2.37).
-static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 /// Family name the figures ask for.
 const FAMILY: &str = "sans-serif";
 
@@ -53,7 +53,7 @@ fn bar_ceil(x: f64) -> f64 {
 
 /// Time (s) as it is printed on a figure: to 0.1 µs, trailing zeros off.
 fn time_text(t: f64) -> String {
-    crate::output::format_time(t, 1e-7)
+    crate::run::output::format_time(t, 1e-7)
 }
 
 const WALL: RGBColor = RGBColor(0, 0, 0);
@@ -322,7 +322,7 @@ struct Panel {
 /// The diagnostics figure (see [`super::diagnostics_plot`]).
 pub fn diagnostics(csv: &str) -> Image {
     register_font();
-    let rows = crate::output::diagnostics_rows(csv);
+    let rows = crate::run::output::diagnostics_rows(csv);
     let (w, h) = (1100u32, 1000u32);
     let mut img = Image::new(w as usize, h as usize);
     if let Err(e) = draw_diagnostics(&rows, &mut img.rgb, (w, h)) {

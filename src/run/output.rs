@@ -5,8 +5,9 @@
 //! interrupted run keeps every row it reported. Whole files (`scenario.toml`,
 //! `summary.json`) are written to a temporary name and renamed into place.
 
+use crate::model::Model;
+pub use crate::numerics::units::{format_time, plural, time_decimals};
 use crate::scenario::UM;
-use crate::simulation::Model;
 use serde::Serialize;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -30,51 +31,12 @@ fn err(path: &Path, source: std::io::Error) -> OutputError {
     }
 }
 
-/// Decimal places that resolve a multiple of `dt` (s): the fewest `d` for
-/// which `dt·10^d` is a whole number (≥ 1) to a relative 1e-6, at most 15:
-/// 8 for Δt = 1.25e-6 s, 7 for 1e-7 s, 0 for 2 s.
-pub fn time_decimals(dt: f64) -> usize {
-    if !(dt.is_finite() && dt > 0.0) {
-        return 6;
-    }
-    (0..=15)
-        .find(|&d| {
-            let x = dt * 10f64.powi(d as i32);
-            x.round() >= 1.0 && (x - x.round()).abs() <= 1e-6 * x
-        })
-        .unwrap_or(15)
-}
-
-/// A time `t` (s) printed to the precision of the time step `dt` (s),
-/// trailing zeros removed: `format_time(0.15000000000000002, 1.25e-6)` is
-/// `"0.15"`, `format_time(0.00125, 1.25e-6)` is `"0.00125"`.
-pub fn format_time(t: f64, dt: f64) -> String {
-    if !t.is_finite() {
-        return t.to_string();
-    }
-    let s = format!("{:.*}", time_decimals(dt), t);
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
-
 /// The file name of the picture at `step` (time step `dt`, s), named by its
 /// time, zero-padded so that the names sort in time order:
 /// `frame_0000.06250000s.png` at t = 0.0625 s with Δt = 1.25 µs.
 pub fn frame_file_name(step: u64, dt: f64) -> String {
     let d = time_decimals(dt);
     format!("frame_{:0w$.d$}s.png", step as f64 * dt, w = d + 5, d = d)
-}
-
-/// `n` and the noun, singular for one: `plural(1, "cell")` is `"1 cell"`.
-pub fn plural(n: usize, noun: &str) -> String {
-    if n == 1 {
-        format!("1 {noun}")
-    } else {
-        format!("{n} {noun}s")
-    }
 }
 
 /// Writes `bytes` to `path` atomically (temporary file + rename).
@@ -351,7 +313,7 @@ pub struct Diagnostics {
     pub mean_substrate: Option<f64>,
     /// Minimum substrate over the channel region (`None` without substrate).
     pub min_substrate: Option<f64>,
-    /// Mean aspect ratio of the cells' rings ([`crate::structure::Ring::aspect_ratio`];
+    /// Mean aspect ratio of the cells' rings ([`crate::model::structure::Ring::aspect_ratio`];
     /// `None` without cells).
     pub mean_aspect_ratio: Option<f64>,
     /// Mean area enclosed by the cells' rings (µm²; `None` without cells).
@@ -435,7 +397,7 @@ pub struct Checkpoint {
     /// Format version.
     pub format: u32,
     /// The state.
-    pub state: crate::simulation::State,
+    pub state: crate::model::State,
 }
 
 /// Current checkpoint format.
@@ -513,7 +475,7 @@ impl Outputs {
     }
 
     /// Writes `checkpoint.json` atomically.
-    pub fn checkpoint(&mut self, state: &crate::simulation::State) -> Result<(), OutputError> {
+    pub fn checkpoint(&mut self, state: &crate::model::State) -> Result<(), OutputError> {
         self.flush_events()?;
         let ck = Checkpoint {
             format: CHECKPOINT_FORMAT,
@@ -529,11 +491,7 @@ impl Outputs {
     }
 
     /// Appends events (written with the next flush).
-    pub fn events(
-        &mut self,
-        events: &[crate::simulation::Event],
-        dt: f64,
-    ) -> Result<(), OutputError> {
+    pub fn events(&mut self, events: &[crate::model::Event], dt: f64) -> Result<(), OutputError> {
         for e in events {
             self.events.line(&format!(
                 "{},{:.9e},{},{},{:.9e},{:.9e},{:.9e}",
@@ -721,8 +679,10 @@ impl VtkWriter {
         for l in &st.links {
             let a = cell_off[&l.cell] + l.point as usize;
             let b = match l.target {
-                crate::links::Target::Cell { cell, point } => cell_off[&cell] + point as usize,
-                crate::links::Target::Wall { wall, point } => {
+                crate::model::links::Target::Cell { cell, point } => {
+                    cell_off[&cell] + point as usize
+                }
+                crate::model::links::Target::Wall { wall, point } => {
                     wall_off[wall as usize] + point as usize
                 }
             };

@@ -1,5 +1,5 @@
 //! A fixed set of worker threads for the fork–join phases of the threaded
-//! fluid step ([`crate::fluid::FluidSolver::set_threads`]).
+//! fluid step ([`crate::numerics::fluid::FluidSolver::set_threads`]).
 //!
 //! Spawning threads for every phase costs about 30 µs each on the 2-vCPU
 //! machine of docs/PERFORMANCE.md, three phases a step; the workers here are

@@ -33,8 +33,8 @@
 //! ordered by (point, seed) whatever the order of completion, so the number
 //! of worker threads changes only its last column, `wall_s`.
 
-use crate::output::{write_atomic, OutputError};
-use crate::render::Image;
+use crate::run::output::{write_atomic, OutputError};
+use crate::run::render::Image;
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -564,14 +564,14 @@ fn load_average() -> Option<f64> {
 fn metrics_of(
     diag: &str,
     events: &str,
-    model: &crate::simulation::Model,
+    model: &crate::model::Model,
     scenario: &Scenario,
     occlusion_fraction: f64,
 ) -> BTreeMap<String, Option<f64>> {
-    let rows = crate::output::diagnostics_rows(diag);
+    let rows = crate::run::output::diagnostics_rows(diag);
     let mut m = BTreeMap::new();
     let last = rows.last().cloned().unwrap_or_else(|| vec![f64::NAN; 15]);
-    let (flux_ref, flux_end) = crate::output::flux_start_end(&rows);
+    let (flux_ref, flux_end) = crate::run::output::flux_start_end(&rows);
     let occluded = if flux_ref.is_finite() && flux_ref > 0.0 {
         rows.iter()
             .find(|r| r[0] > 0.0 && r[12] < occlusion_fraction * flux_ref)
@@ -584,7 +584,7 @@ fn metrics_of(
     let (n_up, n_low) = model.wall_linked_by_side(&scenario.upper_walls());
     let (n_up, n_low) = (n_up as f64, n_low as f64);
     let (b_up, b_low) = model.biofilm_by_side(&scenario.upper_walls());
-    let cap = crate::output::capture_stats(events, model.time());
+    let cap = crate::run::output::capture_stats(events, model.time());
     let values = [
         ("cells_end", last[2]),
         ("wall_linked_end", last[4]),
@@ -620,7 +620,7 @@ fn metrics_of(
 
 /// A run's outcome: None when stopped, else its summary and metrics; the
 /// message when it failed.
-type Attempt = Result<Option<(crate::simulation::Summary, BTreeMap<String, Option<f64>>)>, String>;
+type Attempt = Result<Option<(crate::run::Summary, BTreeMap<String, Option<f64>>)>, String>;
 
 fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
     p.downcast_ref::<&str>()
@@ -663,8 +663,7 @@ fn run_one(
             sc.output.png_times_s.clear();
             sc.output.checkpoint_interval_s = None;
         }
-        let mut sim =
-            crate::simulation::Simulation::new(sc, Some(dir)).map_err(|e| e.to_string())?;
+        let mut sim = crate::run::Simulation::new(sc, Some(dir)).map_err(|e| e.to_string())?;
         sim.stop = stop.clone();
         let end = sim.scenario.end_step();
         let s = sim.run_until(end, &mut |_| {}).map_err(|e| e.to_string())?;

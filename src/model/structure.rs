@@ -18,7 +18,7 @@
 //!
 //! Point forces are forces per unit depth (dyn/cm), the `f ds` of Eq. 3.
 //! Positions are in cm and are **not** wrapped: a structure's points stay
-//! contiguous in space, the delta kernel wraps indices (see [`crate::ib`]).
+//! contiguous in space, the delta kernel wraps indices (see [`crate::numerics::delta`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -491,7 +491,7 @@ pub fn segment_distance(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f
 /// Distance from `p` to the segment `ab`, taking the image of `p` nearest
 /// the segment's midpoint (periodic box).
 pub fn segment_point_distance(
-    grid: &crate::grid::Grid,
+    grid: &crate::numerics::grid::Grid,
     a: [f64; 2],
     b: [f64; 2],
     p: [f64; 2],
@@ -502,7 +502,7 @@ pub fn segment_point_distance(
 }
 
 /// Distance from `p` to a wall's anchor polyline, minimum image in the box.
-pub fn distance_to_wall(grid: &crate::grid::Grid, wall: &Wall, p: [f64; 2]) -> f64 {
+pub fn distance_to_wall(grid: &crate::numerics::grid::Grid, wall: &Wall, p: [f64; 2]) -> f64 {
     wall.anchor_segments()
         .map(|(a, b)| segment_point_distance(grid, a, b, p))
         .fold(f64::INFINITY, f64::min)
@@ -521,7 +521,7 @@ pub struct BlockedEdges {
 
 /// The edges blocked by walls: an edge is blocked if it comes within
 /// `1e-6 h` of a wall's anchor polyline (so a node on a wall is cut off).
-pub fn blocked_edges(grid: &crate::grid::Grid, walls: &[Wall]) -> BlockedEdges {
+pub fn blocked_edges(grid: &crate::numerics::grid::Grid, walls: &[Wall]) -> BlockedEdges {
     let (nx, ny) = (grid.nx, grid.ny);
     let eps = 1e-6 * grid.h();
     let mut x = vec![None; nx * ny];
@@ -558,7 +558,7 @@ pub fn blocked_edges(grid: &crate::grid::Grid, walls: &[Wall]) -> BlockedEdges {
 /// Returns one flag per node (grid order `j·nx + i`), or `None` if `seed`'s
 /// nearest node lies on a wall.
 pub fn channel_region(
-    grid: &crate::grid::Grid,
+    grid: &crate::numerics::grid::Grid,
     walls: &[Wall],
     seed: [f64; 2],
 ) -> Option<Vec<bool>> {

@@ -111,7 +111,7 @@ impl Image {
             wr.write_image_data(&self.rgb)
                 .map_err(std::io::Error::other)?;
         }
-        crate::output::write_atomic(path, &buf).map_err(|e| e.source)
+        crate::run::output::write_atomic(path, &buf).map_err(|e| e.source)
     }
 }
 
@@ -195,7 +195,7 @@ pub fn ramp(c: f64) -> [u8; 3] {
 
 impl Frame {
     /// The picture data of a model now.
-    pub fn of(model: &crate::simulation::Model) -> Frame {
+    pub fn of(model: &crate::model::Model) -> Frame {
         let g = model.params.grid;
         let st = &model.state;
         let mut lines = Vec::new();
@@ -216,8 +216,8 @@ impl Frame {
             lines.push((1u8, pts));
         }
         for l in &st.links {
-            let d = crate::links::link_vector(&g, &st.cells, &st.walls, l);
-            let i = crate::links::cell_index(&st.cells, l.cell).expect("live cell");
+            let d = crate::model::links::link_vector(&g, &st.cells, &st.walls, l);
+            let i = crate::model::links::cell_index(&st.cells, l.cell).expect("live cell");
             let a = st.cells[i].ring.points[l.point as usize];
             lines.push((
                 2u8,
@@ -349,7 +349,7 @@ pub fn save_gif(images: &[Image], path: &Path) -> std::io::Result<()> {
             enc.write_frame(&f).map_err(std::io::Error::other)?;
         }
     }
-    crate::output::write_atomic(path, &buf).map_err(|e| e.source)
+    crate::run::output::write_atomic(path, &buf).map_err(|e| e.source)
 }
 
 /// The diagnostics of a run as labelled panels against time (s): cells

@@ -17,7 +17,7 @@
 //! Indices wrap periodically, so a point may sit anywhere (also outside
 //! `[0, L)`).
 
-use crate::grid::Grid;
+use crate::numerics::grid::Grid;
 use serde::{Deserialize, Serialize};
 
 /// Choice of discrete delta function (scenario key `fluid.delta_kernel`).
@@ -369,7 +369,7 @@ pub fn compute_weights_then(
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
     #[cfg(target_arch = "x86_64")]
     let avx512 = kernel == DeltaKernel::Cosine
-        && crate::simd::avx512()
+        && crate::numerics::simd::avx512()
         && n[0] < (1 << 30)
         && n[1] < (1 << 30);
     let all = points;
@@ -505,7 +505,7 @@ pub fn interpolate(
     assert!(row_stride >= grid.nx && uv.len() >= (grid.ny - 1) * row_stride + grid.nx);
     let nx = row_stride;
     #[cfg(target_arch = "x86_64")]
-    if crate::simd::avx512() {
+    if crate::numerics::simd::avx512() {
         // SAFETY: AVX-512F was detected; the vector loads are taken only for
         // points whose rows and four nodes lie inside the grid (checked
         // there), which `uv` holds (asserted).

@@ -2,10 +2,10 @@
 //! channel with 64 rings, at several grids, beside the cost of one forward +
 //! inverse 2D FFT pair on the same grid.
 
-use crate::fft::Fft2;
+use crate::model::{Model, Stage};
+use crate::numerics::fft::Fft2;
 use crate::scenario::Scenario;
-use crate::simulation::{Model, Stage};
-use crate::validation::{cell_at, channel_scenario};
+use crate::studies::validation::{cell_at, channel_scenario};
 use std::time::Instant;
 
 /// The benchmark scenario: the paper's two walls and body force, and

@@ -41,9 +41,9 @@
 //! Units: CGS. `u, v` in cm/s, force density `F` in dyn/cm³, `ρ` in g/cm³,
 //! `μ` in g/(cm·s), pressure in dyn/cm².
 
-use crate::fft::Fft2;
-use crate::grid::Grid;
-use crate::pool::{Pool, MAX_THREADS};
+use crate::numerics::fft::Fft2;
+use crate::numerics::grid::Grid;
+use crate::numerics::pool::{Pool, MAX_THREADS};
 use num_complex::Complex64;
 
 /// The workspace of the fluid step: FFT plans, the packed field and its
@@ -168,7 +168,7 @@ impl FluidSolver {
             z: vec![zero; stride * ny],
             stride,
             in_place,
-            avx512: crate::simd::avx512(),
+            avx512: crate::numerics::simd::avx512(),
             strip_a: vec![zero; width * ny],
             strip_b: vec![zero; width * ny],
             strips,
@@ -1156,7 +1156,7 @@ impl ModeTables {
                     && self.inv_s2_rows.len() >= rows_len
                     && self.inv_denom_rows.len() >= rows_len
                     && self.sym_y.len() >= ny
-                    && crate::simd::detected()
+                    && crate::numerics::simd::detected()
             );
             assert!(ny % 2 == 0, "rows go in pairs");
             let denom = diffuse.then_some(&self.inv_denom_rows[..]);

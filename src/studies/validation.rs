@@ -2,11 +2,11 @@
 //! numbers; `biofilm-ib validate` runs them and writes `docs/VALIDATION.md`,
 //! the tests in `tests/` call the same functions and assert on them.
 
-use crate::fluid::{self, FluidSolver};
-use crate::grid::Grid;
-use crate::ib::{self, DeltaKernel, KernelWeights};
+use crate::model::Model;
+use crate::numerics::delta::{self as ib, DeltaKernel, KernelWeights};
+use crate::numerics::fluid::{self, FluidSolver};
+use crate::numerics::grid::Grid;
 use crate::scenario::{InitialCell, Scenario, WallSpec, UM};
-use crate::simulation::Model;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -388,7 +388,7 @@ pub fn ellipse_relaxation(n: usize) -> Relaxation {
     )
     .expect("preset is valid");
     let mut m = Model::from_scenario(&sc).expect("valid");
-    let aspect = |r: &crate::structure::Ring| r.aspect_ratio();
+    let aspect = |r: &crate::model::structure::Ring| r.aspect_ratio();
     let a0 = m.state.cells[0].ring.area();
     let initial_aspect = aspect(&m.state.cells[0].ring);
     for _ in 0..sc.end_step() {
@@ -661,7 +661,7 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
     ));
 
     progress("swimming forces");
-    let sp = crate::microbe::SwimParams {
+    let sp = crate::model::microbe::SwimParams {
         enabled: true,
         force: 2.4e-3,
         wavelength: 2e-4,
@@ -672,7 +672,7 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
     let mut worst: f64 = 0.0;
     let mut rng = test_rng(5);
     for _ in 0..1000 {
-        let f = crate::microbe::swim_forces(
+        let f = crate::model::microbe::swim_forces(
             &sp,
             [rng.gen(), rng.gen()],
             rng.gen_range(0.0..7.0),
@@ -846,11 +846,11 @@ pub fn lone_swimmer_with(
 /// Statistics of runs: mean run length (s) of a cell tumbling at a fixed
 /// rate, from `n` runs advanced with step `dt`.
 pub fn mean_run_time(rate: f64, n: usize, dt: f64, seed: u64) -> f64 {
-    let mut m = crate::microbe::Motility::new(
+    let mut m = crate::model::microbe::Motility::new(
         true,
         0.0,
         rate,
-        crate::microbe::stream(seed, crate::microbe::Purpose::Cell, 0),
+        crate::model::microbe::stream(seed, crate::model::microbe::Purpose::Cell, 0),
     );
     let (mut t, mut last, mut total, mut count) = (0.0, 0.0, 0.0, 0usize);
     while count < n {
@@ -866,9 +866,13 @@ pub fn mean_run_time(rate: f64, n: usize, dt: f64, seed: u64) -> f64 {
 
 /// Mean |tumble angle| (degrees) and its standard error over `n` draws.
 pub fn mean_tumble_angle(n: usize, seed: u64) -> (f64, f64) {
-    let mut rng = crate::microbe::stream(seed, crate::microbe::Purpose::Cell, 1);
+    let mut rng = crate::model::microbe::stream(seed, crate::model::microbe::Purpose::Cell, 1);
     let draws: Vec<f64> = (0..n)
-        .map(|_| crate::microbe::tumble_angle(&mut rng).abs().to_degrees())
+        .map(|_| {
+            crate::model::microbe::tumble_angle(&mut rng)
+                .abs()
+                .to_degrees()
+        })
         .collect();
     mean_and_se(&draws)
 }
@@ -896,7 +900,7 @@ pub fn chemotactic_drift(
     dt: f64,
     seed: u64,
 ) -> (f64, f64) {
-    let tp = crate::microbe::TumbleParams {
+    let tp = crate::model::microbe::TumbleParams {
         rate0,
         rate1,
         chemotaxis: true,
@@ -906,9 +910,10 @@ pub fn chemotactic_drift(
     let every = ((sensing / dt).round() as u64).max(1);
     let disp: Vec<f64> = (0..n as u64)
         .map(|id| {
-            let mut rng = crate::microbe::stream(seed, crate::microbe::Purpose::Cell, id);
+            let mut rng =
+                crate::model::microbe::stream(seed, crate::model::microbe::Purpose::Cell, id);
             let axis = rng.gen::<f64>() * std::f64::consts::TAU;
-            let mut m = crate::microbe::Motility::new(true, axis, rate0, rng);
+            let mut m = crate::model::microbe::Motility::new(true, axis, rate0, rng);
             let mut y = 0.0;
             for s in 0..steps {
                 if s % every == 0 {
@@ -933,7 +938,7 @@ pub struct StudyRun {
     /// Overrides.
     pub sets: Vec<String>,
     /// Final diagnostics.
-    pub last: crate::output::Diagnostics,
+    pub last: crate::run::output::Diagnostics,
     /// Mean volume flux over the last 5 % of the run relative to the flux at
     /// 5 ms (occlusion shows as a collapse towards 0).
     pub end_flux_ratio: f64,
@@ -955,7 +960,7 @@ pub fn study_run(
     preset: &str,
     sets: &[String],
     dir: &std::path::Path,
-) -> Result<StudyRun, crate::simulation::RunError> {
+) -> Result<StudyRun, crate::run::RunError> {
     let sc = Scenario::load(preset, sets)?;
     let end = sc.end_step();
     let finished = std::fs::read_to_string(dir.join("summary.json"))
@@ -965,9 +970,9 @@ pub fn study_run(
         && dir.join("checkpoint.json").exists();
     let t0 = std::time::Instant::now();
     let sim = if finished {
-        crate::simulation::Simulation::resume(dir, &[])?
+        crate::run::Simulation::resume(dir, &[])?
     } else {
-        let mut sim = crate::simulation::Simulation::new(sc, Some(dir))?;
+        let mut sim = crate::run::Simulation::new(sc, Some(dir))?;
         sim.run_until(end, &mut |_| {})?;
         sim
     };
@@ -978,17 +983,17 @@ pub fn study_run(
     };
     // diagnostics: the flux column over time
     let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).map_err(|e| {
-        crate::output::OutputError {
+        crate::run::output::OutputError {
             path: dir.join("diagnostics.csv"),
             source: e,
         }
     })?;
-    let rows = crate::output::diagnostics_rows(&diag);
+    let rows = crate::run::output::diagnostics_rows(&diag);
     let flux_at = rows
         .iter()
         .find(|r| r[1] >= 5e-3)
         .map_or(f64::NAN, |r| r[12]);
-    let (_, end_flux) = crate::output::flux_start_end(&rows);
+    let (_, end_flux) = crate::run::output::flux_start_end(&rows);
     let events = std::fs::read_to_string(dir.join("events.csv")).unwrap_or_default();
     let ever: std::collections::BTreeSet<&str> = events
         .lines()
@@ -996,7 +1001,7 @@ pub fn study_run(
         .filter_map(|l| l.split(',').nth(3))
         .collect();
     let speed = sim.model.check_fluid()?;
-    let last = crate::output::Diagnostics::of(&sim.model, speed);
+    let last = crate::run::output::Diagnostics::of(&sim.model, speed);
     let m = &sim.model;
     let g = m.params.grid;
     let (mut bulk, mut nb, mut wall, mut nw) = (0.0, 0, 0.0, 0);
@@ -1035,7 +1040,7 @@ pub fn study_run(
 pub fn link_stiffness_study(
     out: &std::path::Path,
     end_s: Option<f64>,
-) -> Result<Vec<StudyRun>, crate::simulation::RunError> {
+) -> Result<Vec<StudyRun>, crate::run::RunError> {
     let end = |v: Vec<String>| {
         let mut v = v;
         if let Some(t) = end_s {
@@ -1071,7 +1076,7 @@ pub fn link_stiffness_study(
         ),
     ];
     let queue = std::sync::Mutex::new(cases.iter().enumerate().collect::<Vec<_>>());
-    let results: Vec<Result<StudyRun, crate::simulation::RunError>> = std::thread::scope(|s| {
+    let results: Vec<Result<StudyRun, crate::run::RunError>> = std::thread::scope(|s| {
         let (tx, rx) = std::sync::mpsc::channel();
         for _ in 0..2 {
             let tx = tx.clone();
@@ -1137,10 +1142,10 @@ pub fn link_study_markdown(runs: &[StudyRun]) -> String {
 pub fn channel_substrate(
     nx: usize,
     ny: usize,
-    conditions: [crate::substrate::WallSubstrate; 2],
+    conditions: [crate::model::substrate::WallSubstrate; 2],
     d: f64,
-) -> (Grid, Vec<bool>, crate::substrate::SubstrateSolver) {
-    use crate::structure::{blocked_edges, channel_region, polyline_points, Wall};
+) -> (Grid, Vec<bool>, crate::model::substrate::SubstrateSolver) {
+    use crate::model::structure::{blocked_edges, channel_region, polyline_points, Wall};
     let g = Grid::new(nx, ny, 80e-4, 40e-4);
     let walls: Vec<Wall> = [10e-4, 30e-4]
         .iter()
@@ -1151,12 +1156,12 @@ pub fn channel_substrate(
         .collect();
     let region = channel_region(&g, &walls, [40e-4, 20e-4]).expect("seed inside");
     let edges = blocked_edges(&g, &walls);
-    let p = crate::substrate::SubstrateParams {
+    let p = crate::model::substrate::SubstrateParams {
         diffusivity: d,
         uptake: 0.0,
         wall_value: 1.0,
     };
-    let s = crate::substrate::SubstrateSolver::new(g, p, &region, &edges, &conditions);
+    let s = crate::model::substrate::SubstrateSolver::new(g, p, &region, &edges, &conditions);
     (g, region, s)
 }
 
@@ -1164,7 +1169,7 @@ pub fn channel_substrate(
 /// at t = 0.01 s: the max error against the series solution
 /// `1 − Σ_odd (4/nπ) sin(nπη) e^{−n²π²Dt/H²}` on an `16 × ny` grid.
 pub fn substrate_diffusion_error(ny: usize) -> f64 {
-    use crate::substrate::WallSubstrate;
+    use crate::model::substrate::WallSubstrate;
     let d = 1e-5;
     let (g, region, mut s) = channel_substrate(16, ny, [WallSubstrate::Saturated; 2], d);
     let mut c = vec![0.0; g.len()];
@@ -1175,7 +1180,7 @@ pub fn substrate_diffusion_error(ny: usize) -> f64 {
             &mut c,
             &zero,
             &zero,
-            crate::substrate::Footprints::Kernel(&[]),
+            crate::model::substrate::Footprints::Kernel(&[]),
             dt,
         );
     }
@@ -1200,7 +1205,7 @@ pub fn substrate_diffusion_error(ny: usize) -> f64 {
 /// A blob in the channel's Poiseuille flow (1000 µm/s, no flow through the
 /// insulated walls), 2000 steps: relative change of the total substrate.
 pub fn substrate_conservation() -> f64 {
-    use crate::substrate::WallSubstrate;
+    use crate::model::substrate::WallSubstrate;
     let (g, region, mut s) = channel_substrate(64, 32, [WallSubstrate::Insulated; 2], 1e-5);
     let mut c = vec![0.0; g.len()];
     let (mut u, v) = (vec![0.0; g.len()], vec![0.0; g.len()]);
@@ -1217,7 +1222,7 @@ pub fn substrate_conservation() -> f64 {
             &mut c,
             &u,
             &v,
-            crate::substrate::Footprints::Kernel(&[]),
+            crate::model::substrate::Footprints::Kernel(&[]),
             1.25e-6,
         );
     }
@@ -1278,7 +1283,7 @@ pub fn link_rules() -> (usize, usize, u32, u32, usize, usize) {
     let mut ends = std::collections::BTreeMap::new();
     for l in &triple.state.links {
         *ends.entry((l.cell, l.point)).or_insert(0usize) += 1;
-        if let crate::links::Target::Cell { cell, point } = l.target {
+        if let crate::model::links::Target::Cell { cell, point } = l.target {
             *ends.entry((cell, point)).or_insert(0) += 1;
         }
     }

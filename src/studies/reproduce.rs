@@ -26,9 +26,9 @@
 //!   (the fraction of the fluid nodes 0.5–2 µm from a wall — where a linked
 //!   centroid sits — that lie within 5 µm of such corners).
 
-use crate::output::OutputError;
+use crate::model::Model;
+use crate::run::output::OutputError;
 use crate::scenario::{Scenario, ScenarioError, UM};
-use crate::simulation::Model;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -207,13 +207,13 @@ fn ensure_run(sc: &Scenario, dir: &Path, stop: &Arc<AtomicBool>) -> Result<bool,
     }
     let mut sim = if resumable {
         tracing::info!("{}: continuing from its checkpoint", dir.display());
-        crate::simulation::Simulation::resume(dir, &[])
+        crate::run::Simulation::resume(dir, &[])
     } else {
         std::fs::create_dir_all(dir).map_err(|e| OutputError {
             path: dir.to_path_buf(),
             source: e,
         })?;
-        crate::simulation::Simulation::new(sc.clone(), Some(dir))
+        crate::run::Simulation::new(sc.clone(), Some(dir))
     }
     .map_err(|e| ReproduceError::Run(format!("{}: {e}", dir.display())))?;
     sim.stop = stop.clone();
@@ -231,7 +231,7 @@ pub fn final_model(dir: &Path) -> Result<(Scenario, Model), ReproduceError> {
     };
     let text = String::from_utf8_lossy(&read("scenario.toml")?).into_owned();
     let sc = Scenario::from_toml(&text, "scenario.toml", &[])?;
-    let ck: crate::output::Checkpoint = serde_json::from_slice(&read("checkpoint.json")?)
+    let ck: crate::run::output::Checkpoint = serde_json::from_slice(&read("checkpoint.json")?)
         .map_err(|e| ReproduceError::Run(format!("{}/checkpoint.json: {e}", dir.display())))?;
     let mut model = Model::from_scenario(&sc)?;
     model.state = ck.state;
@@ -243,7 +243,7 @@ fn diagnostics(dir: &Path) -> Result<Vec<Vec<f64>>, ReproduceError> {
     let p = dir.join("diagnostics.csv");
     let text = std::fs::read_to_string(&p)
         .map_err(|e| ReproduceError::Run(format!("{}: {e}", p.display())))?;
-    Ok(crate::output::diagnostics_rows(&text))
+    Ok(crate::run::output::diagnostics_rows(&text))
 }
 
 /// Column of `diagnostics.csv` in the row nearest to time `t`; NaN when no
@@ -265,7 +265,7 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
         .unwrap_or_default();
     let last = rows.last().cloned().unwrap_or_else(|| vec![f64::NAN; 15]);
     let t_end = last[1];
-    let (flux_ref, flux_end) = crate::output::flux_start_end(&rows);
+    let (flux_ref, flux_end) = crate::run::output::flux_start_end(&rows);
     let mut m = BTreeMap::new();
     m.insert("cells_inserted", last[9]);
     m.insert("cells_removed", last[10]);
@@ -301,7 +301,7 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
     for c in &model.state.cells {
         let p = c.ring.centroid();
         for (w, &is_up) in walls.iter().zip(&upper) {
-            if crate::structure::distance_to_wall(&grid, w, p) < 4.0 * UM {
+            if crate::model::structure::distance_to_wall(&grid, w, p) < 4.0 * UM {
                 if is_up {
                     near_up += 1.0;
                 } else {
@@ -319,7 +319,7 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
     // How long inserted cells swam before their first link, and how often
     // they tumbled meanwhile (chemotaxis needs tumbles to act).
     let events = std::fs::read_to_string(dir.join("events.csv")).unwrap_or_default();
-    let cap = crate::output::capture_stats(&events, model.time());
+    let cap = crate::run::output::capture_stats(&events, model.time());
     m.insert("inserted_captured", cap.captured as f64);
     m.insert("time_to_capture_s", cap.mean_time_to_capture_s);
     m.insert("free_time_s", cap.mean_free_s);
@@ -344,7 +344,7 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
                 let p = [i as f64 * grid.hx, j as f64 * grid.hy];
                 let d = walls
                     .iter()
-                    .map(|w| crate::structure::distance_to_wall(&grid, w, p))
+                    .map(|w| crate::model::structure::distance_to_wall(&grid, w, p))
                     .fold(f64::INFINITY, f64::min);
                 if d >= 5.0 * UM {
                     bulk += model.state.c[k];
@@ -399,7 +399,7 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
             .iter()
             .filter(|c| {
                 model.state.links.iter().any(|k| {
-                    k.cell == c.id && matches!(k.target, crate::links::Target::Wall { .. })
+                    k.cell == c.id && matches!(k.target, crate::model::links::Target::Wall { .. })
                 })
             })
             .map(|c| c.ring.centroid())
@@ -415,7 +415,7 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
                 let p = [i as f64 * grid.hx, j as f64 * grid.hy];
                 let d = walls
                     .iter()
-                    .map(|w| crate::structure::distance_to_wall(&grid, w, p))
+                    .map(|w| crate::model::structure::distance_to_wall(&grid, w, p))
                     .fold(f64::INFINITY, f64::min);
                 if (0.5 * UM..=2.0 * UM).contains(&d) {
                     wall_pts.push(p);
@@ -807,7 +807,7 @@ fn panel_pictures(
         let src = r
             .dir
             .join("frames")
-            .join(crate::output::frame_file_name(step, sc.time.dt_s));
+            .join(crate::run::output::frame_file_name(step, sc.time.dt_s));
         if !src.exists() {
             continue;
         }
@@ -848,7 +848,7 @@ pub fn markdown(
         v
     };
     s.push_str(&format!(
-        "Machine: {machine}. Every experiment runs its preset (128×64, Δt = 1.25e-6 s, {}) with seeds {}; each run is one thread. Measurements are defined in `src/reproduce.rs`.\n\n",
+        "Machine: {machine}. Every experiment runs its preset (128×64, Δt = 1.25e-6 s, {}) with seeds {}; each run is one thread. Measurements are defined in `src/studies/reproduce.rs`.\n\n",
         match shortened_to {
             Some(t) => format!("**shortened to {t} s**, so the findings below do not stand for the paper's runs"),
             None => "the paper's durations".into(),
@@ -935,7 +935,7 @@ pub fn markdown(
             if let Ok(csv) = std::fs::read_to_string(rs[0].dir.join("diagnostics.csv")) {
                 let name = format!("{}-diagnostics.png", e.preset);
                 if std::fs::create_dir_all(pics).is_ok()
-                    && crate::render::diagnostics_plot(&csv)
+                    && crate::run::render::diagnostics_plot(&csv)
                         .save_png(&pics.join(&name))
                         .is_ok()
                 {
@@ -1030,7 +1030,7 @@ pub fn gallery_markdown(
         if let Ok(csv) = std::fs::read_to_string(r.dir.join("diagnostics.csv")) {
             let file = format!("{}-diagnostics.png", e.preset);
             if std::fs::create_dir_all(pics).is_ok()
-                && crate::render::diagnostics_plot(&csv)
+                && crate::run::render::diagnostics_plot(&csv)
                     .save_png(&pics.join(&file))
                     .is_ok()
             {
@@ -1039,7 +1039,7 @@ pub fn gallery_markdown(
                 s.push_str(&format!(
                     "\n**Diagnostics over the run (seed {}, {} s simulated)**\n\n![{} diagnostics]({})\n",
                     r.seed,
-                    crate::output::format_time(r.time_s, 1e-6),
+                    crate::run::output::format_time(r.time_s, 1e-6),
                     e.preset,
                     rel.display()
                 ));

@@ -242,9 +242,9 @@ impl LinkWorkspace {
     }
 }
 
-use crate::grid::Grid;
-use crate::simulation::{Cell, Event, EventKind};
-use crate::structure::{segment_point_distance, Wall};
+use crate::model::cell::{Cell, Event, EventKind};
+use crate::model::structure::{segment_point_distance, Wall};
+use crate::numerics::grid::Grid;
 
 /// Index of the cell with identity `id` (cells are kept sorted by identity).
 pub fn cell_index(cells: &[Cell], id: u64) -> Option<usize> {

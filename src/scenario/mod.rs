@@ -5,12 +5,14 @@
 //! `Model::from_scenario`, and nowhere else. Unknown keys are rejected.
 //! See `docs/SCENARIO.md` for every key, its unit, default and meaning.
 
-use crate::ib::DeltaKernel;
+use crate::numerics::delta::DeltaKernel;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// One micrometre in cm.
-pub const UM: f64 = 1e-4;
+pub mod build;
+pub mod memory;
+
+pub use crate::numerics::units::UM;
 
 /// Problems with a scenario: each names the key, the value and why.
 #[derive(Debug, thiserror::Error)]
@@ -329,7 +331,7 @@ pub struct MotilitySection {
     /// Which tumble rate follows a sensed increase:
     /// `"increase-sets-rate1"` (λ = Λ₁ after an increase, the default: SPEC
     /// §4) or `"increase-sets-rate0"` (the paper's §3 as printed).
-    pub chemotaxis_response: crate::microbe::Response,
+    pub chemotaxis_response: crate::model::microbe::Response,
     /// Interval between sensing times (s); default one flagellar period.
     pub sensing_interval_s: f64,
     /// Prescribed field: value at the origin.
@@ -351,7 +353,7 @@ impl Default for MotilitySection {
             tumble_rate_per_s: 4.0,
             tumble_rate_increase_per_s: 4.0,
             chemotaxis: Chemotaxis::None,
-            chemotaxis_response: crate::microbe::Response::IncreaseSetsRate1,
+            chemotaxis_response: crate::model::microbe::Response::IncreaseSetsRate1,
             sensing_interval_s: 0.01,
             prescribed_value: 0.0,
             prescribed_gradient_per_um: [0.0, 0.0],
@@ -437,7 +439,7 @@ pub struct WallSpec {
     pub stretch_modulus_dyn_per_cm: f64,
     /// Substrate condition: `"insulated"` (no flux) or `"saturated"` (c held at `substrate.wall_value`).
     #[serde(default)]
-    pub substrate: crate::substrate::WallSubstrate,
+    pub substrate: crate::model::substrate::WallSubstrate,
 }
 
 fn wall_tether() -> f64 {
@@ -525,43 +527,43 @@ pub struct Preset {
 pub const PRESETS: &[Preset] = &[
     Preset {
         name: "channel-flow",
-        toml: include_str!("../presets/channel-flow.toml"),
+        toml: include_str!("../../presets/channel-flow.toml"),
     },
     Preset {
         name: "ellipse-relaxation",
-        toml: include_str!("../presets/ellipse-relaxation.toml"),
+        toml: include_str!("../../presets/ellipse-relaxation.toml"),
     },
     Preset {
         name: "lone-swimmer",
-        toml: include_str!("../presets/lone-swimmer.toml"),
+        toml: include_str!("../../presets/lone-swimmer.toml"),
     },
     Preset {
         name: "fig2-motile-strong",
-        toml: include_str!("../presets/fig2-motile-strong.toml"),
+        toml: include_str!("../../presets/fig2-motile-strong.toml"),
     },
     Preset {
         name: "fig3-motile-weak",
-        toml: include_str!("../presets/fig3-motile-weak.toml"),
+        toml: include_str!("../../presets/fig3-motile-weak.toml"),
     },
     Preset {
         name: "fig4-nonmotile-weak",
-        toml: include_str!("../presets/fig4-nonmotile-weak.toml"),
+        toml: include_str!("../../presets/fig4-nonmotile-weak.toml"),
     },
     Preset {
         name: "fig5-chemotaxis-both-walls",
-        toml: include_str!("../presets/fig5-chemotaxis-both-walls.toml"),
+        toml: include_str!("../../presets/fig5-chemotaxis-both-walls.toml"),
     },
     Preset {
         name: "fig6-chemotaxis-upper-wall",
-        toml: include_str!("../presets/fig6-chemotaxis-upper-wall.toml"),
+        toml: include_str!("../../presets/fig6-chemotaxis-upper-wall.toml"),
     },
     Preset {
         name: "fig7-expansion",
-        toml: include_str!("../presets/fig7-expansion.toml"),
+        toml: include_str!("../../presets/fig7-expansion.toml"),
     },
     Preset {
         name: "appendix-convergence",
-        toml: include_str!("../presets/appendix-convergence.toml"),
+        toml: include_str!("../../presets/appendix-convergence.toml"),
     },
 ];
 
@@ -999,8 +1001,14 @@ impl Scenario {
         let mut r = self.clone();
         if r.cells.points == 0 {
             let d = &r.domain;
-            let grid = crate::grid::Grid::new(d.nx, d.ny, d.length_x_um * UM, d.length_y_um * UM);
-            r.cells.points = crate::structure::auto_ring_points(r.cells.radius_um * UM, grid.h());
+            let grid = crate::numerics::grid::Grid::new(
+                d.nx,
+                d.ny,
+                d.length_x_um * UM,
+                d.length_y_um * UM,
+            );
+            r.cells.points =
+                crate::model::structure::auto_ring_points(r.cells.radius_um * UM, grid.h());
         }
         if r.fluid.channel_point_um.is_none() {
             r.fluid.channel_point_um =
@@ -1039,7 +1047,7 @@ impl Scenario {
     }
 
     /// The fixed-width delta's support (µm, already checked positive and finite): within
-    /// the box and within what [`crate::ib::Blob`] covers on this grid.
+    /// the box and within what [`crate::numerics::delta::Blob`] covers on this grid.
     fn delta_width(&self, key: &str, width_um: f64) -> Result<(), ScenarioError> {
         let d = &self.domain;
         if width_um >= 0.5 * d.length_x_um.min(d.length_y_um) {
@@ -1049,8 +1057,9 @@ impl Scenario {
                 "must be below half the box's shorter side",
             ));
         }
-        let grid = crate::grid::Grid::new(d.nx, d.ny, d.length_x_um * UM, d.length_y_um * UM);
-        crate::ib::Blob::new(&grid, width_um * UM)
+        let grid =
+            crate::numerics::grid::Grid::new(d.nx, d.ny, d.length_x_um * UM, d.length_y_um * UM);
+        crate::numerics::delta::Blob::new(&grid, width_um * UM)
             .map(|_| ())
             .map_err(|why| invalid(key, width_um, &format!("on this grid the blob {why}")))
     }

@@ -33,11 +33,12 @@
 //! at the end, in cell diameters: `(1/(n D)) Σ_i |X_i^f − X_i^N|` (minimum
 //! image), D = 2R.
 
-use crate::grid::Grid;
-use crate::output::{write_atomic, OutputError};
+use crate::model::auto_ring_points;
+use crate::model::structure::polygon_spacing;
+use crate::numerics::grid::Grid;
+use crate::run::output::{write_atomic, OutputError};
+use crate::run::{RunError, Simulation};
 use crate::scenario::{Scenario, ScenarioError, UM};
-use crate::simulation::{auto_ring_points, RunError, Simulation};
-use crate::structure::polygon_spacing;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -120,7 +121,7 @@ pub struct Options {
     pub fixed_point_constants: Option<usize>,
     /// Grids run at the same time (threads). With one at a time, the fluid
     /// step of grids from 256×128 on runs on two threads
-    /// ([`crate::simulation::Model::auto_threads`]).
+    /// ([`crate::model::Model::auto_threads`]).
     pub threads: usize,
 }
 
@@ -419,7 +420,7 @@ pub fn run_study(opts: &Options, out: &Path) -> Result<Study, ConvergenceError> 
                 // spare core (the same numbers either way).
                 let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
                 let fluid_threads = if opts.threads.max(1) == 1 {
-                    crate::simulation::Model::auto_threads(&Grid::new(g[0], g[1], 1.0, 1.0), cores)
+                    crate::model::Model::auto_threads(&Grid::new(g[0], g[1], 1.0, 1.0), cores)
                 } else {
                     1
                 };

@@ -10,7 +10,7 @@
 //! ```
 //!
 //! `δ` is the cell's footprint ([`Footprints`]): by default a cosine bump of
-//! fixed physical width about the centroid ([`crate::ib::Blob`]), so that the
+//! fixed physical width about the centroid ([`crate::numerics::delta::Blob`]), so that the
 //! peak rate `R` — and with it how much of `c` the implicit uptake removes
 //! per step — does not grow as `1/h²` under refinement; or the paper's `δ_h`.
 //!
@@ -35,9 +35,9 @@
 //! Units: `c` dimensionless (1 = saturation), `D` in cm²/s, `a` in cm²/s
 //! (δ_h is per area, SPEC §6), velocities in cm/s.
 
-use crate::grid::Grid;
-use crate::ib::{BlobWeights, KernelWeights};
-use crate::structure::BlockedEdges;
+use crate::model::structure::BlockedEdges;
+use crate::numerics::delta::{BlobWeights, KernelWeights};
+use crate::numerics::grid::Grid;
 use serde::{Deserialize, Serialize};
 
 /// The substrate condition of a wall (scenario key `walls[k].substrate`).

@@ -105,7 +105,7 @@ impl Fft2 {
             row: vec![0.0; nx],
             scratch: vec![ZERO; scratch_len],
             #[cfg(target_arch = "x86_64")]
-            col64: (ny == 64 && crate::simd::avx512()).then(|| Kernel4 {
+            col64: (ny == 64 && crate::numerics::simd::avx512()).then(|| Kernel4 {
                 tw: Box::new([
                     avx512::Twiddles::new(64, false),
                     avx512::Twiddles::new(64, true),
@@ -113,7 +113,7 @@ impl Fft2 {
                 scratch: avx512::Scratch::new(),
             }),
             #[cfg(target_arch = "x86_64")]
-            row128: (nx == 128 && crate::simd::avx512()).then(|| Kernel4 {
+            row128: (nx == 128 && crate::numerics::simd::avx512()).then(|| Kernel4 {
                 tw: Box::new([
                     avx512::Twiddles::new(128, false),
                     avx512::Twiddles::new(128, true),
@@ -426,7 +426,7 @@ mod avx512 {
     /// Whether this CPU runs the kernels and `rustfft` would plan the
     /// butterflies they copy.
     pub fn available() -> bool {
-        crate::simd::detected()
+        crate::numerics::simd::detected()
     }
 
     /// Multiplies by `∓i` (forward / inverse): negate one part, swap.

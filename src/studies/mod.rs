@@ -1,0 +1,9 @@
+//! The studies layer: what runs many models and reports on them —
+//! validation cases, the Appendix's convergence study, the reproduction of
+//! the paper's experiments, parameter sweeps, benchmarks.
+
+pub mod bench;
+pub mod convergence;
+pub mod reproduce;
+pub mod sweep;
+pub mod validation;
