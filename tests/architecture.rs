@@ -220,5 +220,8 @@ fn the_crate_root_holds_only_the_layers() {
     mods.sort();
     let mut layers = LAYERS.to_vec();
     layers.sort();
-    assert_eq!(mods, layers, "src/lib.rs declares the layers and nothing else");
+    assert_eq!(
+        mods, layers,
+        "src/lib.rs declares the layers and nothing else"
+    );
 }
