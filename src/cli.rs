@@ -245,6 +245,10 @@ enum Command {
         /// on each grid (the "Threads" table); 1 skips the table.
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Skip the table of each vector kernel's gain (every kernel on,
+        /// each one off, all off, in one process).
+        #[arg(long)]
+        no_kernels: bool,
     },
 }
 
@@ -465,7 +469,8 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             no_cells,
             full,
             threads,
-        } => bench(doc, steps, &grids, no_cells, full, threads),
+            no_kernels,
+        } => bench(doc, steps, &grids, no_cells, full, threads, no_kernels),
     }
 }
 
@@ -1060,6 +1065,7 @@ fn convergence(
     Ok(0)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn bench(
     doc: Option<PathBuf>,
     steps: u64,
@@ -1067,6 +1073,7 @@ fn bench(
     no_cells: bool,
     full: Option<PathBuf>,
     threads: usize,
+    no_kernels: bool,
 ) -> anyhow::Result<i32> {
     check_threads(Some(threads))?;
     let mut grids = vec![(64, 32), (128, 64), (256, 128), (512, 256)];
@@ -1106,6 +1113,25 @@ fn bench(
                 t.serial_us.0, t.serial_us.1, t.threads, t.threaded_us.0, t.threaded_us.1, t.speedup, t.identical
             );
             thread_rows.push(t);
+        }
+    }
+    let mut kernel_rows = Vec::new();
+    if !no_kernels {
+        for r in &rows {
+            let (nx, ny) = (r.nx, r.ny);
+            eprintln!("… {nx}×{ny}, each vector kernel off in turn");
+            let n = r.steps.saturating_mul(5);
+            for k in biofilm_ib::studies::bench::run_kernel_comparison(nx, ny, 20, n) {
+                println!(
+                    "{nx}×{ny}: {}: {:.1} µs/step with all, {:.1} without, gain {:+.1} %, {} lines",
+                    k.kernel.map_or("all (portable)", |k| k.name()),
+                    k.all_us,
+                    k.without_us,
+                    100.0 * k.gain,
+                    k.lines
+                );
+                kernel_rows.push(k);
+            }
         }
     }
     let mut cell_rows = Vec::new();
@@ -1194,6 +1220,7 @@ fn bench(
             extra.push_str(&format!("\n## Sweeps\n\nThe example sweep `sweeps/links-x-motility.toml` (16 runs of 0.1 s at 128×64), timed by `biofilm-ib sweep … --jobs N --doc docs/SWEEP.md` (copied from docs/SWEEP.md; the load average says how busy the shared machine was):\n\n{table}"));
         }
     }
+    extra.push_str(&biofilm_ib::studies::bench::kernels_markdown(&kernel_rows));
     if let Some(doc) = doc {
         write_doc(
             &doc,

@@ -80,3 +80,33 @@ fn chemotaxis_run_is_the_same_with_and_without_avx512() {
         ],
     );
 }
+
+/// Steps `fig2-motile-strong` (128×64: every kernel applies) 3000 steps on
+/// `backend` in this process and returns the state.
+fn state_after(backend: simd::Backend) -> biofilm_ib::model::State {
+    let sc = biofilm_ib::scenario::Scenario::load("fig2-motile-strong", &[]).unwrap();
+    let mut m = biofilm_ib::model::Model::from_scenario(&sc).unwrap();
+    m.set_backend(backend);
+    for _ in 0..3000 {
+        m.step().unwrap();
+    }
+    m.state
+}
+
+#[test]
+fn every_backend_gives_the_same_state_in_one_process() {
+    if !simd::detected() {
+        eprintln!("no AVX-512 here: every backend is the portable one");
+    }
+    let portable = state_after(simd::Backend::PORTABLE);
+    assert!(!portable.cells.is_empty(), "cells were inserted");
+    let all = simd::Backend::avx512();
+    assert!(state_after(all) == portable, "AVX-512 against portable");
+    for k in simd::Kernel::ALL {
+        assert!(
+            state_after(all.without(k)) == portable,
+            "AVX-512 without {} against portable",
+            k.name()
+        );
+    }
+}

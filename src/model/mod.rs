@@ -53,6 +53,8 @@ pub struct Params {
     pub body_force: f64,
     /// Discrete delta function.
     pub kernel: DeltaKernel,
+    /// Vector kernels of the step (the same numbers with any).
+    pub backend: crate::numerics::simd::Backend,
     /// Advection on or off.
     pub advection: bool,
     /// Speed (cm/s) above which the run is declared blown up.
@@ -327,7 +329,8 @@ impl Model {
     /// building the workspace.
     pub fn new(params: Params, state: State, region: Vec<bool>) -> Model {
         let grid = params.grid;
-        let mut fluid = FluidSolver::new(grid, params.rho, params.mu, params.dt);
+        let mut fluid =
+            FluidSolver::with_backend(grid, params.rho, params.mu, params.dt, params.backend);
         fluid.set_advection(params.advection);
         let body = region
             .iter()
@@ -381,6 +384,19 @@ impl Model {
     /// only ([`crate::numerics::fluid::FluidSolver::set_threads`]).
     pub fn set_threads(&mut self, threads: usize) {
         self.work.fluid.set_threads(threads);
+    }
+
+    /// Runs the step on the vector kernels of `backend` from now on (the
+    /// same numbers bit for bit; `tests/simd_paths.rs`). Rebuilds the fluid
+    /// solver's plans and scratch, which hold nothing between steps.
+    pub fn set_backend(&mut self, backend: crate::numerics::simd::Backend) {
+        let p = &self.params;
+        let threads = self.threads();
+        let mut fluid = FluidSolver::with_backend(p.grid, p.rho, p.mu, p.dt, backend);
+        fluid.set_advection(p.advection);
+        fluid.set_threads(threads);
+        self.work.fluid = fluid;
+        self.params.backend = backend;
     }
 
     /// Threads of the fluid step.
@@ -845,6 +861,7 @@ impl Model {
                 }
                 let (forces, density) = (&w.force, &mut w.force_density);
                 ib::compute_weights_then(
+                    self.params.backend,
                     self.params.kernel,
                     grid,
                     &w.positions[..o],
@@ -881,7 +898,14 @@ impl Model {
         match &self.params.fixed_delta {
             None => {
                 let np = w.vel.len();
-                ib::interpolate(&self.params.grid, &w.weights[..np], uv, stride, &mut w.vel);
+                ib::interpolate(
+                    self.params.backend,
+                    &self.params.grid,
+                    &w.weights[..np],
+                    uv,
+                    stride,
+                    &mut w.vel,
+                );
             }
             Some(_) => w.blob_weights.interpolate(0, uv, stride, &mut w.vel),
         }

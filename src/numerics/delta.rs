@@ -18,6 +18,7 @@
 //! `[0, L)`).
 
 use crate::numerics::grid::Grid;
+use crate::numerics::simd::{Backend, Kernel};
 use serde::{Deserialize, Serialize};
 
 /// Choice of discrete delta function (scenario key `fluid.delta_kernel`).
@@ -352,13 +353,21 @@ pub fn compute_weights(
     points: &[[f64; 2]],
     weights: &mut [KernelWeights],
 ) {
-    compute_weights_then(kernel, grid, points, weights, |_, _| {});
+    compute_weights_then(
+        Backend::from_env(),
+        kernel,
+        grid,
+        points,
+        weights,
+        |_, _| {},
+    );
 }
 
 /// [`compute_weights`], handing each batch of finished weights (its first
 /// point's index and the batch) to `then` while they are still in L1: the
 /// step spreads each batch's forces at once.
 pub fn compute_weights_then(
+    backend: Backend,
     kernel: DeltaKernel,
     grid: &Grid,
     points: &[[f64; 2]],
@@ -369,7 +378,7 @@ pub fn compute_weights_then(
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
     #[cfg(target_arch = "x86_64")]
     let avx512 = kernel == DeltaKernel::Cosine
-        && crate::numerics::simd::avx512()
+        && backend.uses(Kernel::CosineWeights)
         && n[0] < (1 << 30)
         && n[1] < (1 << 30);
     let all = points;
@@ -496,6 +505,7 @@ pub fn spread_scalar(grid: &Grid, weights: &[KernelWeights], q: &[f64], c: &mut 
 /// order) to every point:
 /// `vel[l] = Σᵢⱼ u(xᵢⱼ) φφ` (cm/s), rows summed first, then the x nodes.
 pub fn interpolate(
+    backend: Backend,
     grid: &Grid,
     weights: &[KernelWeights],
     uv: &[[f64; 2]],
@@ -505,8 +515,8 @@ pub fn interpolate(
     assert!(row_stride >= grid.nx && uv.len() >= (grid.ny - 1) * row_stride + grid.nx);
     let nx = row_stride;
     #[cfg(target_arch = "x86_64")]
-    if crate::numerics::simd::avx512() {
-        // SAFETY: AVX-512F was detected; the vector loads are taken only for
+    if backend.uses(Kernel::Interpolation) {
+        // SAFETY: AVX-512F was detected (a backend uses a kernel only then); the vector loads are taken only for
         // points whose rows and four nodes lie inside the grid (checked
         // there), which `uv` holds (asserted).
         unsafe { interpolate_avx512(nx, [grid.nx, grid.ny], weights, uv, vel) };

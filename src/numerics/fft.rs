@@ -69,8 +69,16 @@ impl std::fmt::Debug for Fft2 {
 }
 
 impl Fft2 {
-    /// Plans the transforms for an `nx × ny` grid.
+    /// Plans the transforms for an `nx × ny` grid, with the default
+    /// [`Backend`](crate::numerics::simd::Backend).
     pub fn new(nx: usize, ny: usize) -> Self {
+        Self::with_backend(nx, ny, crate::numerics::simd::Backend::from_env())
+    }
+
+    /// Plans the transforms for an `nx × ny` grid; the 64-point columns and
+    /// 128-point rows take their AVX-512 kernels where `backend` uses them.
+    pub fn with_backend(nx: usize, ny: usize, backend: crate::numerics::simd::Backend) -> Self {
+        use crate::numerics::simd::Kernel;
         let mut rp = RealFftPlanner::<f64>::new();
         let r2c = rp.plan_fft_forward(nx);
         let c2r = rp.plan_fft_inverse(nx);
@@ -105,7 +113,7 @@ impl Fft2 {
             row: vec![0.0; nx],
             scratch: vec![ZERO; scratch_len],
             #[cfg(target_arch = "x86_64")]
-            col64: (ny == 64 && crate::numerics::simd::avx512()).then(|| Kernel4 {
+            col64: (ny == 64 && backend.uses(Kernel::InPlaceColumns64)).then(|| Kernel4 {
                 tw: Box::new([
                     avx512::Twiddles::new(64, false),
                     avx512::Twiddles::new(64, true),
@@ -113,7 +121,7 @@ impl Fft2 {
                 scratch: avx512::Scratch::new(),
             }),
             #[cfg(target_arch = "x86_64")]
-            row128: (nx == 128 && crate::numerics::simd::avx512()).then(|| Kernel4 {
+            row128: (nx == 128 && backend.uses(Kernel::Rows128)).then(|| Kernel4 {
                 tw: Box::new([
                     avx512::Twiddles::new(128, false),
                     avx512::Twiddles::new(128, true),

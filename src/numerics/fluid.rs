@@ -44,6 +44,7 @@
 use crate::numerics::fft::Fft2;
 use crate::numerics::grid::Grid;
 use crate::numerics::pool::{Pool, MAX_THREADS};
+use crate::numerics::simd::{Backend, Kernel};
 use num_complex::Complex64;
 
 /// The workspace of the fluid step: FFT plans, the packed field and its
@@ -115,8 +116,14 @@ impl FluidSolver {
     /// Plans the solver for `grid`, density `rho` (g/cm³), viscosity `mu`
     /// (g/(cm·s)) and time step `dt` (s).
     pub fn new(grid: Grid, rho: f64, mu: f64, dt: f64) -> Self {
+        Self::with_backend(grid, rho, mu, dt, Backend::from_env())
+    }
+
+    /// [`FluidSolver::new`] with the vector kernels of `backend` (the same
+    /// numbers, bit for bit, with any backend).
+    pub fn with_backend(grid: Grid, rho: f64, mu: f64, dt: f64, backend: Backend) -> Self {
         let (nx, ny) = (grid.nx, grid.ny);
-        let fft = Fft2::new(nx, ny);
+        let fft = Fft2::with_backend(nx, ny, backend);
         let nkx = fft.nkx();
         let sym_x: Vec<f64> = (0..nkx).map(|k| centred_symbol(k, nx, grid.hx)).collect();
         let sym_y: Vec<f64> = (0..ny).map(|k| centred_symbol(k, ny, grid.hy)).collect();
@@ -168,7 +175,7 @@ impl FluidSolver {
             z: vec![zero; stride * ny],
             stride,
             in_place,
-            avx512: crate::numerics::simd::avx512(),
+            avx512: backend.uses(Kernel::AdvectionRows),
             strip_a: vec![zero; width * ny],
             strip_b: vec![zero; width * ny],
             strips,

@@ -71,6 +71,7 @@ impl Model {
             mu: sc.fluid.viscosity_g_cm_s,
             body_force: sc.fluid.body_force_dyn_per_cm3,
             kernel: sc.fluid.delta_kernel,
+            backend: crate::numerics::simd::Backend::from_env(),
             advection: sc.fluid.advection,
             speed_limit: sc.time.max_cfl * h / dt,
             cell_radius: radius,

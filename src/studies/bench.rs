@@ -423,3 +423,189 @@ pub fn markdown(
     s.push_str(extra);
     s
 }
+
+/// What one vector kernel gains: the step with every kernel against the
+/// step with this one on its portable path, in one process, block by block
+/// in turn.
+#[derive(Clone, Debug)]
+pub struct KernelRow {
+    /// Grid.
+    pub nx: usize,
+    /// Grid.
+    pub ny: usize,
+    /// The kernel (`None`: all of them, i.e. the portable backend).
+    pub kernel: Option<crate::numerics::simd::Kernel>,
+    /// Median µs per step with every kernel.
+    pub all_us: f64,
+    /// Median µs per step with this kernel (or all) off.
+    pub without_us: f64,
+    /// Median over blocks of (without / all − 1): the share of a step the
+    /// kernel saves.
+    pub gain: f64,
+    /// Source lines of the kernel (its functions with their doc comments).
+    pub lines: usize,
+}
+
+/// Lines of the function `name` in `src` (from its doc comment and
+/// attributes to its closing brace; 0 if absent).
+fn fn_lines(src: &str, name: &str) -> usize {
+    let lines: Vec<&str> = src.lines().collect();
+    let needle = format!("fn {name}(");
+    let Some(i) = lines.iter().position(|l| l.contains(&needle)) else {
+        return 0;
+    };
+    let mut s = i;
+    while s > 0 && {
+        let t = lines[s - 1].trim_start();
+        t.starts_with("///") || t.starts_with("#[")
+    } {
+        s -= 1;
+    }
+    let mut depth = 0i64;
+    for (j, l) in lines.iter().enumerate().skip(i) {
+        depth += l.matches('{').count() as i64 - l.matches('}').count() as i64;
+        if depth == 0 && l.contains('}') {
+            return j - s + 1;
+        }
+    }
+    0
+}
+
+/// The source lines each kernel costs, counted from the sources this
+/// binary was built from: its AVX-512 functions and the portable entry
+/// points that exist only for it. The 64- and 128-point FFT kernels also
+/// share the butterflies of `numerics::fft`'s `avx512` module (counted in
+/// [`shared_fft_lines`]).
+pub fn kernel_lines(k: crate::numerics::simd::Kernel) -> usize {
+    use crate::numerics::simd::Kernel;
+    const FFT: &str = include_str!("../numerics/fft.rs");
+    const FLUID: &str = include_str!("../numerics/fluid.rs");
+    const DELTA: &str = include_str!("../numerics/delta.rs");
+    let sum = |src: &str, names: &[&str]| names.iter().map(|n| fn_lines(src, n)).sum::<usize>();
+    match k {
+        Kernel::InPlaceColumns64 => {
+            sum(FFT, &["columns64", "columns64_avx512", "columns_strided"])
+                + sum(FLUID, &["transform_in_place", "row_group_avx512"])
+        }
+        Kernel::Rows128 => sum(FFT, &["rows128", "rows128_avx512", "rows_strided"]),
+        Kernel::CosineWeights => sum(DELTA, &["cosine_batch_avx512"]),
+        Kernel::Interpolation => sum(DELTA, &["interpolate_avx512"]),
+        Kernel::AdvectionRows => sum(FLUID, &["w_row_avx512"]),
+    }
+}
+
+/// Lines of the butterflies, twiddles and transposes the two FFT kernels
+/// share (the `avx512` module of `numerics::fft` less their own functions).
+pub fn shared_fft_lines() -> usize {
+    const FFT: &str = include_str!("../numerics/fft.rs");
+    let lines: Vec<&str> = FFT.lines().collect();
+    let Some(start) = lines.iter().position(|l| l.starts_with("mod avx512")) else {
+        return 0;
+    };
+    let end = lines[start..]
+        .iter()
+        .position(|l| *l == "}")
+        .map_or(lines.len(), |e| start + e);
+    let own: usize = ["columns64", "columns64_avx512", "rows128", "rows128_avx512"]
+        .iter()
+        .map(|n| fn_lines(FFT, n))
+        .sum();
+    (end - start + 1).saturating_sub(own)
+}
+
+/// Times the benchmark scenario (64 rings) with every vector kernel,
+/// with each kernel in turn on its portable path, and fully portable: one
+/// model per backend in this process, blocks in turn (twenty, after
+/// `warmup` steps each), so that every backend sees the same load. Empty
+/// where the CPU has no AVX-512.
+pub fn run_kernel_comparison(nx: usize, ny: usize, warmup: u64, steps: u64) -> Vec<KernelRow> {
+    use crate::numerics::simd::{Backend, Kernel};
+    let all = Backend::avx512();
+    if !all.any() {
+        return Vec::new();
+    }
+    let sc = bench_scenario(nx, ny, 64, 12);
+    let mut backends: Vec<(Option<Kernel>, Backend)> = vec![(None, all)];
+    backends.extend(
+        Kernel::ALL
+            .iter()
+            .filter(|k| k.applies(nx, ny))
+            .map(|&k| (Some(k), all.without(k))),
+    );
+    backends.push((None, Backend::PORTABLE));
+    let mut models: Vec<Model> = backends
+        .iter()
+        .map(|(_, b)| {
+            let mut m = Model::from_scenario(&sc).expect("benchmark scenario is valid");
+            m.set_backend(*b);
+            for _ in 0..warmup {
+                m.step().expect("benchmark run is stable");
+            }
+            m
+        })
+        .collect();
+    let blocks = 20;
+    let per_block = (steps / blocks).max(1);
+    let mut times = vec![Vec::new(); models.len()];
+    for _ in 0..blocks {
+        for (m, t) in models.iter_mut().zip(&mut times) {
+            let start = Instant::now();
+            for _ in 0..per_block {
+                m.step().expect("benchmark run is stable");
+            }
+            t.push(start.elapsed().as_secs_f64() * 1e6 / per_block as f64);
+        }
+    }
+    let all_us = median_min(&mut times[0].clone()).0;
+    backends
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(i, (k, _))| {
+            let mut ratio: Vec<f64> = times[i]
+                .iter()
+                .zip(&times[0])
+                .map(|(w, a)| w / a - 1.0)
+                .collect();
+            KernelRow {
+                nx,
+                ny,
+                kernel: *k,
+                all_us,
+                without_us: median_min(&mut times[i].clone()).0,
+                gain: median_min(&mut ratio).0,
+                lines: match k {
+                    Some(k) => kernel_lines(*k),
+                    None => {
+                        Kernel::ALL.iter().map(|&k| kernel_lines(k)).sum::<usize>()
+                            + shared_fft_lines()
+                    }
+                },
+            }
+        })
+        .collect()
+}
+
+/// The kernels table of docs/PERFORMANCE.md.
+pub fn kernels_markdown(rows: &[KernelRow]) -> String {
+    if rows.is_empty() {
+        return "\n## Vector kernels\n\nThis CPU has no AVX-512: every step ran the portable code.\n".into();
+    }
+    let mut s = format!(
+        "\n## Vector kernels\n\nEach AVX-512 kernel's gain, measured in one process: the benchmark scenario (64 rings) with every kernel on, with that kernel alone on its portable path, and fully portable, one model each, twenty blocks in turn (`Backend::without`; the states are the same bit for bit, tests/simd_paths.rs). Gain: the median over blocks of (step without it / step with all − 1). Lines: the kernel's own functions with their doc comments; the two FFT kernels also share {} lines of butterflies and transposes. A kernel that has no work on a grid (the FFT kernels exist for one length each) is not listed there.\n\n| grid | kernel | µs/step, all on | µs/step, this off | gain | lines |\n|---|---|---|---|---|---|\n",
+        shared_fft_lines()
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "| {}×{} | {} | {:.1} | {:.1} | {:+.1} % | {} |\n",
+            r.nx,
+            r.ny,
+            r.kernel.map_or("all (portable backend)", |k| k.name()),
+            r.all_us,
+            r.without_us,
+            100.0 * r.gain,
+            r.lines
+        ));
+    }
+    s
+}
