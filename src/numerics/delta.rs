@@ -680,7 +680,9 @@ mod tests {
         };
         let uv = vec![[1.0, 1.0]; 32];
         let mut vel = [[0.0; 2]];
-        interpolate(&grid, &[w], &uv, 8, &mut vel);
+        for backend in [Backend::avx512(), Backend::PORTABLE] {
+            interpolate(backend, &grid, &[w], &uv, 8, &mut vel);
+        }
     }
 
     /// The vectorised interpolation against the node-by-node one
@@ -714,7 +716,7 @@ mod tests {
                     .map(|&p| KernelWeights::compute(kernel, &grid, p))
                     .collect();
                 let mut vel = vec![[0.0; 2]; w.len()];
-                interpolate(&grid, &w, &uv, stride, &mut vel);
+                interpolate(Backend::avx512(), &grid, &w, &uv, stride, &mut vel);
                 let wrapped = w.iter().filter(|w| w.ix[3] != w.ix[0] + 3).count();
                 assert!(wrapped > 0 && wrapped < w.len(), "both paths taken");
                 for (k, (w, v)) in w.iter().zip(&vel).enumerate() {

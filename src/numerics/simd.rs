@@ -59,7 +59,7 @@ impl Kernel {
     /// exist for one transform length each).
     pub fn applies(self, nx: usize, ny: usize) -> bool {
         match self {
-            Kernel::InPlaceColumns64 => ny == 64 && nx % 8 == 0,
+            Kernel::InPlaceColumns64 => ny == 64 && nx.is_multiple_of(8),
             Kernel::Rows128 => nx == 128,
             _ => true,
         }
