@@ -861,7 +861,6 @@ impl Model {
                 }
                 let (forces, density) = (&w.force, &mut w.force_density);
                 ib::compute_weights_then(
-                    self.params.backend,
                     self.params.kernel,
                     grid,
                     &w.positions[..o],
@@ -898,14 +897,7 @@ impl Model {
         match &self.params.fixed_delta {
             None => {
                 let np = w.vel.len();
-                ib::interpolate(
-                    self.params.backend,
-                    &self.params.grid,
-                    &w.weights[..np],
-                    uv,
-                    stride,
-                    &mut w.vel,
-                );
+                ib::interpolate(&self.params.grid, &w.weights[..np], uv, stride, &mut w.vel);
             }
             Some(_) => w.blob_weights.interpolate(0, uv, stride, &mut w.vel),
         }

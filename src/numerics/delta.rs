@@ -18,7 +18,6 @@
 //! `[0, L)`).
 
 use crate::numerics::grid::Grid;
-use crate::numerics::simd::{Backend, Kernel};
 use serde::{Deserialize, Serialize};
 
 /// Choice of discrete delta function (scenario key `fluid.delta_kernel`).
@@ -134,135 +133,6 @@ const COS_TAYLOR: [f64; 9] = [
     1.0,
 ];
 
-/// The cosine kernel's weights of eight points in AVX-512 registers: the
-/// operations of [`compute_weights_then`]'s batches (and of
-/// [`KernelWeights::compute`]) in the same order, so the same numbers.
-/// Returns `false`, writing nothing, unless every node at or below a point
-/// lies in `[1, n]` (NaN included), where the four nodes need at most one
-/// wrap.
-///
-/// # Safety
-/// AVX-512F; `n` below 2³⁰.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2")]
-unsafe fn cosine_batch_avx512(
-    p: &[[f64; 2]; 8],
-    inv: [f64; 2],
-    n: [usize; 2],
-    out: &mut [KernelWeights; 8],
-) -> bool {
-    use std::arch::x86_64::*;
-    let (mul, add, sub, k) = (_mm512_mul_pd, _mm512_add_pd, _mm512_sub_pd, _mm512_set1_pd);
-    let pp = p.as_ptr().cast::<f64>();
-    let (p0, p1) = (_mm512_loadu_pd(pp), _mm512_loadu_pd(pp.add(8)));
-    let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
-    let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
-    let sx = mul(_mm512_permutex2var_pd(p0, even, p1), k(inv[0]));
-    let sy = mul(_mm512_permutex2var_pd(p0, odd, p1), k(inv[1]));
-    const FLOOR: i32 = _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC;
-    let (fx, fy) = (
-        _mm512_roundscale_pd::<FLOOR>(sx),
-        _mm512_roundscale_pd::<FLOOR>(sy),
-    );
-    let within = |f: __m512d, n: usize| {
-        _mm512_cmp_pd_mask::<_CMP_GE_OQ>(f, k(1.0))
-            & _mm512_cmp_pd_mask::<_CMP_LE_OQ>(f, k(n as f64))
-    };
-    if within(fx, n[0]) & within(fy, n[1]) != 0xff {
-        return false;
-    }
-    // Node indices f − 1 … f + 2, wrapped once, transposed to four per point.
-    let indices = |f: __m512d, n: usize| -> [__m256i; 4] {
-        let base = _mm256_sub_epi32(_mm512_cvttpd_epi32(f), _mm256_set1_epi32(1));
-        let (nn, top) = (_mm256_set1_epi32(n as i32), _mm256_set1_epi32(n as i32 - 1));
-        let i: [__m256i; 4] = std::array::from_fn(|a| {
-            let v = _mm256_add_epi32(base, _mm256_set1_epi32(a as i32));
-            _mm256_sub_epi32(v, _mm256_and_si256(_mm256_cmpgt_epi32(v, top), nn))
-        });
-        let (t0, t1) = (
-            _mm256_unpacklo_epi32(i[0], i[1]),
-            _mm256_unpackhi_epi32(i[0], i[1]),
-        );
-        let (t2, t3) = (
-            _mm256_unpacklo_epi32(i[2], i[3]),
-            _mm256_unpackhi_epi32(i[2], i[3]),
-        );
-        // Points (0, 4), (1, 5), (2, 6), (3, 7) in the two halves.
-        [
-            _mm256_unpacklo_epi64(t0, t2),
-            _mm256_unpackhi_epi64(t0, t2),
-            _mm256_unpacklo_epi64(t1, t3),
-            _mm256_unpackhi_epi64(t1, t3),
-        ]
-    };
-    let (ix, jy) = (indices(fx, n[0]), indices(fy, n[1]));
-    for q in 0..4 {
-        let put = |v: __m256i, w: &mut [u32; 4], hi: bool| {
-            let h = if hi {
-                _mm256_extracti128_si256::<1>(v)
-            } else {
-                _mm256_castsi256_si128(v)
-            };
-            _mm_storeu_si128(w.as_mut_ptr().cast(), h);
-        };
-        put(ix[q], &mut out[q].ix, false);
-        put(ix[q], &mut out[q + 4].ix, true);
-        put(jy[q], &mut out[q].jy, false);
-        put(jy[q], &mut out[q + 4].jy, true);
-    }
-    // sin, cos(πr/2) as sin_cos_quarter, then the four weights.
-    let weights = |r: __m512d| -> [__m512d; 4] {
-        let d = mul(sub(r, k(0.5)), k(std::f64::consts::FRAC_PI_2));
-        let d2 = mul(d, d);
-        let mut t = k(SIN_TAYLOR[0]);
-        for &a in &SIN_TAYLOR[1..] {
-            t = add(k(a), mul(d2, t));
-        }
-        let sd = mul(d, t);
-        let mut cd = k(COS_TAYLOR[0]);
-        for &a in &COS_TAYLOR[1..] {
-            cd = add(k(a), mul(d2, cd));
-        }
-        let h = k(std::f64::consts::FRAC_1_SQRT_2);
-        let (s, c) = (mul(add(cd, sd), h), mul(sub(cd, sd), h));
-        let (q, one) = (k(0.25), k(1.0));
-        [
-            mul(q, sub(one, s)),
-            mul(q, add(one, c)),
-            mul(q, add(one, s)),
-            mul(q, sub(one, c)),
-        ]
-    };
-    // Four weights of eight points → eight runs of four.
-    let store = |w: [__m512d; 4], pick: &mut dyn FnMut(usize) -> *mut f64| {
-        let (a, b) = (
-            _mm512_unpacklo_pd(w[0], w[1]),
-            _mm512_unpacklo_pd(w[2], w[3]),
-        );
-        let (c, d) = (
-            _mm512_unpackhi_pd(w[0], w[1]),
-            _mm512_unpackhi_pd(w[2], w[3]),
-        );
-        // a, b: points 0, 2, 4, 6 (one per 128-bit lane); c, d: 1, 3, 5, 7.
-        for (lo, hi, first) in [(a, b, 0), (c, d, 1)] {
-            let x = _mm512_shuffle_f64x2::<0b01_00_01_00>(lo, hi); // (l0, l1, h0, h1)
-            let y = _mm512_shuffle_f64x2::<0b11_10_11_10>(lo, hi); // (l2, l3, h2, h3)
-            let x = _mm512_shuffle_f64x2::<0b11_01_10_00>(x, x); // (l0, h0, l1, h1)
-            let y = _mm512_shuffle_f64x2::<0b11_01_10_00>(y, y);
-            _mm256_storeu_pd(pick(first), _mm512_castpd512_pd256(x));
-            _mm256_storeu_pd(pick(first + 2), _mm512_extractf64x4_pd::<1>(x));
-            _mm256_storeu_pd(pick(first + 4), _mm512_castpd512_pd256(y));
-            _mm256_storeu_pd(pick(first + 6), _mm512_extractf64x4_pd::<1>(y));
-        }
-    };
-    let wx = weights(sub(sx, fx));
-    let wy = weights(sub(sy, fy));
-    let base = out.as_mut_ptr();
-    store(wx, &mut |q| (*base.add(q)).wx.as_mut_ptr());
-    store(wy, &mut |q| (*base.add(q)).wy.as_mut_ptr());
-    true
-}
-
 /// Node indices along one axis for the coordinate `x` (cm), mesh width
 /// given as its inverse, and the offset `r ∈ [0, 1)` of `x` above the node
 /// at or below it (mesh units).
@@ -353,21 +223,13 @@ pub fn compute_weights(
     points: &[[f64; 2]],
     weights: &mut [KernelWeights],
 ) {
-    compute_weights_then(
-        Backend::from_env(),
-        kernel,
-        grid,
-        points,
-        weights,
-        |_, _| {},
-    );
+    compute_weights_then(kernel, grid, points, weights, |_, _| {});
 }
 
 /// [`compute_weights`], handing each batch of finished weights (its first
 /// point's index and the batch) to `then` while they are still in L1: the
 /// step spreads each batch's forces at once.
 pub fn compute_weights_then(
-    backend: Backend,
     kernel: DeltaKernel,
     grid: &Grid,
     points: &[[f64; 2]],
@@ -376,33 +238,8 @@ pub fn compute_weights_then(
 ) {
     const B: usize = 8;
     let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
-    #[cfg(target_arch = "x86_64")]
-    let avx512 = kernel == DeltaKernel::Cosine
-        && backend.uses(Kernel::CosineWeights)
-        && n[0] < (1 << 30)
-        && n[1] < (1 << 30);
-    let all = points;
     let mut points = points.iter();
     for (b, chunk) in weights.chunks_mut(B).enumerate() {
-        #[cfg(target_arch = "x86_64")]
-        if avx512 && chunk.len() == B && (b + 1) * B <= all.len() {
-            // Read in place (a copy would stall the wide load on the
-            // narrow stores that made it).
-            let p: &[[f64; 2]; B] = all[b * B..(b + 1) * B].try_into().expect("B");
-            points.nth(B - 1);
-            let chunk: &mut [KernelWeights; B] = chunk.try_into().expect("B");
-            // SAFETY: AVX-512F was detected.
-            if unsafe { cosine_batch_avx512(p, inv, n, chunk) } {
-                then(b * B, chunk);
-                continue;
-            }
-            // Outside [1, n] somewhere: point by point.
-            for (w, q) in chunk.iter_mut().zip(p) {
-                *w = KernelWeights::compute_scaled(kernel, inv, n, *q);
-            }
-            then(b * B, chunk);
-            continue;
-        }
         // Coordinates in mesh units, x and y interleaved.
         let mut sc = [0.0f64; 2 * B];
         let mut m = 0;
@@ -505,7 +342,6 @@ pub fn spread_scalar(grid: &Grid, weights: &[KernelWeights], q: &[f64], c: &mut 
 /// order) to every point:
 /// `vel[l] = Σᵢⱼ u(xᵢⱼ) φφ` (cm/s), rows summed first, then the x nodes.
 pub fn interpolate(
-    backend: Backend,
     grid: &Grid,
     weights: &[KernelWeights],
     uv: &[[f64; 2]],
@@ -514,66 +350,8 @@ pub fn interpolate(
 ) {
     assert!(row_stride >= grid.nx && uv.len() >= (grid.ny - 1) * row_stride + grid.nx);
     let nx = row_stride;
-    #[cfg(target_arch = "x86_64")]
-    if backend.uses(Kernel::Interpolation) {
-        // SAFETY: AVX-512F was detected (a backend uses a kernel only then); the vector loads are taken only for
-        // points whose rows and four nodes lie inside the grid (checked
-        // there), which `uv` holds (asserted).
-        unsafe { interpolate_avx512(nx, [grid.nx, grid.ny], weights, uv, vel) };
-        return;
-    }
     for (w, out) in weights.iter().zip(vel.iter_mut()) {
         *out = interpolate_point(nx, w, uv);
-    }
-}
-
-/// [`interpolate`] with a point's row of four nodes `(u, v)` in one
-/// AVX-512 register: per node the same sums in the same order (rows first,
-/// from zero, then the x nodes in order, from zero), so the same numbers.
-///
-/// # Safety
-/// AVX-512F; `uv` holds the `dims = [nx, ny]` grid at row stride `nx`.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn interpolate_avx512(
-    nx: usize,
-    dims: [usize; 2],
-    weights: &[KernelWeights],
-    uv: &[[f64; 2]],
-    vel: &mut [[f64; 2]],
-) {
-    use std::arch::x86_64::*;
-    let p = uv.as_ptr().cast::<f64>();
-    let dup = _mm512_setr_epi64(0, 0, 1, 1, 2, 2, 3, 3);
-    for (w, out) in weights.iter().zip(vel.iter_mut()) {
-        let i0 = w.ix[0] as usize;
-        // Four consecutive nodes of four rows inside the grid, or node by
-        // node (wrapped points; indices from elsewhere are bounds-checked).
-        let (ix, jy) = (w.ix, w.jy);
-        let j_max = jy[0].max(jy[1]).max(jy[2]).max(jy[3]) as usize;
-        let inside = (ix[1] == ix[0] + 1)
-            & (ix[2] == ix[0] + 2)
-            & (ix[3] == ix[0] + 3)
-            & (i0 + 3 < dims[0])
-            & (j_max < dims[1]);
-        if !inside {
-            *out = interpolate_point(nx, w, uv);
-            continue;
-        }
-        let mut c = _mm512_setzero_pd();
-        for b in 0..4 {
-            let row = _mm512_loadu_pd(p.add(2 * (w.jy[b] as usize * nx + i0)));
-            c = _mm512_add_pd(c, _mm512_mul_pd(row, _mm512_set1_pd(w.wy[b])));
-        }
-        let wx = _mm512_permutexvar_pd(dup, _mm512_castpd256_pd512(_mm256_loadu_pd(w.wx.as_ptr())));
-        let t = _mm512_mul_pd(c, wx);
-        let lo = _mm512_castpd512_pd256(t);
-        let hi = _mm512_extractf64x4_pd::<1>(t);
-        let mut s = _mm_add_pd(_mm_setzero_pd(), _mm256_castpd256_pd128(lo));
-        s = _mm_add_pd(s, _mm256_extractf128_pd::<1>(lo));
-        s = _mm_add_pd(s, _mm256_castpd256_pd128(hi));
-        s = _mm_add_pd(s, _mm256_extractf128_pd::<1>(hi));
-        _mm_storeu_pd(out.as_mut_ptr(), s);
     }
 }
 
@@ -680,9 +458,7 @@ mod tests {
         };
         let uv = vec![[1.0, 1.0]; 32];
         let mut vel = [[0.0; 2]];
-        for backend in [Backend::avx512(), Backend::PORTABLE] {
-            interpolate(backend, &grid, &[w], &uv, 8, &mut vel);
-        }
+        interpolate(&grid, &[w], &uv, 8, &mut vel);
     }
 
     /// The vectorised interpolation against the node-by-node one
@@ -716,7 +492,7 @@ mod tests {
                     .map(|&p| KernelWeights::compute(kernel, &grid, p))
                     .collect();
                 let mut vel = vec![[0.0; 2]; w.len()];
-                interpolate(Backend::avx512(), &grid, &w, &uv, stride, &mut vel);
+                interpolate(&grid, &w, &uv, stride, &mut vel);
                 let wrapped = w.iter().filter(|w| w.ix[3] != w.ix[0] + 3).count();
                 assert!(wrapped > 0 && wrapped < w.len(), "both paths taken");
                 for (k, (w, v)) in w.iter().zip(&vel).enumerate() {

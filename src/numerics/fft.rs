@@ -49,9 +49,6 @@ pub struct Fft2 {
     /// [`Fft2::has_strided_columns`]).
     #[cfg(target_arch = "x86_64")]
     col64: Option<Kernel4>,
-    /// The four-row kernel, where it applies (`nx = 128`, AVX-512).
-    #[cfg(target_arch = "x86_64")]
-    row128: Option<Kernel4>,
 }
 
 /// Twiddles (forward, inverse) and scratch of a four-at-a-time kernel.
@@ -120,14 +117,6 @@ impl Fft2 {
                 ]),
                 scratch: avx512::Scratch::new(),
             }),
-            #[cfg(target_arch = "x86_64")]
-            row128: (nx == 128 && backend.uses(Kernel::Rows128)).then(|| Kernel4 {
-                tw: Box::new([
-                    avx512::Twiddles::new(128, false),
-                    avx512::Twiddles::new(128, true),
-                ]),
-                scratch: avx512::Scratch::new(),
-            }),
         }
     }
 
@@ -146,11 +135,6 @@ impl Fft2 {
             scratch: vec![ZERO; self.scratch.len()],
             #[cfg(target_arch = "x86_64")]
             col64: self.col64.as_ref().map(|c| Kernel4 {
-                tw: c.tw.clone(),
-                scratch: avx512::Scratch::new(),
-            }),
-            #[cfg(target_arch = "x86_64")]
-            row128: self.row128.as_ref().map(|c| Kernel4 {
                 tw: c.tw.clone(),
                 scratch: avx512::Scratch::new(),
             }),
@@ -282,8 +266,9 @@ impl Fft2 {
     /// Forward (or unnormalised inverse) transforms along x of the rows
     /// `rows` of `z`, row `j` being `z[j·stride .. j·stride + nx]`, in
     /// place: the same numbers bit for bit as [`Fft2::rows_complex`] on each
-    /// row. Where `nx = 128` and the CPU has AVX-512, four rows at a time
-    /// share the registers (transposed in and out), the rest go one by one.
+    /// row, one by one (a four-row AVX-512 kernel for nx = 128 measured a
+    /// gain of 0.4–4 % of a step, below the 3 % its 110 lines had to earn,
+    /// and was dropped: docs/PERFORMANCE.md, "Vector kernels").
     pub fn rows_strided(
         &mut self,
         z: &mut [Complex64],
@@ -292,15 +277,7 @@ impl Fft2 {
         inverse: bool,
     ) {
         let nx = self.nx;
-        let mut j = rows.start;
-        #[cfg(target_arch = "x86_64")]
-        if let Some(c) = &mut self.row128 {
-            let tw = &c.tw[usize::from(inverse)];
-            while j.checked_add(4).is_some_and(|e| e <= rows.end) {
-                avx512::rows128(z, stride, j, tw, &mut c.scratch);
-                j += 4;
-            }
-        }
+        let j = rows.start;
         if stride == nx && j < rows.end {
             // Contiguous rows: one call.
             self.rows_complex(&mut z[j * nx..rows.end * nx], inverse);
@@ -371,10 +348,6 @@ pub fn transpose_tiled(input: &[Complex64], output: &mut [Complex64], width: usi
 ///   contiguous columns and back. `rustfft`'s size-64 butterfly is an 8 × 8
 ///   mixed radix: size-8 butterflies down the stride-8 sub-sequences,
 ///   twiddles `W₆₄^{k₁c}`, size-8 butterflies across.
-/// * [`rows128`]: length 128 along four rows (one column of the four rows
-///   per register, after a 4 × 4 transpose of complex values): `rustfft`'s
-///   size-128 butterfly is a 16 × 8 mixed radix with size-16 butterflies
-///   (4 × 4) across.
 ///
 /// Each size-8 butterfly is a 4 × 2 mixed radix, and a complex product
 /// `a·w` is `fmaddsub(re a, w, im a · swap w)`: the same fused roundings.
@@ -386,15 +359,12 @@ mod avx512 {
     use std::arch::x86_64::*;
 
     /// `W_n^k = exp(∓2πik/n)` as `(re, im)` and `(im, re)` pairs, `k < n`,
-    /// computed as `rustfft` computes its twiddles, and the size-16
-    /// butterfly's `W₁₆¹`, `W₁₆³` (computed for length 16, as `rustfft`
-    /// does: not the same bits as `W₁₂₈⁸`, `W₁₂₈²⁴` in general).
+    /// computed as `rustfft` computes its twiddles.
     #[derive(Debug, Clone)]
     pub struct Twiddles {
         inverse: bool,
         w: Vec<[f64; 2]>,
         w_swapped: Vec<[f64; 2]>,
-        w16: [[[f64; 2]; 2]; 3],
     }
 
     fn twiddle_pair(k: usize, n: usize, inverse: bool) -> [f64; 2] {
@@ -407,15 +377,10 @@ mod avx512 {
         pub fn new(n: usize, inverse: bool) -> Self {
             let w: Vec<[f64; 2]> = (0..n).map(|k| twiddle_pair(k, n, inverse)).collect();
             let w_swapped = w.iter().map(|&[re, im]| [im, re]).collect();
-            let t1 = twiddle_pair(1, 16, inverse);
-            let t3 = twiddle_pair(3, 16, inverse);
-            let m1 = [-t1[0], -t1[1]];
-            let sw = |t: [f64; 2]| [t[1], t[0]];
             Twiddles {
                 inverse,
                 w,
                 w_swapped,
-                w16: [[t1, sw(t1)], [t3, sw(t3)], [m1, sw(m1)]],
             }
         }
     }
@@ -492,32 +457,6 @@ mod avx512 {
         [o0, o2, o4, o6, o1, o3, o5, o7]
     }
 
-    /// The size-16 butterfly (4 × 4) on `x`, results `X[k]` at `out[k]`.
-    #[inline(always)]
-    unsafe fn butterfly16(x: &[__m512d; 16], tw: &Twiddles) -> [__m512d; 16] {
-        let inverse = tw.inverse;
-        let [t1, t3, m1] = &tw.w16;
-        let mut mid1 = butterfly4([x[1], x[5], x[9], x[13]], inverse);
-        mid1[1] = twiddle(mid1[1], &t1[0], &t1[1]);
-        mid1[2] = twiddle8_1(mid1[2], inverse);
-        mid1[3] = twiddle(mid1[3], &t3[0], &t3[1]);
-        let mut mid2 = butterfly4([x[2], x[6], x[10], x[14]], inverse);
-        mid2[1] = twiddle8_1(mid2[1], inverse);
-        mid2[2] = rotate90(mid2[2], inverse);
-        mid2[3] = twiddle8_3(mid2[3], inverse);
-        let mut mid3 = butterfly4([x[3], x[7], x[11], x[15]], inverse);
-        mid3[1] = twiddle(mid3[1], &t3[0], &t3[1]);
-        mid3[2] = twiddle8_3(mid3[2], inverse);
-        mid3[3] = twiddle(mid3[3], &m1[0], &m1[1]);
-        let mid0 = butterfly4([x[0], x[4], x[8], x[12]], inverse);
-        let mut out = [_mm512_setzero_pd(); 16];
-        for i in 0..4 {
-            let o = butterfly4([mid0[i], mid1[i], mid2[i], mid3[i]], inverse);
-            (out[i], out[i + 4], out[i + 8], out[i + 12]) = (o[0], o[1], o[2], o[3]);
-        }
-        out
-    }
-
     /// `x · w` for the twiddle pair `w = (re, im)`, `ws = (im, re)`.
     #[inline(always)]
     unsafe fn twiddle(x: __m512d, w: &[f64; 2], ws: &[f64; 2]) -> __m512d {
@@ -528,22 +467,6 @@ mod avx512 {
         };
         let (re, im) = (_mm512_movedup_pd(x), _mm512_permute_pd(x, 0xFF));
         _mm512_fmaddsub_pd(re, b(w), _mm512_mul_pd(im, b(ws)))
-    }
-
-    /// 4 × 4 transpose of complex values: `r[a]` holds `(a, 0..4)`, the
-    /// result's `t[b]` holds `(0..4, b)`.
-    #[inline(always)]
-    unsafe fn transpose4(r: [__m512d; 4]) -> [__m512d; 4] {
-        let u0 = _mm512_shuffle_f64x2::<0x88>(r[0], r[1]);
-        let u1 = _mm512_shuffle_f64x2::<0xDD>(r[0], r[1]);
-        let u2 = _mm512_shuffle_f64x2::<0x88>(r[2], r[3]);
-        let u3 = _mm512_shuffle_f64x2::<0xDD>(r[2], r[3]);
-        [
-            _mm512_shuffle_f64x2::<0x88>(u0, u2),
-            _mm512_shuffle_f64x2::<0x88>(u1, u3),
-            _mm512_shuffle_f64x2::<0xDD>(u0, u2),
-            _mm512_shuffle_f64x2::<0xDD>(u1, u3),
-        ]
     }
 
     /// Transforms (length 64) the columns `first .. first + 4` of the 64
@@ -607,87 +530,6 @@ mod avx512 {
             let out = butterfly8(cols, inverse);
             for (k2, o) in out.iter().enumerate() {
                 _mm512_storeu_pd(row(k1 + 8 * k2), *o);
-            }
-        }
-    }
-
-    /// Transforms (length 128) the four rows `j0 .. j0 + 4` of `z` (row `j`
-    /// starts at `j·stride`) in place.
-    ///
-    /// # Panics
-    /// If the rows do not fit in `z`, or the CPU lacks the features of
-    /// [`available`].
-    pub fn rows128(
-        z: &mut [Complex64],
-        stride: usize,
-        j0: usize,
-        tw: &Twiddles,
-        scratch: &mut Scratch,
-    ) {
-        assert!(tw.w.len() == 128, "length-128 twiddles");
-        let end = j0
-            .checked_add(3)
-            .and_then(|j| j.checked_mul(stride))
-            .and_then(|o| o.checked_add(128));
-        assert!(
-            stride >= 128 && end.is_some_and(|e| e <= z.len()),
-            "4 rows of 128"
-        );
-        assert!(available(), "AVX-512 and FMA");
-        // SAFETY: as for `columns64`.
-        unsafe { rows128_avx512(z, stride, j0, tw, scratch) }
-    }
-
-    #[target_feature(enable = "avx512f,avx,fma")]
-    unsafe fn rows128_avx512(
-        z: &mut [Complex64],
-        stride: usize,
-        j0: usize,
-        tw: &Twiddles,
-        scratch: &mut Scratch,
-    ) {
-        let p = z.as_mut_ptr().add(j0 * stride).cast::<f64>();
-        let at = |r: usize, i: usize| p.add(2 * (r * stride + i));
-        let inverse = tw.inverse;
-        let a = scratch.0.as_mut_ptr().cast::<f64>();
-        let b = a.add(8 * 128);
-        // The four rows node by node: a[i] = (row 0..4, node i).
-        for i0 in (0..128).step_by(4) {
-            let r = [0, 1, 2, 3].map(|r| _mm512_loadu_pd(at(r, i0)));
-            for (q, t) in transpose4(r).into_iter().enumerate() {
-                _mm512_store_pd(a.add(8 * (i0 + q)), t);
-            }
-        }
-        // Size-8 butterflies down x[c + 16r] for each c, times W₁₂₈^{k₁c},
-        // into b at (k₁, c).
-        for c in 0..16 {
-            let mut rows = [_mm512_setzero_pd(); 8];
-            for (r, x) in rows.iter_mut().enumerate() {
-                *x = _mm512_load_pd(a.add(8 * (c + 16 * r)));
-            }
-            let mut mid = butterfly8(rows, inverse);
-            for (k1, m) in mid.iter_mut().enumerate().skip(1) {
-                *m = twiddle(*m, &tw.w[k1 * c], &tw.w_swapped[k1 * c]);
-            }
-            for (k1, m) in mid.iter().enumerate() {
-                _mm512_store_pd(b.add(8 * (16 * k1 + c)), *m);
-            }
-        }
-        // Size-16 butterflies across c for each k₁, into a at k₁ + 8k₂.
-        for k1 in 0..8 {
-            let mut x = [_mm512_setzero_pd(); 16];
-            for (c, v) in x.iter_mut().enumerate() {
-                *v = _mm512_load_pd(b.add(8 * (16 * k1 + c)));
-            }
-            for (k2, o) in butterfly16(&x, tw).into_iter().enumerate() {
-                _mm512_store_pd(a.add(8 * (k1 + 8 * k2)), o);
-            }
-        }
-        // Back to the rows.
-        for i0 in (0..128).step_by(4) {
-            let t = [0, 1, 2, 3].map(|q| _mm512_load_pd(a.add(8 * (i0 + q))));
-            for (r, v) in transpose4(t).into_iter().enumerate() {
-                _mm512_storeu_pd(at(r, i0), v);
             }
         }
     }

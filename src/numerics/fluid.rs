@@ -44,7 +44,7 @@
 use crate::numerics::fft::Fft2;
 use crate::numerics::grid::Grid;
 use crate::numerics::pool::{Pool, MAX_THREADS};
-use crate::numerics::simd::{Backend, Kernel};
+use crate::numerics::simd::Backend;
 use num_complex::Complex64;
 
 /// The workspace of the fluid step: FFT plans, the packed field and its
@@ -70,8 +70,6 @@ pub struct FluidSolver {
     /// ([`Fft2::columns_strided`]; `ny = 64`, `nx` a multiple of 8, AVX-512)
     /// instead of copying strips out and back.
     in_place: bool,
-    /// The CPU has AVX-512 (for [`w_row_avx512`]).
-    avx512: bool,
     /// A strip of columns of `z` and the strip of their mirror columns
     /// `nx − kx`, each column contiguous (`c·ny + j`); `strip_a` also takes
     /// the self-conjugate columns one at a time.
@@ -175,7 +173,6 @@ impl FluidSolver {
             z: vec![zero; stride * ny],
             stride,
             in_place,
-            avx512: backend.uses(Kernel::AdvectionRows),
             strip_a: vec![zero; width * ny],
             strip_b: vec![zero; width * ny],
             strips,
@@ -298,7 +295,6 @@ impl FluidSolver {
             block_rows: self.block_rows,
             stride: self.stride,
             advect,
-            avx512: self.avx512,
         };
         let (su, sv) = (&mut self.row_su, &mut self.row_sv);
         let all = 0..self.grid.ny;
@@ -468,8 +464,6 @@ struct RowsInput<'a> {
     /// more: row by row).
     stride: usize,
     advect: bool,
-    /// Rows of `w` with advection in AVX-512 registers ([`w_row_avx512`]).
-    avx512: bool,
 }
 
 /// The first row phase for the rows `rows` (whole blocks of rows; `z` and
@@ -494,40 +488,6 @@ fn w_rows<R: ForceRows>(
     // [`Fft2::rows_strided`] takes four rows at a time).
     let br = if st == nx { br } else { 4 };
     match f {
-        #[cfg(target_arch = "x86_64")]
-        Some(mut f) if inp.advect && inp.avx512 && nx >= 3 => {
-            let (cx, cy) = (0.25 / inp.grid.hx, 0.25 / inp.grid.hy);
-            for j in rows {
-                let r = j * nx;
-                let rn = ((j + 1) % ny) * nx;
-                let rs = ((j + ny - 1) % ny) * nx;
-                let (o, oz) = ((j - j0) * nx, (j - j0) * st);
-                let row = |a: &'_ [f64], k: usize| -> *const f64 { a[k..k + nx].as_ptr() };
-                // SAFETY: AVX-512 was detected; every pointer heads nx
-                // values (the slices above), z's row holds nx nodes.
-                unsafe {
-                    w_row_avx512(
-                        [
-                            row(u, r),
-                            row(u, rn),
-                            row(u, rs),
-                            row(v, r),
-                            row(v, rn),
-                            row(v, rs),
-                        ],
-                        f.get(o..o + nx).as_ptr(),
-                        z[oz..oz + nx].as_mut_ptr(),
-                        nx,
-                        [cx, cy, dt, dt_rho],
-                    );
-                }
-                f.done(o..o + nx);
-                if (j + 1) % br == 0 || j + 1 == ny {
-                    let first = j - j % br - j0;
-                    fft.rows_strided(z, st, first..j + 1 - j0, false);
-                }
-            }
-        }
         Some(mut f) if inp.advect => {
             advection_rows(inp.grid, inp.xp, inp.xm, u, v, rows, su, sv, |j, su, sv| {
                 let (h, o, oz) = (j * nx..(j + 1) * nx, (j - j0) * nx, (j - j0) * st);
@@ -574,100 +534,6 @@ fn w_rows<R: ForceRows>(
             }
         }
     }
-}
-
-/// One row of `w = u + Δt(F/ρ − S(u))` packed as `w_u + i w_v`, with the
-/// advection term of [`advection_rows`] computed on the fly, eight nodes
-/// per AVX-512 register: the same operations in the same order per node
-/// (no fused ones), so the same numbers bit for bit. `rows` are the rows
-/// `j, j + 1, j − 1` of `u` and then of `v`; `k = [cx, cy, Δt, Δt/ρ]` with
-/// `cx = 1/(4hx)`, `cy = 1/(4hy)`. The end nodes wrap around.
-///
-/// # Safety
-/// AVX-512F; each pointer heads `nx ≥ 3` values (`f` and `z`: `nx` nodes).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn w_row_avx512(
-    rows: [*const f64; 6],
-    f: *const [f64; 2],
-    z: *mut Complex64,
-    nx: usize,
-    k: [f64; 4],
-) {
-    use std::arch::x86_64::*;
-    let [uc, un, us, vc, vn, vs] = rows;
-    let [cx, cy, dt, dt_rho] = k;
-    let (f, z) = (f.cast::<f64>(), z.cast::<f64>());
-    // One node, as `advection_rows` and `w_rows` compute it.
-    let node = |i: usize, e: usize, w: usize| {
-        let (su, sv) = {
-            let (uk, vk) = (*uc.add(i), *vc.add(i));
-            let (ue, uw, ve, vw) = (*uc.add(e), *uc.add(w), *vc.add(e), *vc.add(w));
-            let (unn, uss, vnn, vss) = (*un.add(i), *us.add(i), *vn.add(i), *vs.add(i));
-            (
-                cx * (uk * (ue - uw) + (ue * ue - uw * uw))
-                    + cy * (vk * (unn - uss) + (vnn * unn - vss * uss)),
-                cx * (uk * (ve - vw) + (ue * ve - uw * vw))
-                    + cy * (vk * (vnn - vss) + (vnn * vnn - vss * vss)),
-            )
-        };
-        *z.add(2 * i) = *uc.add(i) + dt_rho * *f.add(2 * i) - dt * su;
-        *z.add(2 * i + 1) = *vc.add(i) + dt_rho * *f.add(2 * i + 1) - dt * sv;
-    };
-    node(0, 1, nx - 1);
-    let (vcx, vcy, vdt, vdr) = (
-        _mm512_set1_pd(cx),
-        _mm512_set1_pd(cy),
-        _mm512_set1_pd(dt),
-        _mm512_set1_pd(dt_rho),
-    );
-    // Interleave (a₀..a₇), (b₀..b₇) into (a₀ b₀ a₁ b₁ ..), low and high half.
-    let lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
-    let hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
-    let mut i = 1;
-    // Eight interior nodes at a time, the last group masked to the nodes
-    // before nx − 1.
-    let bits = |n: usize| -> __mmask8 { ((1u16 << n.min(8)) - 1) as u8 };
-    while i + 1 < nx {
-        // Nodes i .. i + r; the packed halves hold nodes 0–3 and 4–7.
-        let r = (nx - 1 - i).min(8);
-        let (m, m_lo, m_hi) = (bits(r), bits(2 * r.min(4)), bits(2 * r.saturating_sub(4)));
-        // Node i + o + lane (o = −1, 0, 1); the masked-off lanes are not
-        // touched, and their addresses are only formed (wrapping).
-        let ld = |p: *const f64, o: usize| _mm512_maskz_loadu_pd(m, p.wrapping_add(i + o - 1));
-        let (uk, ue, uw, unn, uss) = (ld(uc, 1), ld(uc, 2), ld(uc, 0), ld(un, 1), ld(us, 1));
-        let (vk, ve, vw, vnn, vss) = (ld(vc, 1), ld(vc, 2), ld(vc, 0), ld(vn, 1), ld(vs, 1));
-        let (mul, add, sub) = (_mm512_mul_pd, _mm512_add_pd, _mm512_sub_pd);
-        let su = add(
-            mul(
-                vcx,
-                add(mul(uk, sub(ue, uw)), sub(mul(ue, ue), mul(uw, uw))),
-            ),
-            mul(
-                vcy,
-                add(mul(vk, sub(unn, uss)), sub(mul(vnn, unn), mul(vss, uss))),
-            ),
-        );
-        let sv = add(
-            mul(
-                vcx,
-                add(mul(uk, sub(ve, vw)), sub(mul(ue, ve), mul(uw, vw))),
-            ),
-            mul(
-                vcy,
-                add(mul(vk, sub(vnn, vss)), sub(mul(vnn, vnn), mul(vss, vss))),
-            ),
-        );
-        for (h, idx, mh) in [(0, lo, m_lo), (1, hi, m_hi)] {
-            let uv = _mm512_permutex2var_pd(uk, idx, vk);
-            let s = _mm512_permutex2var_pd(su, idx, sv);
-            let fp = _mm512_maskz_loadu_pd(mh, f.wrapping_add(2 * i + 8 * h));
-            let w = sub(add(uv, mul(vdr, fp)), mul(vdt, s));
-            _mm512_mask_storeu_pd(z.wrapping_add(2 * i + 8 * h), mh, w);
-        }
-        i += 8;
-    }
-    node(nx - 1, 0, nx - 2);
 }
 
 /// The force density as the fluid step reads it, row by row: borrowed
@@ -842,7 +708,6 @@ impl Parallel {
                 block_rows: br,
                 stride: nx,
                 advect,
-                avx512: s.avx512,
             };
             // `f` is this share's rows of the force density (local indices).
             let rows = |sh: &mut Share, z: &mut [Complex64], f: Option<R>| {

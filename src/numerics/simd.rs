@@ -1,8 +1,8 @@
 //! Which vector paths the step takes: one [`Backend`] value, handed to the
 //! solvers when they are built.
 //!
-//! Where the CPU has AVX-512, five kernels ([`Kernel`]) — in the FFT, the
-//! fluid step, the kernel weights and the interpolation — can take
+//! Where the CPU has AVX-512, the [`Kernel`]s (one now: the FFT's
+//! 64-point columns with the fluid step's in-place projection) take
 //! hand-vectorised paths that do the same operations in the same order as
 //! the portable code (and `rustfft`'s own kernels), so a run's numbers do
 //! not depend on the backend: `tests/simd_paths.rs` runs both in one
@@ -15,53 +15,38 @@
 pub const NO_AVX512_ENV: &str = "BIOFILM_IB_NO_AVX512";
 
 /// The hand-vectorised kernels, each beside the portable code it must equal.
+///
+/// One remains: of the five measured in one process (docs/PERFORMANCE.md,
+/// "Vector kernels"), the four-row 128-point row transforms, the cosine
+/// weights eight points at a time, the interpolation and the advection
+/// rows each saved under 3 % of a step (0.4–1.8 % in the longest runs) and
+/// were dropped with their 380 lines of intrinsics; the portable code they
+/// had to equal bit for bit remains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Kernel {
     /// The 64-point column transforms of the FFT on strided rows, and with
     /// them the in-place layout of the fluid step whose projection works
     /// on two rows of modes at a time (`numerics::fft`, `numerics::fluid`;
-    /// grids with ny = 64).
+    /// grids with ny = 64 and nx a multiple of 8): about a fifth of a step
+    /// at 128×64.
     InPlaceColumns64,
-    /// The 128-point row transforms (`numerics::fft`; grids with nx = 128).
-    Rows128,
-    /// The cosine kernel's weights, eight points at a time
-    /// (`numerics::delta`).
-    CosineWeights,
-    /// Interpolation of the velocity at the points (`numerics::delta`).
-    Interpolation,
-    /// The advection rows of the fluid step's right-hand side
-    /// (`numerics::fluid`).
-    AdvectionRows,
 }
 
 impl Kernel {
     /// Every kernel.
-    pub const ALL: [Kernel; 5] = [
-        Kernel::InPlaceColumns64,
-        Kernel::Rows128,
-        Kernel::CosineWeights,
-        Kernel::Interpolation,
-        Kernel::AdvectionRows,
-    ];
+    pub const ALL: [Kernel; 1] = [Kernel::InPlaceColumns64];
 
     /// Its name in reports.
     pub fn name(self) -> &'static str {
         match self {
             Kernel::InPlaceColumns64 => "FFT columns of 64 + in-place projection",
-            Kernel::Rows128 => "FFT rows of 128",
-            Kernel::CosineWeights => "cosine kernel weights",
-            Kernel::Interpolation => "interpolation",
-            Kernel::AdvectionRows => "advection rows",
         }
     }
 
-    /// Whether the kernel has work on an `nx × ny` grid (the FFT kernels
-    /// exist for one transform length each).
+    /// Whether the kernel has work on an `nx × ny` grid.
     pub fn applies(self, nx: usize, ny: usize) -> bool {
         match self {
             Kernel::InPlaceColumns64 => ny == 64 && nx.is_multiple_of(8),
-            Kernel::Rows128 => nx == 128,
-            _ => true,
         }
     }
 

@@ -473,44 +473,40 @@ fn fn_lines(src: &str, name: &str) -> usize {
 
 /// The source lines each kernel costs, counted from the sources this
 /// binary was built from: its AVX-512 functions and the portable entry
-/// points that exist only for it. The 64- and 128-point FFT kernels also
-/// share the butterflies of `numerics::fft`'s `avx512` module (counted in
-/// [`shared_fft_lines`]).
+/// points that exist only for it, and the butterflies of `numerics::fft`'s
+/// `avx512` module.
 pub fn kernel_lines(k: crate::numerics::simd::Kernel) -> usize {
     use crate::numerics::simd::Kernel;
     const FFT: &str = include_str!("../numerics/fft.rs");
     const FLUID: &str = include_str!("../numerics/fluid.rs");
-    const DELTA: &str = include_str!("../numerics/delta.rs");
     let sum = |src: &str, names: &[&str]| names.iter().map(|n| fn_lines(src, n)).sum::<usize>();
     match k {
         Kernel::InPlaceColumns64 => {
-            sum(FFT, &["columns64", "columns64_avx512", "columns_strided"])
-                + sum(FLUID, &["transform_in_place", "row_group_avx512"])
+            module_lines(FFT, "mod avx512")
+                + sum(FFT, &["columns_strided"])
+                + sum(
+                    FLUID,
+                    &[
+                        "transform_in_place",
+                        "row_group_avx512",
+                        "mode_block2_avx512",
+                    ],
+                )
         }
-        Kernel::Rows128 => sum(FFT, &["rows128", "rows128_avx512", "rows_strided"]),
-        Kernel::CosineWeights => sum(DELTA, &["cosine_batch_avx512"]),
-        Kernel::Interpolation => sum(DELTA, &["interpolate_avx512"]),
-        Kernel::AdvectionRows => sum(FLUID, &["w_row_avx512"]),
     }
 }
 
-/// Lines of the butterflies, twiddles and transposes the two FFT kernels
-/// share (the `avx512` module of `numerics::fft` less their own functions).
-pub fn shared_fft_lines() -> usize {
-    const FFT: &str = include_str!("../numerics/fft.rs");
-    let lines: Vec<&str> = FFT.lines().collect();
-    let Some(start) = lines.iter().position(|l| l.starts_with("mod avx512")) else {
+/// Lines of the module whose first line starts with `head` (to its closing
+/// brace at the start of a line).
+fn module_lines(src: &str, head: &str) -> usize {
+    let lines: Vec<&str> = src.lines().collect();
+    let Some(start) = lines.iter().position(|l| l.starts_with(head)) else {
         return 0;
     };
-    let end = lines[start..]
+    lines[start..]
         .iter()
         .position(|l| *l == "}")
-        .map_or(lines.len(), |e| start + e);
-    let own: usize = ["columns64", "columns64_avx512", "rows128", "rows128_avx512"]
-        .iter()
-        .map(|n| fn_lines(FFT, n))
-        .sum();
-    (end - start + 1).saturating_sub(own)
+        .map_or(0, |e| e + 1)
 }
 
 /// Times the benchmark scenario (64 rings) with every vector kernel,
@@ -576,10 +572,7 @@ pub fn run_kernel_comparison(nx: usize, ny: usize, warmup: u64, steps: u64) -> V
                 gain: median_min(&mut ratio).0,
                 lines: match k {
                     Some(k) => kernel_lines(*k),
-                    None => {
-                        Kernel::ALL.iter().map(|&k| kernel_lines(k)).sum::<usize>()
-                            + shared_fft_lines()
-                    }
+                    None => Kernel::ALL.iter().map(|&k| kernel_lines(k)).sum::<usize>(),
                 },
             }
         })
@@ -591,9 +584,8 @@ pub fn kernels_markdown(rows: &[KernelRow]) -> String {
     if rows.is_empty() {
         return "\n## Vector kernels\n\nThis CPU has no AVX-512: every step ran the portable code.\n".into();
     }
-    let mut s = format!(
-        "\n## Vector kernels\n\nEach AVX-512 kernel's gain, measured in one process: the benchmark scenario (64 rings) with every kernel on, with that kernel alone on its portable path, and fully portable, one model each, twenty blocks in turn (`Backend::without`; the states are the same bit for bit, tests/simd_paths.rs). Gain: the median over blocks of (step without it / step with all − 1). Lines: the kernel's own functions with their doc comments; the two FFT kernels also share {} lines of butterflies and transposes. A kernel that has no work on a grid (the FFT kernels exist for one length each) is not listed there.\n\n| grid | kernel | µs/step, all on | µs/step, this off | gain | lines |\n|---|---|---|---|---|---|\n",
-        shared_fft_lines()
+    let mut s = String::from(
+        "\n## Vector kernels\n\nEach AVX-512 kernel's gain, measured in one process: the benchmark scenario (64 rings) with every kernel on, with that kernel alone on its portable path, and fully portable, one model each, twenty blocks in turn (`Backend::without`; the states are the same bit for bit, tests/simd_paths.rs). Gain: the median over blocks of (step without it / step with all − 1). Lines: the kernel's functions and modules with their doc comments, counted from the sources the binary was built from. A kernel that has no work on a grid (the FFT kernel exists for one length) is not listed there. Four more kernels — the four-row 128-point transforms, the cosine weights eight at a time, the interpolation and the advection rows — were measured the same way before they were dropped: in the longest of three runs (40,000 steps at 128×64, 10,000 at 256×128 per model) each saved 0.4–1.8 % of a step, and across the three runs their medians ranged from −3.8 % to +6.1 %, within this machine's block-to-block noise of a few per cent. None showed a gain of 3 % that the noise could not explain, so all four were dropped with their 380 lines of intrinsics. Together they had been worth 3.3 % of a step at 128×64 and 4.6 % at 256×128 (the builds with and without them alternated, 15 rounds, medians of 95.2 against 98.3 and 393.3 against 411.4 µs/step); the portable code they had to equal bit for bit remains (the note on issue 18 has the three runs).\n\n| grid | kernel | µs/step, all on | µs/step, this off | gain | lines |\n|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s.push_str(&format!(

@@ -104,14 +104,7 @@ pub fn spread_interpolate_identities(kernel: DeltaKernel, seed: u64) -> (f64, f6
     let v: Vec<f64> = (0..grid.len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
     let uv: Vec<[f64; 2]> = u.iter().zip(&v).map(|(&a, &b)| [a, b]).collect();
     let mut vel = vec![[0.0; 2]; np];
-    ib::interpolate(
-        crate::numerics::simd::Backend::from_env(),
-        &grid,
-        &w,
-        &uv,
-        grid.nx,
-        &mut vel,
-    );
+    ib::interpolate(&grid, &w, &uv, grid.nx, &mut vel);
     let lhs: f64 = (0..grid.len())
         .map(|k| fd[k][0] * u[k] + fd[k][1] * v[k])
         .sum::<f64>()
