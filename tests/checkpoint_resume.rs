@@ -153,3 +153,29 @@ fn resuming_a_finished_run_off_the_output_grid_matches_one_long_run() {
     // run wrote a last row there that the long run does not have.
     assert_resume_matches(810, 1620);
 }
+
+#[test]
+fn a_checkpoint_that_does_not_fit_the_scenario_says_which_part_differs() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    assert!(bin().args(args(&out, 40)).status().unwrap().success());
+    let toml = read(&out, "scenario.toml");
+    assert!(toml.contains("nx = 64"));
+    std::fs::write(
+        out.join("scenario.toml"),
+        toml.replace("nx = 64", "nx = 32"),
+    )
+    .unwrap();
+    let before = read(&out, "diagnostics.csv");
+    let r = bin()
+        .args(["resume", out.to_str().unwrap(), "--end-s", "1e-4"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("does not match the scenario: the velocity u field has 2048 values and the scenario's grid 1024"),
+        "{err}"
+    );
+    assert_eq!(read(&out, "diagnostics.csv"), before, "nothing written");
+}

@@ -43,3 +43,10 @@ pub fn plural(n: usize, noun: &str) -> String {
         format!("{n} {noun}s")
     }
 }
+
+/// Steps of `dt` (s) in an interval of `seconds` (s), rounded, at least one:
+/// how every periodic event of a run (rows, checkpoints, frames, link
+/// updates, sensing, insertions) turns its interval into steps.
+pub fn steps_every(seconds: f64, dt: f64) -> u64 {
+    ((seconds / dt).round() as u64).max(1)
+}

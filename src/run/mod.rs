@@ -5,8 +5,10 @@
 
 pub mod output;
 pub mod render;
+pub mod schedule;
 
-use crate::model::links;
+pub use schedule::Schedule;
+
 use crate::model::{BlowUp, Model, Stage};
 use crate::scenario::{Scenario, ScenarioError};
 use serde::Serialize;
@@ -79,27 +81,23 @@ pub struct Summary {
     pub fluid_threads: usize,
 }
 
-/// Steps between pictures (`output.png_interval_s`) and the steps of the
-/// explicit picture times (`output.png_times_s`); warns about times past
-/// the end of the run.
-fn picture_schedule(scenario: &Scenario) -> (Option<u64>, Vec<u64>) {
-    let dt = scenario.time.dt_s;
-    let every = scenario
-        .output
-        .png_interval_s
-        .map(|c| ((c / dt).round() as u64).max(1));
-    if let Some(t) = scenario
-        .output
-        .png_times_s
-        .iter()
-        .find(|&&t| t > scenario.time.end_s)
-    {
+/// The output schedules of a scenario: diagnostics and cell rows,
+/// checkpoints, ParaView frames, pictures (`output.png_interval_s` and the
+/// explicit `output.png_times_s`, with a warning for times past the end).
+fn schedules(scenario: &Scenario) -> [Schedule; 4] {
+    let (o, dt) = (&scenario.output, scenario.time.dt_s);
+    if let Some(t) = o.png_times_s.iter().find(|&&t| t > scenario.time.end_s) {
         tracing::warn!(
             "output.png_times_s: {t} s lies beyond time.end_s = {} s and is not drawn",
             scenario.time.end_s
         );
     }
-    (every, scenario.png_steps())
+    [
+        Schedule::every(o.interval_s, dt),
+        Schedule::every_opt(o.checkpoint_interval_s, dt),
+        Schedule::every_opt(o.vtk_interval_s, dt),
+        Schedule::every_opt(o.png_interval_s, dt).or(Schedule::at(&o.png_times_s, dt)),
+    ]
 }
 
 /// The scenario as a run writes it into `scenario.toml`: every key, the
@@ -137,12 +135,14 @@ pub struct Simulation {
     /// The resolved scenario.
     pub scenario: Scenario,
     outputs: Option<crate::run::output::Outputs>,
-    output_every: u64,
-    checkpoint_every: Option<u64>,
-    vtk: Option<(u64, crate::run::output::VtkWriter)>,
-    png_every: Option<u64>,
-    /// Steps of the explicit picture times (`output.png_times_s`), sorted.
-    png_steps: Vec<u64>,
+    /// When a diagnostics row and the cells' rows are written.
+    rows: Schedule,
+    /// When a checkpoint is written (besides the end and Ctrl-C).
+    checkpoints: Schedule,
+    /// The ParaView writer, and when it writes a frame.
+    vtk: Option<(Schedule, crate::run::output::VtkWriter)>,
+    /// When a picture is drawn into `frames/`.
+    pictures: Schedule,
     last: crate::run::output::Diagnostics,
     /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
     /// checkpoint.
@@ -163,8 +163,6 @@ impl Simulation {
         scenario: Scenario,
         out_dir: Option<&std::path::Path>,
     ) -> Result<Self, RunError> {
-        let output_every =
-            ((scenario.output.interval_s / scenario.time.dt_s).round() as u64).max(1);
         let resolved = scenario.resolved();
         let outputs = match out_dir {
             Some(d) => Some(crate::run::output::Outputs::create(
@@ -173,30 +171,34 @@ impl Simulation {
             )?),
             None => None,
         };
-        let checkpoint_every = scenario
-            .output
-            .checkpoint_interval_s
-            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
         let vtk = match (out_dir, scenario.output.vtk_interval_s) {
-            (Some(d), Some(i)) => Some((
-                ((i / scenario.time.dt_s).round() as u64).max(1),
-                crate::run::output::VtkWriter::new(d, None)?,
-            )),
+            (Some(d), Some(_)) => Some(crate::run::output::VtkWriter::new(d, None)?),
             _ => None,
         };
-        let (png_every, png_steps) = picture_schedule(&scenario);
-        Ok(Simulation {
+        Ok(Self::assemble(model, resolved, outputs, vtk))
+    }
+
+    /// The one constructor behind [`Simulation::from_model`] and
+    /// [`Simulation::resume`]: the model, its scenario, its open files and
+    /// the schedules of the scenario.
+    fn assemble(
+        model: Model,
+        scenario: Scenario,
+        outputs: Option<crate::run::output::Outputs>,
+        vtk: Option<crate::run::output::VtkWriter>,
+    ) -> Self {
+        let [rows, checkpoints, frames, pictures] = schedules(&scenario);
+        Simulation {
             model,
-            scenario: resolved,
+            scenario,
             outputs,
-            output_every,
-            checkpoint_every,
-            vtk,
-            png_every,
-            png_steps,
+            rows,
+            checkpoints,
+            vtk: vtk.map(|w| (frames, w)),
+            pictures,
             last: Default::default(),
             stop: Default::default(),
-        })
+        }
     }
 
     /// Continues the run in `dir` from its `checkpoint.json`: the scenario is
@@ -218,39 +220,10 @@ impl Simulation {
                 message: e.to_string(),
             })?;
         let mut model = Model::from_scenario(&scenario)?;
-        let st = &ck.state;
-        let consistent = ck.format == crate::run::output::CHECKPOINT_FORMAT
-            && st.u.len() == model.state.u.len()
-            && st.v.len() == model.state.v.len()
-            && st.c.len() == model.state.c.len()
-            && st.walls.len() == model.state.walls.len()
-            && st
-                .walls
-                .iter()
-                .zip(&model.state.walls)
-                .all(|(a, b)| a.len() == b.len())
-            && st
-                .cells
-                .iter()
-                .all(|c| c.ring.len() == model.params.ring_points)
-            && st.cells.windows(2).all(|w| w[0].id < w[1].id)
-            && st.links.iter().all(|l| {
-                let ok_a = links::cell_index(&st.cells, l.cell)
-                    .is_some_and(|i| (l.point as usize) < st.cells[i].ring.len());
-                let ok_b = match l.target {
-                    links::Target::Cell { cell, point } => links::cell_index(&st.cells, cell)
-                        .is_some_and(|i| (point as usize) < st.cells[i].ring.len()),
-                    links::Target::Wall { wall, point } => st
-                        .walls
-                        .get(wall as usize)
-                        .is_some_and(|w| (point as usize) < w.len()),
-                };
-                ok_a && ok_b
-            });
-        if !consistent {
+        if let Err(part) = ck.check(&model) {
             return Err(ScenarioError::Parse {
                 origin: ck_path.display().to_string(),
-                message: "the checkpoint does not match the scenario (grid, walls, ring points, substrate or links differ, or the format)".into(),
+                message: format!("the checkpoint does not match the scenario: {part}"),
             }
             .into());
         }
@@ -263,45 +236,28 @@ impl Simulation {
             });
         }
         model.state = ck.state;
-        let output_every =
-            ((scenario.output.interval_s / scenario.time.dt_s).round() as u64).max(1);
-        let checkpoint_every = scenario
-            .output
-            .checkpoint_interval_s
-            .map(|c| ((c / scenario.time.dt_s).round() as u64).max(1));
         if !sets.is_empty() {
             crate::run::output::write_atomic(&path, scenario.to_toml().as_bytes())?;
         }
+        let rows = Schedule::every(scenario.output.interval_s, scenario.time.dt_s);
         let outputs = Some(crate::run::output::Outputs::reopen(
             dir,
             model.state.step,
-            output_every,
+            rows.period().unwrap_or(1),
         )?);
         let vtk = match scenario.output.vtk_interval_s {
-            Some(i) => Some((
-                ((i / scenario.time.dt_s).round() as u64).max(1),
-                crate::run::output::VtkWriter::new(dir, Some(model.state.step))?,
-            )),
+            Some(_) => Some(crate::run::output::VtkWriter::new(
+                dir,
+                Some(model.state.step),
+            )?),
             None => None,
         };
-        let (png_every, png_steps) = picture_schedule(&scenario);
-        Ok(Simulation {
-            model,
-            scenario,
-            outputs,
-            output_every,
-            checkpoint_every,
-            vtk,
-            png_every,
-            png_steps,
-            last: Default::default(),
-            stop: Default::default(),
-        })
+        Ok(Self::assemble(model, scenario, outputs, vtk))
     }
 
     /// Steps between output rows.
     pub fn output_every(&self) -> u64 {
-        self.output_every
+        self.rows.period().unwrap_or(1)
     }
 
     fn record(&mut self) -> Result<(), RunError> {
@@ -318,15 +274,14 @@ impl Simulation {
     /// A ParaView frame and a picture if due at this step.
     fn vtk_frame(&mut self) -> Result<(), RunError> {
         let t = Instant::now();
-        if let Some((every, w)) = &mut self.vtk {
-            if self.model.state.step.is_multiple_of(*every) {
+        if let Some((frames, w)) = &mut self.vtk {
+            if frames.due(self.model.state.step) {
                 w.frame(&mut self.model)?;
             }
         }
         if let Some(o) = &self.outputs {
             let step = self.model.state.step;
-            let due = self.png_every.is_some_and(|e| step.is_multiple_of(e))
-                || self.png_steps.binary_search(&step).is_ok();
+            let due = self.pictures.due(step);
             if due {
                 let dir = o.dir().join("frames");
                 std::fs::create_dir_all(&dir).map_err(|e| crate::run::output::OutputError {
@@ -372,9 +327,7 @@ impl Simulation {
                 break;
             }
             let step = self.model.state.step;
-            if self.model.state.step.is_multiple_of(self.output_every)
-                || self.model.state.step == end_step
-            {
+            if self.rows.due(self.model.state.step) || self.model.state.step == end_step {
                 if let Err(e) = self.record() {
                     match e {
                         RunError::BlowUp(b) => {
@@ -389,11 +342,7 @@ impl Simulation {
             progress(&self.model);
             let interrupted = self.stop.load(std::sync::atomic::Ordering::Relaxed);
             if let Some(o) = &mut self.outputs {
-                if interrupted
-                    || self
-                        .checkpoint_every
-                        .is_some_and(|c| step.is_multiple_of(c))
-                {
+                if interrupted || self.checkpoints.due(step) {
                     o.checkpoint(&self.model.state)?;
                 }
             }

@@ -403,6 +403,84 @@ pub struct Checkpoint {
 /// Current checkpoint format.
 pub const CHECKPOINT_FORMAT: u32 = 1;
 
+impl Checkpoint {
+    /// Whether this checkpoint's state fits `model` (built from the run's
+    /// scenario); otherwise which part differs: the format, a field's size
+    /// (the grid, the substrate), the walls or their points, the ring
+    /// points, the order of the cells, or a link that names a missing cell
+    /// or point.
+    pub fn check(&self, model: &Model) -> Result<(), String> {
+        use crate::model::links::{cell_index, Target};
+        let (st, m) = (&self.state, &model.state);
+        if self.format != CHECKPOINT_FORMAT {
+            return Err(format!(
+                "format {} where this build reads {CHECKPOINT_FORMAT}",
+                self.format
+            ));
+        }
+        for (name, a, b) in [
+            ("velocity u", st.u.len(), m.u.len()),
+            ("velocity v", st.v.len(), m.v.len()),
+            ("substrate", st.c.len(), m.c.len()),
+        ] {
+            if a != b {
+                return Err(format!(
+                    "the {name} field has {a} values and the scenario's grid {b} (grid or substrate.enabled differ)"
+                ));
+            }
+        }
+        if st.walls.len() != m.walls.len() {
+            return Err(format!(
+                "{} walls against the scenario's {}",
+                st.walls.len(),
+                m.walls.len()
+            ));
+        }
+        for (k, (a, b)) in st.walls.iter().zip(&m.walls).enumerate() {
+            if a.len() != b.len() {
+                return Err(format!(
+                    "walls[{k}] has {} points against the scenario's {}",
+                    a.len(),
+                    b.len()
+                ));
+            }
+        }
+        let n = model.params.ring_points;
+        if let Some(c) = st.cells.iter().find(|c| c.ring.len() != n) {
+            return Err(format!(
+                "cell {} has {} ring points against the scenario's {n}",
+                c.id,
+                c.ring.len()
+            ));
+        }
+        if let Some(w) = st.cells.windows(2).find(|w| w[0].id >= w[1].id) {
+            return Err(format!(
+                "cell ids out of order ({} before {})",
+                w[0].id, w[1].id
+            ));
+        }
+        let point_ok = |cell: u64, point: u32| {
+            cell_index(&st.cells, cell).is_some_and(|i| (point as usize) < st.cells[i].ring.len())
+        };
+        for (k, l) in st.links.iter().enumerate() {
+            let ok = point_ok(l.cell, l.point)
+                && match l.target {
+                    Target::Cell { cell, point } => point_ok(cell, point),
+                    Target::Wall { wall, point } => st
+                        .walls
+                        .get(wall as usize)
+                        .is_some_and(|w| (point as usize) < w.len()),
+                };
+            if !ok {
+                return Err(format!(
+                    "link {k} names a cell, wall or point that is not there"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Keeps the header and the rows of a CSV file whose first column (the
 /// step) passes `keep`, rewriting it atomically.
 fn truncate_rows(path: &Path, keep: impl Fn(u64) -> bool) -> Result<(), OutputError> {

@@ -11,7 +11,7 @@ use crate::model::substrate::SubstrateParams;
 use crate::model::{auto_ring_points, make_ring, Cell, Inflow, Model, Params, State};
 use crate::numerics::delta::Blob;
 use crate::numerics::grid::Grid;
-use crate::numerics::units::UM;
+use crate::numerics::units::{steps_every, UM};
 use rand::Rng;
 
 fn invalid(key: String, value: String, reason: String) -> ScenarioError {
@@ -110,10 +110,10 @@ impl Model {
                     ],
                 }),
             },
-            sensing_every: ((sc.motility.sensing_interval_s / dt).round() as u64).max(1),
+            sensing_every: steps_every(sc.motility.sensing_interval_s, dt),
             inflow: Inflow {
                 enabled: sc.inflow.enabled,
-                every: ((sc.inflow.interval_s / dt).round() as u64).max(1),
+                every: steps_every(sc.inflow.interval_s, dt),
                 box_min: [sc.inflow.box_min_um[0] * UM, sc.inflow.box_min_um[1] * UM],
                 box_max: [sc.inflow.box_max_um[0] * UM, sc.inflow.box_max_um[1] * UM],
                 min_spacing: sc.inflow.min_spacing_um * UM,
@@ -135,7 +135,7 @@ impl Model {
                 max_cw: sc.links.max_cell_wall,
                 cell_radius: radius,
             },
-            link_every: ((sc.links.interval_s / dt).round() as u64).max(1),
+            link_every: steps_every(sc.links.interval_s, dt),
             substrate: sc.substrate.enabled.then_some(SubstrateParams {
                 diffusivity: sc.substrate.diffusivity_cm2_s,
                 uptake: sc.substrate.uptake_cm2_s,

@@ -907,7 +907,7 @@ pub fn chemotactic_drift(
         response: Default::default(),
     };
     let steps = (t_end / dt).round() as u64;
-    let every = ((sensing / dt).round() as u64).max(1);
+    let every = crate::numerics::units::steps_every(sensing, dt);
     let disp: Vec<f64> = (0..n as u64)
         .map(|id| {
             let mut rng =
