@@ -7,7 +7,7 @@ use biofilm_ib::studies::validation::spread_interpolate_identities;
 
 #[test]
 fn spreading_conserves_force_and_is_adjoint_to_interpolation() {
-    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+    for kernel in DeltaKernel::ALL {
         for seed in [1, 2, 3] {
             let (cons, adj) = spread_interpolate_identities(kernel, seed);
             // Sums of ~3000 terms of size ~1: round-off is ~1e-15 relative.
@@ -23,7 +23,7 @@ fn spreading_conserves_force_and_is_adjoint_to_interpolation() {
 #[test]
 fn weights_match_the_kernel_formulas_and_sum_to_one() {
     let g = Grid::new(16, 16, 1.0, 1.0);
-    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+    for kernel in DeltaKernel::ALL {
         for k in 0..200 {
             let x = -0.3 + 1.7 * k as f64 / 199.0; // includes points outside [0, 1)
             let w = KernelWeights::compute(kernel, &g, [x, 0.5]);
@@ -104,7 +104,7 @@ fn batched_weights_equal_point_by_point_weights() {
         [-2.0 * hx, -7.0 * hy],
     ]);
     pts.extend([[64.0 * hx, 32.0 * hy], [63.0 * hx, 31.0 * hy]]);
-    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+    for kernel in DeltaKernel::ALL {
         let mut w = vec![KernelWeights::default(); pts.len()];
         biofilm_ib::numerics::delta::compute_weights(kernel, &g, &pts, &mut w);
         for (p, wk) in pts.iter().zip(&w) {

@@ -32,6 +32,9 @@ pub enum DeltaKernel {
 }
 
 impl DeltaKernel {
+    /// Every kernel, for tests and studies that go through them all.
+    pub const ALL: [DeltaKernel; 2] = [DeltaKernel::Cosine, DeltaKernel::Peskin4];
+
     /// The one-dimensional kernel `φ(r)` in mesh units.
     #[inline]
     pub fn phi(self, r: f64) -> f64 {
@@ -431,7 +434,7 @@ mod tests {
         points[77] = [80e-4, 40e-4];
         points[78] = [-1e-4, 41e-4];
         points[200] = [f64::NAN, 1e-3];
-        for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+        for kernel in DeltaKernel::ALL {
             let mut w = vec![KernelWeights::default(); points.len() + 3];
             compute_weights(kernel, &grid, &points, &mut w);
             for (k, p) in points.iter().enumerate() {
@@ -486,7 +489,7 @@ mod tests {
                     ]
                 })
                 .collect();
-            for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+            for kernel in DeltaKernel::ALL {
                 let w: Vec<KernelWeights> = points
                     .iter()
                     .map(|&p| KernelWeights::compute(kernel, &grid, p))

@@ -6,12 +6,15 @@
 pub mod output;
 pub mod render;
 pub mod schedule;
+pub mod summary;
+pub mod writer;
 
 pub use schedule::Schedule;
+pub use summary::Summary;
+use writer::{Moment, Writer};
 
 use crate::model::{BlowUp, Model, Stage};
 use crate::scenario::{Scenario, ScenarioError};
-use serde::Serialize;
 use std::time::Instant;
 
 /// Why a run stopped early, or could not start.
@@ -37,48 +40,6 @@ pub enum RunError {
         /// The end time asked for (s).
         end_s: String,
     },
-}
-
-/// Final figures of a run, written as `summary.json`.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    /// `completed`, `interrupted` or `blew_up`.
-    pub status: String,
-    /// The blow-up message, if any.
-    pub message: Option<String>,
-    /// Grid size `[nx, ny]`.
-    pub grid: [usize; 2],
-    /// Time step (s).
-    pub dt_s: f64,
-    /// Steps of the run from t = 0 to `final_step` (a resumed run counts its
-    /// earlier invocations too).
-    pub steps: u64,
-    /// Steps taken in this invocation (differs from `steps` after `resume`).
-    pub steps_this_invocation: u64,
-    /// The checkpoint step this invocation resumed from (`null`: it started
-    /// at t = 0).
-    pub resumed_from_step: Option<u64>,
-    /// The step reached.
-    pub final_step: u64,
-    /// Simulated time (s).
-    pub simulated_time_s: f64,
-    /// Wall-clock time of this invocation's stepping loop, outputs
-    /// included (s).
-    pub wall_s: f64,
-    /// Wall-clock microseconds per step of this invocation.
-    pub us_per_step: f64,
-    /// Lagrangian points at the end.
-    pub n_points: usize,
-    /// Points per cell ring.
-    pub ring_points: usize,
-    /// Points per wall.
-    pub wall_points: Vec<usize>,
-    /// The last diagnostics row.
-    pub last: crate::run::output::Diagnostics,
-    /// Microseconds per step of each stage.
-    pub stage_us_per_step: std::collections::BTreeMap<String, f64>,
-    /// Threads of the fluid step (1: serial; the results are the same).
-    pub fluid_threads: usize,
 }
 
 /// The output schedules of a scenario: diagnostics and cell rows,
@@ -134,15 +95,12 @@ pub struct Simulation {
     pub model: Model,
     /// The resolved scenario.
     pub scenario: Scenario,
-    outputs: Option<crate::run::output::Outputs>,
-    /// When a diagnostics row and the cells' rows are written.
+    /// The output writers, walked in this order after every step: the
+    /// tables (diagnostics, cells, events, summary), ParaView frames,
+    /// pictures, checkpoints.
+    writers: Vec<Box<dyn Writer>>,
+    /// When a diagnostics row (and the blow-up check) is due.
     rows: Schedule,
-    /// When a checkpoint is written (besides the end and Ctrl-C).
-    checkpoints: Schedule,
-    /// The ParaView writer, and when it writes a frame.
-    vtk: Option<(Schedule, crate::run::output::VtkWriter)>,
-    /// When a picture is drawn into `frames/`.
-    pictures: Schedule,
     last: crate::run::output::Diagnostics,
     /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
     /// checkpoint.
@@ -188,14 +146,23 @@ impl Simulation {
         vtk: Option<crate::run::output::VtkWriter>,
     ) -> Self {
         let [rows, checkpoints, frames, pictures] = schedules(&scenario);
+        let mut writers: Vec<Box<dyn Writer>> = Vec::new();
+        if let Some(o) = outputs {
+            let dir = o.dir().to_path_buf();
+            writers.push(Box::new(writer::Tables::new(o, checkpoints.clone())));
+            if let Some(w) = vtk {
+                writers.push(Box::new(writer::VtkFrames::new(w, frames)));
+            }
+            if !pictures.is_never() {
+                writers.push(Box::new(writer::Pictures::new(&dir, pictures)));
+            }
+            writers.push(Box::new(writer::Checkpoints::new(&dir, checkpoints)));
+        }
         Simulation {
             model,
             scenario,
-            outputs,
+            writers,
             rows,
-            checkpoints,
-            vtk: vtk.map(|w| (frames, w)),
-            pictures,
             last: Default::default(),
             stop: Default::default(),
         }
@@ -260,43 +227,19 @@ impl Simulation {
         self.rows.period().unwrap_or(1)
     }
 
-    fn record(&mut self) -> Result<(), RunError> {
+    /// Hands the model to every writer at `moment`; `row` is true where a
+    /// diagnostics row is due (the blow-up check runs first).
+    fn write_all(&mut self, moment: Moment, row: bool) -> Result<(), RunError> {
         let t = Instant::now();
-        let speed = self.model.check_fluid()?;
-        self.last = crate::run::output::Diagnostics::of(&self.model, speed);
-        if let Some(o) = &mut self.outputs {
-            o.record(&self.model, &self.last)?;
-        }
-        self.model.work.timers.lap(Stage::Output, t);
-        Ok(())
-    }
-
-    /// A ParaView frame and a picture if due at this step.
-    fn vtk_frame(&mut self) -> Result<(), RunError> {
-        let t = Instant::now();
-        if let Some((frames, w)) = &mut self.vtk {
-            if frames.due(self.model.state.step) {
-                w.frame(&mut self.model)?;
-            }
-        }
-        if let Some(o) = &self.outputs {
-            let step = self.model.state.step;
-            let due = self.pictures.due(step);
-            if due {
-                let dir = o.dir().join("frames");
-                std::fs::create_dir_all(&dir).map_err(|e| crate::run::output::OutputError {
-                    path: dir.clone(),
-                    source: e,
-                })?;
-                let path = dir.join(crate::run::output::frame_file_name(
-                    self.model.state.step,
-                    self.model.params.dt,
-                ));
-                crate::run::render::Frame::of(&self.model)
-                    .draw()
-                    .save_png(&path)
-                    .map_err(|e| crate::run::output::OutputError { path, source: e })?;
-            }
+        let diag = if row {
+            let speed = self.model.check_fluid()?;
+            self.last = crate::run::output::Diagnostics::of(&self.model, speed);
+            Some(&self.last)
+        } else {
+            None
+        };
+        for w in &mut self.writers {
+            w.write(&mut self.model, moment, diag)?;
         }
         self.model.work.timers.lap(Stage::Output, t);
         Ok(())
@@ -313,48 +256,36 @@ impl Simulation {
         let start = Instant::now();
         let first = self.model.state.step;
         if first == 0 {
-            self.record()?;
-            self.vtk_frame()?;
+            self.write_all(Moment::Start, true)?;
         }
         let mut failure = None;
         while self.model.state.step < end_step {
             let stepped = self.model.step();
-            if let (Some(o), false) = (&mut self.outputs, self.model.events.is_empty()) {
-                o.events(&self.model.events, self.model.params.dt)?;
+            for w in &mut self.writers {
+                w.stepped(&self.model)?;
             }
             if let Err(e) = stepped {
                 failure = Some(e);
                 break;
             }
             let step = self.model.state.step;
-            if self.rows.due(self.model.state.step) || self.model.state.step == end_step {
-                if let Err(e) = self.record() {
-                    match e {
-                        RunError::BlowUp(b) => {
-                            failure = Some(b);
-                            break;
-                        }
-                        other => return Err(other),
-                    }
+            let row = self.rows.due(step) || step == end_step;
+            match self.write_all(Moment::Step, row) {
+                Err(RunError::BlowUp(b)) => {
+                    failure = Some(b);
+                    break;
                 }
+                other => other?,
             }
-            self.vtk_frame()?;
             progress(&self.model);
-            let interrupted = self.stop.load(std::sync::atomic::Ordering::Relaxed);
-            if let Some(o) = &mut self.outputs {
-                if interrupted || self.checkpoints.due(step) {
-                    o.checkpoint(&self.model.state)?;
-                }
-            }
-            if interrupted {
+            if self.stop.load(std::sync::atomic::Ordering::Relaxed) {
+                self.write_all(Moment::Interrupted, false)?;
                 break;
             }
         }
         let interrupted = failure.is_none() && self.model.state.step < end_step;
         if failure.is_none() && !interrupted {
-            if let Some(o) = &mut self.outputs {
-                o.checkpoint(&self.model.state)?;
-            }
+            self.write_all(Moment::End, false)?;
         }
         let steps = self.model.state.step - first;
         let wall = start.elapsed().as_secs_f64();
@@ -391,9 +322,8 @@ impl Simulation {
                 .map(|(k, v)| (k.to_string(), v))
                 .collect(),
         };
-        if let Some(o) = &mut self.outputs {
-            o.flush_events()?;
-            o.summary(&summary)?;
+        for w in &mut self.writers {
+            w.finish(&summary)?;
         }
         match failure {
             Some(f) => Err(RunError::BlowUp(f)),

@@ -403,6 +403,19 @@ pub struct Checkpoint {
 /// Current checkpoint format.
 pub const CHECKPOINT_FORMAT: u32 = 1;
 
+/// Writes `dir/checkpoint.json` (the whole state) atomically. The events
+/// of the steps before it must be in events.csv first (the tables writer
+/// flushes them at the checkpoints' steps), so that a resume from it drops
+/// and rewrites exactly the events after it.
+pub fn write_checkpoint(dir: &Path, state: &crate::model::State) -> Result<(), OutputError> {
+    let ck = Checkpoint {
+        format: CHECKPOINT_FORMAT,
+        state: state.clone(),
+    };
+    let text = serde_json::to_vec(&ck).expect("state serialises");
+    write_atomic(&dir.join("checkpoint.json"), &text)
+}
+
 impl Checkpoint {
     /// Whether this checkpoint's state fits `model` (built from the run's
     /// scenario); otherwise which part differs: the format, a field's size
@@ -550,17 +563,6 @@ impl Outputs {
             cells: append(&dir.join("cells.csv"))?,
             events: append(&dir.join("events.csv"))?,
         })
-    }
-
-    /// Writes `checkpoint.json` atomically.
-    pub fn checkpoint(&mut self, state: &crate::model::State) -> Result<(), OutputError> {
-        self.flush_events()?;
-        let ck = Checkpoint {
-            format: CHECKPOINT_FORMAT,
-            state: state.clone(),
-        };
-        let text = serde_json::to_vec(&ck).expect("state serialises");
-        write_atomic(&self.dir.join("checkpoint.json"), &text)
     }
 
     /// The output directory.

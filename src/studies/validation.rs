@@ -473,7 +473,7 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
     }
 
     progress("spreading and interpolation");
-    for kernel in [DeltaKernel::Cosine, DeltaKernel::Peskin4] {
+    for kernel in DeltaKernel::ALL {
         let (cons, adj) = spread_interpolate_identities(kernel, 3);
         rows.push(row(
             &format!("Spreading conserves total force ({kernel:?} kernel), relative error"),
