@@ -120,6 +120,10 @@ enum Command {
         /// Write the report, to PATH or (without one) docs/VALIDATION.md.
         #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/VALIDATION.md")]
         doc: Option<PathBuf>,
+        /// Only the cases whose name contains NAME (repeatable, any case);
+        /// `--case list` lists them.
+        #[arg(long = "case", value_name = "NAME")]
+        cases: Vec<String>,
     },
     /// The link-stiffness study (SPEC §5) and the substrate contrast of the
     /// saturated-walls case: full paper runs, two at a time; with --doc,
@@ -426,7 +430,7 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             }
             Ok(0)
         }
-        Command::Validate { doc } => validate(doc),
+        Command::Validate { doc, cases } => validate(doc, &cases),
         Command::Study { out, end_s, doc } => {
             let start = std::time::Instant::now();
             let runs = biofilm_ib::studies::validation::link_stiffness_study(&out, end_s)?;
@@ -737,9 +741,41 @@ fn write_doc(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn validate(doc: Option<PathBuf>) -> anyhow::Result<i32> {
+fn validate(doc: Option<PathBuf>, wanted: &[String]) -> anyhow::Result<i32> {
+    use biofilm_ib::studies::validation::{run_cases, CASES};
+    let names = || CASES.iter().map(|c| c.name).collect::<Vec<_>>().join(", ");
+    if wanted.iter().any(|w| w == "list") {
+        for c in CASES {
+            println!("{}", c.name);
+        }
+        return Ok(0);
+    }
+    let cases: Vec<_> = CASES
+        .iter()
+        .filter(|c| {
+            wanted.is_empty()
+                || wanted
+                    .iter()
+                    .any(|w| c.name.to_lowercase().contains(&w.to_lowercase()))
+        })
+        .copied()
+        .collect();
+    if cases.is_empty() {
+        return Err(InputError(format!(
+            "--case {}: no validation case has that in its name; the cases: {}",
+            wanted.join(" --case "),
+            names()
+        ))
+        .into());
+    }
+    if doc.is_some() && cases.len() < CASES.len() {
+        return Err(InputError(
+            "--doc with --case: the report lists every case; run all of them to write it".into(),
+        )
+        .into());
+    }
     let start = std::time::Instant::now();
-    let rows = biofilm_ib::studies::validation::run_all(&mut |name| eprintln!("… {name}"));
+    let rows = run_cases(&cases, &mut |name| eprintln!("… {name}"));
     let mut failed = 0;
     for r in &rows {
         println!(

@@ -437,12 +437,100 @@ pub fn preset_body_force() -> f64 {
         .body_force_dyn_per_cm3
 }
 
+/// A validation case: its name (for `validate --case` and the progress
+/// line) and the function that runs it and returns its rows.
+#[derive(Clone, Copy)]
+pub struct Case {
+    /// Name, e.g. "Poiseuille".
+    pub name: &'static str,
+    /// Runs the case.
+    pub run: fn() -> Vec<CaseRow>,
+}
+
+/// Every fast validation case, in the order of docs/VALIDATION.md: the
+/// registry that `validate` and `tests/validation_cases.rs` iterate.
+pub const CASES: &[Case] = &[
+    Case {
+        name: "Taylor–Green decay",
+        run: case_taylor_green_decay,
+    },
+    Case {
+        name: "projection",
+        run: case_projection,
+    },
+    Case {
+        name: "spreading and interpolation",
+        run: case_spreading_and_interpolation,
+    },
+    Case {
+        name: "Poiseuille",
+        run: case_poiseuille,
+    },
+    Case {
+        name: "channel-flow calibration",
+        run: case_channel_flow_calibration,
+    },
+    Case {
+        name: "channel flow under refinement",
+        run: case_channel_flow_under_refinement,
+    },
+    Case {
+        name: "ring at rest",
+        run: case_ring_at_rest,
+    },
+    Case {
+        name: "ring in uniform flow",
+        run: case_ring_in_uniform_flow,
+    },
+    Case {
+        name: "ellipse relaxation",
+        run: case_ellipse_relaxation,
+    },
+    Case {
+        name: "lone swimmer",
+        run: case_lone_swimmer,
+    },
+    Case {
+        name: "lone swimmer under refinement",
+        run: case_lone_swimmer_under_refinement,
+    },
+    Case {
+        name: "swimming forces",
+        run: case_swimming_forces,
+    },
+    Case {
+        name: "run-and-tumble statistics",
+        run: case_run_and_tumble_statistics,
+    },
+    Case {
+        name: "links",
+        run: case_links,
+    },
+    Case {
+        name: "substrate",
+        run: case_substrate,
+    },
+];
+
 /// Runs every fast validation case, calling `progress` with each case's
 /// name before it starts.
 pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
-    let mut rows = Vec::new();
+    run_cases(CASES, progress)
+}
 
-    progress("Taylor–Green decay");
+/// Runs `cases` in turn, calling `progress` with each name first.
+pub fn run_cases(cases: &[Case], progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
+    let mut rows = Vec::new();
+    for c in cases {
+        progress(c.name);
+        rows.extend((c.run)());
+    }
+    rows
+}
+
+/// The validation case "Taylor–Green decay".
+fn case_taylor_green_decay() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let ns = [16, 32, 64, 128];
     let errs: Vec<f64> = ns.iter().map(|&n| taylor_green_error(n)).collect();
     for k in 1..ns.len() {
@@ -459,8 +547,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
             ratio >= 3.5,
         ));
     }
+    rows
+}
 
-    progress("projection");
+/// The validation case "projection".
+fn case_projection() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     for (nx, ny) in [(32, 16), (33, 17), (128, 64)] {
         let d = projection_divergence(nx, ny, 7);
         rows.push(row(
@@ -471,8 +563,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
             d <= 1e-10,
         ));
     }
+    rows
+}
 
-    progress("spreading and interpolation");
+/// The validation case "spreading and interpolation".
+fn case_spreading_and_interpolation() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     for kernel in DeltaKernel::ALL {
         let (cons, adj) = spread_interpolate_identities(kernel, 3);
         rows.push(row(
@@ -492,8 +588,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
             adj <= 1e-12,
         ));
     }
+    rows
+}
 
-    progress("Poiseuille");
+/// The validation case "Poiseuille".
+fn case_poiseuille() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let grids = [(64, 32), (128, 64), (256, 128)];
     let pois: Vec<Poiseuille> = grids
         .iter()
@@ -525,8 +625,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
             within && falling && p.unsteadiness < 1e-6,
         ));
     }
+    rows
+}
 
-    progress("channel-flow calibration");
+/// The validation case "channel-flow calibration".
+fn case_channel_flow_calibration() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let g = preset_body_force();
     let cal = poiseuille(128, 64, g, 1.5e-3);
     let e = (cal.u_max_um_s - 1000.0).abs() / 1000.0;
@@ -537,8 +641,13 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         format!("{:.2} µm/s", cal.u_max_um_s),
         e <= 0.01,
     ));
+    rows
+}
 
-    progress("channel flow under refinement");
+/// The validation case "channel flow under refinement".
+fn case_channel_flow_under_refinement() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
+    let g = preset_body_force();
     let cal_fixed = channel_flow(128, 64, g, 1.5e-3, crate::scenario::Spreading::FixedWidth);
     for (nx, ny) in [(256, 128), (512, 256)] {
         let p = channel_flow(nx, ny, g, 1.5e-3, crate::scenario::Spreading::FixedWidth);
@@ -551,8 +660,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
             d.abs() <= 0.01,
         ));
     }
+    rows
+}
 
-    progress("ring at rest");
+/// The validation case "ring at rest".
+fn case_ring_at_rest() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let r = ring_at_rest(128, 64);
     rows.push(row(
         "Ring at rest between walls stays at rest (400 steps): max point displacement / R",
@@ -565,8 +678,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         ),
         r.max_displacement / r.radius <= 1e-9,
     ));
+    rows
+}
 
-    progress("ring in uniform flow");
+/// The validation case "ring in uniform flow".
+fn case_ring_in_uniform_flow() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let c = ring_in_uniform_flow(64);
     rows.push(row(
         "Ring carried by a uniform flow (400 steps): centroid error / (U t); shape change / R",
@@ -579,8 +696,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         ),
         c.displacement_error <= 1e-9 && c.shape_change / c.radius <= 1e-9,
     ));
+    rows
+}
 
-    progress("ellipse relaxation");
+/// The validation case "ellipse relaxation".
+fn case_ellipse_relaxation() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let rel: Vec<Relaxation> = [32, 64, 128]
         .iter()
         .map(|&n| ellipse_relaxation(n))
@@ -601,7 +722,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
             r.final_aspect <= 1.02 && r.area_change.abs() <= 0.01 && falling,
         ));
     }
-    progress("lone swimmer");
+    rows
+}
+
+/// The validation case "lone swimmer".
+fn case_lone_swimmer() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let ls = lone_swimmer(128, 64, 2);
     rows.push(row(
         &format!("Lone swimmer at the channel centre, no flow, no tumbling, F_s = {:.4e} dyn/cm: net speed along its axis over 2 whole periods", ls.swim_force),
@@ -610,8 +736,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         format!("{:.2} µm/s along, {:+.2} µm/s across", ls.speed_um_s, ls.lateral_um_s),
         (ls.speed_um_s - 70.0).abs() <= 7.0 && ls.lateral_um_s.abs() < 0.1 * ls.speed_um_s,
     ));
+    rows
+}
 
-    progress("lone swimmer under refinement");
+/// The validation case "lone swimmer under refinement".
+fn case_lone_swimmer_under_refinement() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let width = crate::scenario::DELTA_WIDTH_UM;
     let mut fixed = Vec::new();
     for (nx, ny) in [(64, 32), (128, 64), (256, 128), (512, 256)] {
@@ -659,8 +789,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         ),
         (paper.speed_um_s / fixed256 - 1.0).abs() > 0.1,
     ));
+    rows
+}
 
-    progress("swimming forces");
+/// The validation case "swimming forces".
+fn case_swimming_forces() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let sp = crate::model::microbe::SwimParams {
         enabled: true,
         force: 2.4e-3,
@@ -690,8 +824,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         format!("max |f₁ + f₂| = {worst:e} dyn/cm"),
         worst == 0.0,
     ));
+    rows
+}
 
-    progress("run-and-tumble statistics");
+/// The validation case "run-and-tumble statistics".
+fn case_run_and_tumble_statistics() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let n_runs = 20_000;
     let mrt = mean_run_time(4.0, n_runs, 1e-4, 9);
     let se = 0.25 / (n_runs as f64).sqrt();
@@ -726,7 +864,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         format!("{flat:.1} µm (s.e. {se_flat:.1} µm)"),
         flat.abs() <= 4.0 * se_flat,
     ));
-    progress("links");
+    rows
+}
+
+/// The validation case "links".
+fn case_links() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let (inside, outside, short, long, per_pair, per_point) = link_rules();
     rows.push(row(
         "Cell–cell link formation: centroids 3.55 µm apart (< CC_F = 3.6) / 3.65 µm apart",
@@ -749,8 +892,12 @@ pub fn run_all(progress: &mut dyn FnMut(&str)) -> Vec<CaseRow> {
         format!("{per_pair} / {per_point}"),
         per_pair == 3 && per_point == 1,
     ));
+    rows
+}
 
-    progress("substrate");
+/// The validation case "substrate".
+fn case_substrate() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
     let e1 = substrate_diffusion_error(32);
     let e2 = substrate_diffusion_error(64);
     rows.push(row(
