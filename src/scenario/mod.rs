@@ -675,6 +675,156 @@ pub fn apply_overrides(table: &mut toml::Table, sets: &[String]) -> Result<(), S
     Ok(())
 }
 
+/// `v` is a positive finite number, else the error naming `key`.
+fn positive(key: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must be a positive finite number"))
+    }
+}
+
+/// `v` is a finite number ≥ 0, else the error naming `key`.
+fn non_negative(key: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, v, "must be a finite number ≥ 0"))
+    }
+}
+
+impl DomainSection {
+    /// The box and grid: positive sizes, 4 to 16384 nodes per axis.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let d = self;
+        positive("domain.length_x_um", d.length_x_um)?;
+        positive("domain.length_y_um", d.length_y_um)?;
+        for (key, n) in [("domain.nx", d.nx), ("domain.ny", d.ny)] {
+            if n < 4 {
+                return Err(invalid(
+                    key,
+                    n,
+                    "the grid needs at least 4 nodes (the kernel's support)",
+                ));
+            }
+            if n > 1 << 14 {
+                return Err(invalid(key, n, "more than 16384 nodes along one axis"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl TimeSection {
+    /// Positive Δt, end time and CFL cap; at least one step.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let t = self;
+        positive("time.dt_s", t.dt_s)?;
+        positive("time.end_s", t.end_s)?;
+        positive("time.max_cfl", t.max_cfl)?;
+        if (t.end_s / t.dt_s).round().max(0.0) as u64 == 0 {
+            return Err(invalid(
+                "time.end_s",
+                t.end_s,
+                &format!(
+                    "shorter than one time step (time.dt_s = {}): the run would take no step",
+                    t.dt_s
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl MotilitySection {
+    /// Non-negative forces, rates and lengths; finite prescribed field.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let m = self;
+        non_negative("motility.swim_force_dyn_per_cm", m.swim_force_dyn_per_cm)?;
+        non_negative(
+            "motility.flagellum_wavelength_um",
+            m.flagellum_wavelength_um,
+        )?;
+        non_negative("motility.flagellum_amplitude_um", m.flagellum_amplitude_um)?;
+        positive("motility.flagellar_period_s", m.flagellar_period_s)?;
+        non_negative("motility.tumble_rate_per_s", m.tumble_rate_per_s)?;
+        non_negative(
+            "motility.tumble_rate_increase_per_s",
+            m.tumble_rate_increase_per_s,
+        )?;
+        positive("motility.sensing_interval_s", m.sensing_interval_s)?;
+        if !m.prescribed_value.is_finite()
+            || m.prescribed_gradient_per_um.iter().any(|g| !g.is_finite())
+        {
+            return Err(invalid(
+                "motility.prescribed_gradient_per_um",
+                format!("{:?}", m.prescribed_gradient_per_um),
+                "must be finite",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl LinksSection {
+    /// Non-negative stiffness and distances; the formation fraction in (0, 1].
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let l = self;
+        non_negative("links.stiffness_dyn_per_cm2", l.stiffness_dyn_per_cm2)?;
+        positive("links.interval_s", l.interval_s)?;
+        non_negative("links.cell_cell_form_um", l.cell_cell_form_um)?;
+        non_negative("links.cell_cell_break_um", l.cell_cell_break_um)?;
+        non_negative("links.cell_wall_form_um", l.cell_wall_form_um)?;
+        non_negative("links.cell_wall_break_um", l.cell_wall_break_um)?;
+        if !(l.form_max_length_fraction > 0.0 && l.form_max_length_fraction <= 1.0) {
+            return Err(invalid(
+                "links.form_max_length_fraction",
+                l.form_max_length_fraction,
+                "must be in (0, 1]: a link longer than its break distance would break at once",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl SubstrateSection {
+    /// Non-negative diffusivity, uptake and values.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let sb = self;
+        non_negative("substrate.diffusivity_cm2_s", sb.diffusivity_cm2_s)?;
+        non_negative("substrate.uptake_cm2_s", sb.uptake_cm2_s)?;
+        non_negative("substrate.initial", sb.initial)?;
+        non_negative("substrate.wall_value", sb.wall_value)?;
+        Ok(())
+    }
+}
+
+impl OutputSection {
+    /// Positive intervals; picture times finite and ≥ 0.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        positive("output.interval_s", self.interval_s)?;
+        if let Some(c) = self.checkpoint_interval_s {
+            positive("output.checkpoint_interval_s", c)?;
+        }
+        if let Some(c) = self.vtk_interval_s {
+            positive("output.vtk_interval_s", c)?;
+        }
+        if let Some(c) = self.png_interval_s {
+            positive("output.png_interval_s", c)?;
+        }
+        for (k, &t) in self.png_times_s.iter().enumerate() {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(invalid(
+                    &format!("output.png_times_s[{k}]"),
+                    t,
+                    "a picture time must be a finite time ≥ 0 s",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Scenario {
     /// Parses TOML text, applying `--set` overrides first; `origin` names the
     /// source in messages.
@@ -727,20 +877,6 @@ impl Scenario {
 
     /// Checks every value's range; the first problem is returned.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let pos = |key: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must be a positive finite number"))
-            }
-        };
-        let nonneg = |key: &str, v: f64| -> Result<(), ScenarioError> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(key, v, "must be a finite number ≥ 0"))
-            }
-        };
         if self.seed > i64::MAX as u64 {
             return Err(invalid(
                 "seed",
@@ -748,38 +884,12 @@ impl Scenario {
                 "must be at most 9223372036854775807 (a TOML integer)",
             ));
         }
+        self.domain.validate()?;
         let d = &self.domain;
-        pos("domain.length_x_um", d.length_x_um)?;
-        pos("domain.length_y_um", d.length_y_um)?;
-        for (key, n) in [("domain.nx", d.nx), ("domain.ny", d.ny)] {
-            if n < 4 {
-                return Err(invalid(
-                    key,
-                    n,
-                    "the grid needs at least 4 nodes (the kernel's support)",
-                ));
-            }
-            if n > 1 << 14 {
-                return Err(invalid(key, n, "more than 16384 nodes along one axis"));
-            }
-        }
-        let t = &self.time;
-        pos("time.dt_s", t.dt_s)?;
-        pos("time.end_s", t.end_s)?;
-        pos("time.max_cfl", t.max_cfl)?;
-        if self.end_step() == 0 {
-            return Err(invalid(
-                "time.end_s",
-                t.end_s,
-                &format!(
-                    "shorter than one time step (time.dt_s = {}): the run would take no step",
-                    t.dt_s
-                ),
-            ));
-        }
+        self.time.validate()?;
         let f = &self.fluid;
-        pos("fluid.density_g_cm3", f.density_g_cm3)?;
-        pos("fluid.viscosity_g_cm_s", f.viscosity_g_cm_s)?;
+        positive("fluid.density_g_cm3", f.density_g_cm3)?;
+        positive("fluid.viscosity_g_cm_s", f.viscosity_g_cm_s)?;
         if !f.body_force_dyn_per_cm3.is_finite() {
             return Err(invalid(
                 "fluid.body_force_dyn_per_cm3",
@@ -798,14 +908,14 @@ impl Scenario {
             self.inside_box("fluid.channel_point_um", p)?;
         }
         let c = &self.cells;
-        pos("cells.radius_um", c.radius_um)?;
-        nonneg(
+        positive("cells.radius_um", c.radius_um)?;
+        non_negative(
             "cells.stretch_modulus_dyn_per_cm",
             c.stretch_modulus_dyn_per_cm,
         )?;
-        nonneg("cells.bending_modulus_dyn_cm", c.bending_modulus_dyn_cm)?;
-        nonneg("cells.rest_length_ratio", c.rest_length_ratio)?;
-        pos("fluid.delta_width_um", self.fluid.delta_width_um)?;
+        non_negative("cells.bending_modulus_dyn_cm", c.bending_modulus_dyn_cm)?;
+        non_negative("cells.rest_length_ratio", c.rest_length_ratio)?;
+        positive("fluid.delta_width_um", self.fluid.delta_width_um)?;
         if self.fluid.delta_spreading == Spreading::FixedWidth {
             self.delta_width("fluid.delta_width_um", self.fluid.delta_width_um)?;
         }
@@ -826,7 +936,7 @@ impl Scenario {
         for (k, cell) in self.initial_cells.iter().enumerate() {
             let key = format!("initial_cells[{k}].center_um");
             self.inside_box(&key, cell.center_um)?;
-            pos(&format!("initial_cells[{k}].aspect"), cell.aspect)?;
+            positive(&format!("initial_cells[{k}].aspect"), cell.aspect)?;
             if !cell.angle_deg.is_finite() {
                 return Err(invalid(
                     &format!("initial_cells[{k}].angle_deg"),
@@ -870,11 +980,11 @@ impl Scenario {
                     "the polyline has zero length",
                 ));
             }
-            nonneg(
+            non_negative(
                 &format!("walls[{k}].tether_modulus_dyn_per_cm3"),
                 w.tether_modulus_dyn_per_cm3,
             )?;
-            nonneg(
+            non_negative(
                 &format!("walls[{k}].stretch_modulus_dyn_per_cm"),
                 w.stretch_modulus_dyn_per_cm,
             )?;
@@ -886,32 +996,10 @@ impl Scenario {
                 ));
             }
         }
-        let m = &self.motility;
-        nonneg("motility.swim_force_dyn_per_cm", m.swim_force_dyn_per_cm)?;
-        nonneg(
-            "motility.flagellum_wavelength_um",
-            m.flagellum_wavelength_um,
-        )?;
-        nonneg("motility.flagellum_amplitude_um", m.flagellum_amplitude_um)?;
-        pos("motility.flagellar_period_s", m.flagellar_period_s)?;
-        nonneg("motility.tumble_rate_per_s", m.tumble_rate_per_s)?;
-        nonneg(
-            "motility.tumble_rate_increase_per_s",
-            m.tumble_rate_increase_per_s,
-        )?;
-        pos("motility.sensing_interval_s", m.sensing_interval_s)?;
-        if !m.prescribed_value.is_finite()
-            || m.prescribed_gradient_per_um.iter().any(|g| !g.is_finite())
-        {
-            return Err(invalid(
-                "motility.prescribed_gradient_per_um",
-                format!("{:?}", m.prescribed_gradient_per_um),
-                "must be finite",
-            ));
-        }
+        self.motility.validate()?;
         let f = &self.inflow;
-        pos("inflow.interval_s", f.interval_s)?;
-        nonneg("inflow.min_spacing_um", f.min_spacing_um)?;
+        positive("inflow.interval_s", f.interval_s)?;
+        non_negative("inflow.min_spacing_um", f.min_spacing_um)?;
         if f.enabled {
             self.inside_box("inflow.box_min_um", f.box_min_um)?;
             self.inside_box("inflow.box_max_um", f.box_max_um)?;
@@ -944,25 +1032,9 @@ impl Scenario {
                 }
             }
         }
-        let l = &self.links;
-        nonneg("links.stiffness_dyn_per_cm2", l.stiffness_dyn_per_cm2)?;
-        pos("links.interval_s", l.interval_s)?;
-        nonneg("links.cell_cell_form_um", l.cell_cell_form_um)?;
-        nonneg("links.cell_cell_break_um", l.cell_cell_break_um)?;
-        nonneg("links.cell_wall_form_um", l.cell_wall_form_um)?;
-        nonneg("links.cell_wall_break_um", l.cell_wall_break_um)?;
-        if !(l.form_max_length_fraction > 0.0 && l.form_max_length_fraction <= 1.0) {
-            return Err(invalid(
-                "links.form_max_length_fraction",
-                l.form_max_length_fraction,
-                "must be in (0, 1]: a link longer than its break distance would break at once",
-            ));
-        }
+        self.links.validate()?;
+        self.substrate.validate()?;
         let sb = &self.substrate;
-        nonneg("substrate.diffusivity_cm2_s", sb.diffusivity_cm2_s)?;
-        nonneg("substrate.uptake_cm2_s", sb.uptake_cm2_s)?;
-        nonneg("substrate.initial", sb.initial)?;
-        nonneg("substrate.wall_value", sb.wall_value)?;
         if self.motility.chemotaxis == Chemotaxis::Substrate && !sb.enabled {
             return Err(invalid(
                 "motility.chemotaxis",
@@ -970,25 +1042,7 @@ impl Scenario {
                 "needs substrate.enabled = true",
             ));
         }
-        pos("output.interval_s", self.output.interval_s)?;
-        if let Some(c) = self.output.checkpoint_interval_s {
-            pos("output.checkpoint_interval_s", c)?;
-        }
-        if let Some(c) = self.output.vtk_interval_s {
-            pos("output.vtk_interval_s", c)?;
-        }
-        if let Some(c) = self.output.png_interval_s {
-            pos("output.png_interval_s", c)?;
-        }
-        for (k, &t) in self.output.png_times_s.iter().enumerate() {
-            if !(t.is_finite() && t >= 0.0) {
-                return Err(invalid(
-                    &format!("output.png_times_s[{k}]"),
-                    t,
-                    "a picture time must be a finite time ≥ 0 s",
-                ));
-            }
-        }
+        self.output.validate()?;
         Ok(())
     }
 
