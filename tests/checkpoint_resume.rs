@@ -2,11 +2,9 @@
 //! resumed for N more produce identical outputs and final state; Ctrl-C
 //! leaves a valid checkpoint and complete CSV rows.
 use std::path::Path;
+mod common;
+use common::bin;
 use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
-}
 
 /// A short, busy run: swimming, tumbling, insertions, links and substrate.
 fn args(out: &Path, steps: u64) -> Vec<String> {

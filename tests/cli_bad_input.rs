@@ -1,21 +1,9 @@
 //! Bad input stops with exit code 2 and a message naming the key and value;
 //! a blow-up stops with a message saying when and where and keeps the
 //! outputs written so far (DEVELOPERS.md, issue 2).
+mod common;
+use common::{bin, run_expect};
 use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
-}
-
-fn run_expect(args: &[&str], code: i32, needles: &[&str]) {
-    let out = bin().args(args).output().expect("binary runs");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(code), "args {args:?}: stderr {err}");
-    assert!(!err.contains("panicked"), "panic: {err}");
-    for n in needles {
-        assert!(err.contains(n), "args {args:?}: `{n}` not in {err}");
-    }
-}
 
 #[test]
 fn bad_values_name_key_and_value() {

@@ -5,8 +5,8 @@
 //! insertion events can be compared across grids. Checks that Tables I and
 //! II are finite and fall under refinement, that the table files have the
 //! expected rows, and that bad study options are refused with exit code 2.
+mod common;
 use biofilm_ib::studies::convergence::{run_study, write_tables, Options};
-use std::process::Command;
 
 const STEPS: u64 = 40;
 const SNAPSHOTS: usize = 3;
@@ -118,10 +118,7 @@ fn shortened_study_converges_and_writes_the_tables() {
 }
 
 fn cli(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
-        .args(args)
-        .output()
-        .expect("binary runs");
+    let out = common::bin().args(args).output().expect("binary runs");
     (
         out.status.code(),
         String::from_utf8_lossy(&out.stderr).into_owned(),

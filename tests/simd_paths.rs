@@ -4,12 +4,12 @@
 //! (the portable code and `rustfft` alone) write byte-identical files.
 //! On a CPU without AVX-512 both runs take the portable paths and the
 //! comparison holds trivially (the test says so).
+mod common;
 use biofilm_ib::numerics::simd;
 use std::path::Path;
-use std::process::Command;
 
 fn run(preset: &str, sets: &[&str], dir: &Path, portable: bool) {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_biofilm-ib"));
+    let mut cmd = common::bin();
     cmd.args(["run", preset, "--out"]).arg(dir).arg("--quiet");
     for s in sets {
         cmd.args(["--set", s]);

@@ -3,11 +3,12 @@
 //! their dimensions, array names and values checked against the run.
 //! Set BIOFILM_REQUIRE_VTK=1 (as .ci/run does) to make the VTK-library check
 //! mandatory; BIOFILM_VTK_PYTHON names the interpreter (default python3).
+mod common;
 use std::path::Path;
 use std::process::Command;
 
 fn run(out: &Path) {
-    let st = Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
+    let st = common::bin()
         .args([
             "run",
             "fig5-chemotaxis-both-walls",
@@ -176,7 +177,7 @@ fn render_redraws_frames_and_writes_an_animation() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("o");
     run(&out);
-    let st = Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
+    let st = common::bin()
         .args(["render", out.to_str().unwrap()])
         .status()
         .unwrap();
@@ -212,7 +213,7 @@ fn render_rejects_corrupted_files_without_panicking() {
     let f = out.join("vtk").join("fields_000000100.vti");
     let text = std::fs::read_to_string(&f).unwrap();
     std::fs::write(&f, &text[..text.len() / 3]).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_biofilm-ib"))
+    let o = common::bin()
         .args(["render", out.to_str().unwrap()])
         .output()
         .unwrap();
