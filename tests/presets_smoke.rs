@@ -60,7 +60,7 @@ fn check(name: &str) {
 
 #[test]
 fn every_preset_runs_its_first_hundredth_of_a_second() {
-    assert_eq!(PRESETS.len(), 10);
+    assert_eq!(PRESETS.len(), 11);
     for p in PRESETS {
         check(p.name);
     }

@@ -562,6 +562,10 @@ pub const PRESETS: &[Preset] = &[
         toml: include_str!("../../presets/fig7-expansion.toml"),
     },
     Preset {
+        name: "peer-ellipse",
+        toml: include_str!("../../presets/peer-ellipse.toml"),
+    },
+    Preset {
         name: "appendix-convergence",
         toml: include_str!("../../presets/appendix-convergence.toml"),
     },

@@ -487,6 +487,10 @@ pub const CASES: &[Case] = &[
         run: case_ellipse_relaxation,
     },
     Case {
+        name: "peer ellipse",
+        run: case_peer_ellipse,
+    },
+    Case {
         name: "lone swimmer",
         run: case_lone_swimmer,
     },
@@ -711,7 +715,7 @@ fn case_ellipse_relaxation() -> Vec<CaseRow> {
         rows.push(row(
             "Ellipse relaxation (aspect 1.5 → circle, 0.5 ms): |ΔA/A| and final aspect",
             format!("{0}×{0}, {1} ring points", r.n, r.points),
-            "aspect ≤ 1.02; |ΔA/A| ≤ 1 % and falling with refinement (a Python IB peer: 11–25 %)"
+            "aspect ≤ 1.02; |ΔA/A| ≤ 1 % and falling with refinement (a soft ring over 0.5 ms: not the peer's case, for which see the next rows)"
                 .into(),
             format!(
                 "|ΔA/A| = {:.3} %; aspect {:.3} → {:.4}",
@@ -720,6 +724,51 @@ fn case_ellipse_relaxation() -> Vec<CaseRow> {
                 r.final_aspect
             ),
             r.final_aspect <= 1.02 && r.area_change.abs() <= 0.01 && falling,
+        ));
+    }
+    rows
+}
+
+/// The `peer-ellipse` preset (the pyIB2d comparison of issue 19) on an
+/// `n × n` grid with 2n ring points, run to its end (t = 1.45 s):
+/// `(ΔA/A, final aspect ratio)`.
+pub fn peer_ellipse(n: usize) -> (f64, f64) {
+    let sc = Scenario::load(
+        "peer-ellipse",
+        &[
+            format!("domain.nx={n}"),
+            format!("domain.ny={n}"),
+            format!("cells.points={}", 2 * n),
+        ],
+    )
+    .expect("preset is valid");
+    let mut m = Model::from_scenario(&sc).expect("valid");
+    let a0 = m.state.cells[0].ring.area();
+    for _ in 0..sc.end_step() {
+        m.step().expect("the peer's ellipse is stable");
+    }
+    let ring = &m.state.cells[0].ring;
+    (ring.area() / a0 - 1.0, ring.aspect_ratio())
+}
+
+/// The validation case "peer ellipse": the pyIB2d comparison's ellipse
+/// with the paper's collocated scheme, beside the peer's published area
+/// loss on the same grids. A measurement, not yet a target: it passes when
+/// the loss falls under refinement (issue 19 asks a new scheme for ≤ 1 %).
+fn case_peer_ellipse() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
+    let peer = [(32, 25.3), (64, 17.8), (128, 11.5)];
+    let mut last = f64::INFINITY;
+    for (n, peer_loss) in peer {
+        let (da, aspect) = peer_ellipse(n);
+        let falling = da.abs() < last;
+        last = da.abs();
+        rows.push(row(
+            "Peer ellipse (pyIB2d's case: unit box, Peskin 4-point, 0.4 × 0.2, t = 1.45 s), collocated scheme: ΔA/A",
+            format!("{n}×{n}, {} ring points", 2 * n),
+            format!("|ΔA/A| falling with refinement (pyIB2d: −{peer_loss} %)"),
+            format!("ΔA/A = {:+.2} %; final aspect {aspect:.3}", 100.0 * da),
+            falling,
         ));
     }
     rows
