@@ -549,6 +549,23 @@ fn run(
         ))
         .into());
     }
+    // The run writes its resolved scenario.toml into --out: never over the
+    // scenario file it was started from.
+    let input = std::path::Path::new(name);
+    if input.is_file() {
+        if let (Ok(a), Ok(b)) = (
+            input.canonicalize(),
+            out.join("scenario.toml").canonicalize(),
+        ) {
+            if a == b {
+                return Err(InputError(format!(
+                    "--out {}: the run writes its resolved scenario.toml there, over the scenario file {name} it reads; choose another output directory",
+                    out.display()
+                ))
+                .into());
+            }
+        }
+    }
     if force && out.is_dir() {
         let kept = biofilm_ib::run::output::clear_run_outputs(&out)
             .map_err(|e| InputError(format!("--force: cannot clear the earlier run: {e}")))?;

@@ -127,6 +127,16 @@ fn layers_import_only_the_layers_below_and_no_module_circles() {
         let from = module_of(&src, f);
         let from_layer = layer(&from[0]).unwrap();
         let text = std::fs::read_to_string(f).unwrap();
+        // `super::` paths could climb out of a layer unseen: a layer's
+        // mod.rs has no `super::`, and no file climbs two levels
+        let code = strip_comments(&text);
+        let is_root = f.file_name().is_some_and(|n| n == "mod.rs") && from.len() == 1;
+        if code.contains("super::super::") || (is_root && code.contains("super::")) {
+            problems.push(format!(
+                "{}: a `super::` path that leaves the layer; name the layer with `crate::`",
+                f.display()
+            ));
+        }
         for [a, b] in crate_paths(&text) {
             let Some(to_layer) = layer(&a) else {
                 problems.push(format!(

@@ -102,6 +102,45 @@ fn force_leaves_no_stale_file_and_keeps_the_users_own() {
     assert_eq!(diag.lines().count(), 1 + 5, "rows of the new run only");
 }
 
+#[cfg(unix)]
+#[test]
+fn force_never_writes_through_a_link_or_over_its_own_input() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    run_code(&strs(&run_args(&out, 40)), 0);
+    // a link named like an output, pointing at a user's file
+    let precious = d.path().join("precious.csv");
+    std::fs::write(&precious, "keep me").unwrap();
+    std::fs::remove_file(out.join("cells.csv")).unwrap();
+    std::os::unix::fs::symlink(&precious, out.join("cells.csv")).unwrap();
+    let mut b = run_args(&out, 40);
+    b.push("--force".into());
+    run_code(&strs(&b), 0);
+    assert_eq!(std::fs::read_to_string(&precious).unwrap(), "keep me");
+    assert!(
+        !out.join("cells.csv").is_symlink(),
+        "the link was replaced by the run's file"
+    );
+    // the scenario file the run reads, inside --out
+    let input = out.join("scenario.toml");
+    let before = std::fs::read(&input).unwrap();
+    let i = input.to_str().unwrap();
+    run_expect(
+        &[
+            "run",
+            i,
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+            "--steps",
+            "2",
+        ],
+        2,
+        &["over the scenario file"],
+    );
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+}
+
 #[test]
 fn summary_counts_the_whole_run_after_interrupt_and_resume() {
     let d = tempfile::tempdir().unwrap();

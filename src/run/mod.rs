@@ -101,6 +101,9 @@ pub struct Simulation {
     writers: Vec<Box<dyn Writer>>,
     /// When a diagnostics row (and the blow-up check) is due.
     rows: Schedule,
+    /// When a checkpoint is due (the blow-up check runs first, so that a
+    /// checkpoint never saves a state that has blown up).
+    checkpoints: Schedule,
     last: crate::run::output::Diagnostics,
     /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
     /// checkpoint.
@@ -156,13 +159,17 @@ impl Simulation {
             if !pictures.is_never() {
                 writers.push(Box::new(writer::Pictures::new(&dir, pictures)));
             }
-            writers.push(Box::new(writer::Checkpoints::new(&dir, checkpoints)));
+            writers.push(Box::new(writer::Checkpoints::new(
+                &dir,
+                checkpoints.clone(),
+            )));
         }
         Simulation {
             model,
             scenario,
             writers,
             rows,
+            checkpoints,
             last: Default::default(),
             stop: Default::default(),
         }
@@ -203,15 +210,15 @@ impl Simulation {
             });
         }
         model.state = ck.state;
-        if !sets.is_empty() {
-            crate::run::output::write_atomic(&path, scenario.to_toml().as_bytes())?;
-        }
         let rows = Schedule::every(scenario.output.interval_s, scenario.time.dt_s);
         let outputs = Some(crate::run::output::Outputs::reopen(
             dir,
             model.state.step,
             rows.period().unwrap_or(1),
         )?);
+        if !sets.is_empty() {
+            crate::run::output::write_atomic(&path, scenario.to_toml().as_bytes())?;
+        }
         let vtk = match scenario.output.vtk_interval_s {
             Some(_) => Some(crate::run::output::VtkWriter::new(
                 dir,
@@ -231,11 +238,19 @@ impl Simulation {
     /// diagnostics row is due (the blow-up check runs first).
     fn write_all(&mut self, moment: Moment, row: bool) -> Result<(), RunError> {
         let t = Instant::now();
+        let checkpoint = match moment {
+            Moment::Start => false,
+            Moment::Step => self.checkpoints.due(self.model.state.step),
+            Moment::Interrupted | Moment::End => true,
+        };
         let diag = if row {
             let speed = self.model.check_fluid()?;
             self.last = crate::run::output::Diagnostics::of(&self.model, speed);
             Some(&self.last)
         } else {
+            if checkpoint {
+                self.model.check_fluid()?;
+            }
             None
         };
         for w in &mut self.writers {
@@ -255,11 +270,14 @@ impl Simulation {
     ) -> Result<Summary, RunError> {
         let start = Instant::now();
         let first = self.model.state.step;
-        if first == 0 {
-            self.write_all(Moment::Start, true)?;
-        }
         let mut failure = None;
-        while self.model.state.step < end_step {
+        if first == 0 {
+            match self.write_all(Moment::Start, true) {
+                Err(RunError::BlowUp(b)) => failure = Some(b),
+                other => other?,
+            }
+        }
+        while failure.is_none() && self.model.state.step < end_step {
             let stepped = self.model.step();
             for w in &mut self.writers {
                 w.stepped(&self.model)?;
@@ -279,13 +297,19 @@ impl Simulation {
             }
             progress(&self.model);
             if self.stop.load(std::sync::atomic::Ordering::Relaxed) {
-                self.write_all(Moment::Interrupted, false)?;
+                match self.write_all(Moment::Interrupted, false) {
+                    Err(RunError::BlowUp(b)) => failure = Some(b),
+                    other => other?,
+                }
                 break;
             }
         }
         let interrupted = failure.is_none() && self.model.state.step < end_step;
         if failure.is_none() && !interrupted {
-            self.write_all(Moment::End, false)?;
+            match self.write_all(Moment::End, false) {
+                Err(RunError::BlowUp(b)) => failure = Some(b),
+                other => other?,
+            }
         }
         let steps = self.model.state.step - first;
         let wall = start.elapsed().as_secs_f64();

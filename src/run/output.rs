@@ -86,8 +86,9 @@ fn is_run_file(sub: Option<&str>, name: &str) -> bool {
 /// Removes an earlier run's outputs from `dir` (for `run --force`), so that
 /// no stale frame or ParaView file lies beside the new run's: the files of
 /// [`RUN_FILES`], `frames/frame_*.png` and `vtk/` frames and collections.
-/// Anything else — a user's own files — is left where it is; the returned
-/// list names them.
+/// A symbolic link with an output's name is removed itself, never what it
+/// points to. Anything else — a user's own files — is left where it is;
+/// the returned list names them.
 pub fn clear_run_outputs(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
     let mut kept = Vec::new();
     let entries = std::fs::read_dir(dir).map_err(|e| err(dir, e))?;
@@ -102,8 +103,10 @@ pub fn clear_run_outputs(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
                 let sub = sub.map_err(|e| err(&path, e))?;
                 let p = sub.path();
                 let n = sub.file_name().to_string_lossy().into_owned();
-                let file = sub.file_type().map_err(|e| err(&p, e))?.is_file();
-                if file && is_run_file(Some(&name), &n) {
+                let ty = sub.file_type().map_err(|e| err(&p, e))?;
+                // a link named like an output is removed (not what it
+                // points to): the run would otherwise write through it
+                if (ty.is_file() || ty.is_symlink()) && is_run_file(Some(&name), &n) {
                     std::fs::remove_file(&p).map_err(|e| err(&p, e))?;
                 } else {
                     kept.push(p);
@@ -113,7 +116,7 @@ pub fn clear_run_outputs(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
             if !left {
                 std::fs::remove_dir(&path).map_err(|e| err(&path, e))?;
             }
-        } else if ty.is_file() && is_run_file(None, &name) {
+        } else if (ty.is_file() || ty.is_symlink()) && is_run_file(None, &name) {
             std::fs::remove_file(&path).map_err(|e| err(&path, e))?;
         } else {
             kept.push(path);

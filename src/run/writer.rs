@@ -171,6 +171,8 @@ impl Writer for Pictures {
 pub struct Checkpoints {
     dir: PathBuf,
     when: Schedule,
+    /// The step of the last checkpoint written (not written twice).
+    last: Option<u64>,
 }
 
 impl Checkpoints {
@@ -179,6 +181,7 @@ impl Checkpoints {
         Checkpoints {
             dir: run_dir.to_path_buf(),
             when,
+            last: None,
         }
     }
 }
@@ -195,8 +198,9 @@ impl Writer for Checkpoints {
             Moment::Step => self.when.due(model.state.step),
             Moment::Interrupted | Moment::End => true,
         };
-        if due {
+        if due && self.last != Some(model.state.step) {
             crate::run::output::write_checkpoint(&self.dir, &model.state)?;
+            self.last = Some(model.state.step);
         }
         Ok(())
     }
