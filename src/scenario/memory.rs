@@ -37,7 +37,8 @@ pub fn estimate_bytes(sc: &Scenario) -> u64 {
 }
 
 /// Memory available to this process (bytes): the smaller of the kernel's
-/// `MemAvailable` and the control group's limit less its usage; `None`
+/// `MemAvailable` and the control group's limit less its usage (less the
+/// page cache it could drop); `None`
 /// where neither can be read (then nothing is refused).
 pub fn available_bytes() -> Option<u64> {
     let meminfo = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
@@ -52,11 +53,21 @@ pub fn available_bytes() -> Option<u64> {
             .ok()
             .and_then(|s| s.trim().parse::<u64>().ok())
     };
+    // The group's usage counts page cache the kernel can drop for us
+    // (inactive file pages): not taken.
+    let reclaimable = std::fs::read_to_string("/sys/fs/cgroup/memory.stat")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("inactive_file "))
+                .and_then(|v| v.trim().parse::<u64>().ok())
+        })
+        .unwrap_or(0);
     let cgroup = match (
         read("/sys/fs/cgroup/memory.max"),
         read("/sys/fs/cgroup/memory.current"),
     ) {
-        (Some(max), Some(cur)) => Some(max.saturating_sub(cur)),
+        (Some(max), Some(cur)) => Some(max.saturating_sub(cur.saturating_sub(reclaimable))),
         _ => None,
     };
     match (meminfo, cgroup) {
