@@ -854,7 +854,7 @@ fn reproduce(
     only: Vec<String>,
     doc: Option<PathBuf>,
 ) -> anyhow::Result<i32> {
-    use biofilm_ib::studies::reproduce::{self, ReproduceError};
+    use biofilm_ib::studies::reproduce;
     if seeds == 0 || seeds > 1000 {
         return Err(InputError(format!("--seeds {seeds}: must be between 1 and 1000")).into());
     }
@@ -901,28 +901,10 @@ fn reproduce(
         jobs,
         out.display()
     );
-    let results = match reproduce::run(&out, &opts, &|n, _total, what| {
-        bar.set_position(n as u64);
-        bar.set_message(format!("done: {what}"));
-    }) {
+    let results = match run_experiments(&out, &opts, &bar)? {
         Ok(r) => r,
-        Err(ReproduceError::Scenario(e)) => return Err(e.into()),
-        Err(e @ (ReproduceError::Foreign(_) | ReproduceError::Output(_))) => {
-            bar.abandon();
-            return Err(InputError(e.to_string()).into());
-        }
-        Err(e) => {
-            bar.abandon();
-            eprintln!("error: {e}");
-            eprintln!("runs finished so far are kept in {}", out.display());
-            return Ok(1);
-        }
+        Err(code) => return Ok(code),
     };
-    bar.finish_and_clear();
-    if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
-        eprintln!("interrupted: rerun the same command to continue");
-        return Ok(130);
-    }
     for c in reproduce::checks(&results) {
         println!(
             "{} {}: {}",
@@ -956,13 +938,47 @@ fn reproduce(
     Ok(0)
 }
 
+/// Runs the experiments of `opts` into `out` with the progress `bar`:
+/// the results, or the exit code (1: a run failed, its siblings kept; 130:
+/// interrupted), or bad input as an error.
+fn run_experiments(
+    out: &std::path::Path,
+    opts: &biofilm_ib::studies::reproduce::Options,
+    bar: &ProgressBar,
+) -> anyhow::Result<Result<Vec<biofilm_ib::studies::reproduce::RunResult>, i32>> {
+    use biofilm_ib::studies::reproduce::{self, ReproduceError};
+    let results = match reproduce::run(out, opts, &|n, _total, what| {
+        bar.set_position(n as u64);
+        bar.set_message(format!("done: {what}"));
+    }) {
+        Ok(r) => r,
+        Err(ReproduceError::Scenario(e)) => return Err(e.into()),
+        Err(e @ (ReproduceError::Foreign(_) | ReproduceError::Output(_))) => {
+            bar.abandon();
+            return Err(InputError(e.to_string()).into());
+        }
+        Err(e) => {
+            bar.abandon();
+            eprintln!("error: {e}");
+            eprintln!("runs finished so far are kept in {}", out.display());
+            return Ok(Err(1));
+        }
+    };
+    bar.finish_and_clear();
+    if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("interrupted: rerun the same command to continue");
+        return Ok(Err(130));
+    }
+    Ok(Ok(results))
+}
+
 fn gallery(
     out: PathBuf,
     jobs: Option<usize>,
     end_s: Option<f64>,
     doc: Option<PathBuf>,
 ) -> anyhow::Result<i32> {
-    use biofilm_ib::studies::reproduce::{self, ReproduceError};
+    use biofilm_ib::studies::reproduce;
     check_end_s(end_s)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = jobs.unwrap_or(cores);
@@ -990,28 +1006,10 @@ fn gallery(
         reproduce::GALLERY.len(),
         out.display()
     );
-    let results = match reproduce::run(&out, &opts, &|n, _total, what| {
-        bar.set_position(n as u64);
-        bar.set_message(format!("done: {what}"));
-    }) {
+    let results = match run_experiments(&out, &opts, &bar)? {
         Ok(r) => r,
-        Err(ReproduceError::Scenario(e)) => return Err(e.into()),
-        Err(e @ (ReproduceError::Foreign(_) | ReproduceError::Output(_))) => {
-            bar.abandon();
-            return Err(InputError(e.to_string()).into());
-        }
-        Err(e) => {
-            bar.abandon();
-            eprintln!("error: {e}");
-            eprintln!("runs finished so far are kept in {}", out.display());
-            return Ok(1);
-        }
+        Err(code) => return Ok(code),
     };
-    bar.finish_and_clear();
-    if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
-        eprintln!("interrupted: rerun the same command to continue");
-        return Ok(130);
-    }
     let asked_doc = doc.is_some();
     let path = doc.unwrap_or_else(|| out.join("GALLERY.md"));
     let doc_dir = path

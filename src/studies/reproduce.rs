@@ -783,6 +783,28 @@ pub fn checks(results: &[RunResult]) -> Vec<Check> {
     out
 }
 
+/// Draws the diagnostics of run `r` into `pics/<preset>-diagnostics.png`
+/// and returns its path relative to `doc_dir` (None if it cannot).
+fn diagnostics_picture(
+    r: &RunResult,
+    e: &Experiment,
+    pics: &Path,
+    doc_dir: &Path,
+) -> Option<String> {
+    let csv = std::fs::read_to_string(r.dir.join("diagnostics.csv")).ok()?;
+    let path = pics.join(format!("{}-diagnostics.png", e.preset));
+    std::fs::create_dir_all(pics).ok()?;
+    crate::run::render::diagnostics_plot(&csv)
+        .save_png(&path)
+        .ok()?;
+    Some(
+        path.strip_prefix(doc_dir)
+            .unwrap_or(&path)
+            .display()
+            .to_string(),
+    )
+}
+
 /// Copies the first seed's panel pictures into `pics` (for the report) and
 /// returns their paths relative to the report's directory.
 fn panel_pictures(
@@ -932,21 +954,11 @@ pub fn markdown(
             s.push('\n');
         }
         if let Some((pics, doc_dir)) = pics {
-            if let Ok(csv) = std::fs::read_to_string(rs[0].dir.join("diagnostics.csv")) {
-                let name = format!("{}-diagnostics.png", e.preset);
-                if std::fs::create_dir_all(pics).is_ok()
-                    && crate::run::render::diagnostics_plot(&csv)
-                        .save_png(&pics.join(&name))
-                        .is_ok()
-                {
-                    let rel = pics.join(&name);
-                    let rel = rel.strip_prefix(doc_dir).unwrap_or(&rel);
-                    s.push_str(&format!(
-                        "\nSeed {} over the whole run (diagnostics.csv): ![diagnostics]({})\n",
-                        rs[0].seed,
-                        rel.display()
-                    ));
-                }
+            if let Some(rel) = diagnostics_picture(rs[0], e, pics, doc_dir) {
+                s.push_str(&format!(
+                    "\nSeed {} over the whole run (diagnostics.csv): ![diagnostics]({rel})\n",
+                    rs[0].seed
+                ));
             }
             let p = panel_pictures(results, e, pics, doc_dir);
             if !p.is_empty() {
@@ -1027,23 +1039,13 @@ pub fn gallery_markdown(
                 e.preset
             ));
         }
-        if let Ok(csv) = std::fs::read_to_string(r.dir.join("diagnostics.csv")) {
-            let file = format!("{}-diagnostics.png", e.preset);
-            if std::fs::create_dir_all(pics).is_ok()
-                && crate::run::render::diagnostics_plot(&csv)
-                    .save_png(&pics.join(&file))
-                    .is_ok()
-            {
-                let rel = pics.join(&file);
-                let rel = rel.strip_prefix(doc_dir).unwrap_or(&rel);
-                s.push_str(&format!(
-                    "\n**Diagnostics over the run (seed {}, {} s simulated)**\n\n![{} diagnostics]({})\n",
-                    r.seed,
-                    crate::run::output::format_time(r.time_s, 1e-6),
-                    e.preset,
-                    rel.display()
-                ));
-            }
+        if let Some(rel) = diagnostics_picture(r, e, pics, doc_dir) {
+            s.push_str(&format!(
+                "\n**Diagnostics over the run (seed {}, {} s simulated)**\n\n![{} diagnostics]({rel})\n",
+                r.seed,
+                crate::run::output::format_time(r.time_s, 1e-6),
+                e.preset
+            ));
         }
     }
     s
