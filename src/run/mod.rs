@@ -238,11 +238,7 @@ impl Simulation {
     /// diagnostics row is due (the blow-up check runs first).
     fn write_all(&mut self, moment: Moment, row: bool) -> Result<(), RunError> {
         let t = Instant::now();
-        let checkpoint = match moment {
-            Moment::Start => false,
-            Moment::Step => self.checkpoints.due(self.model.state.step),
-            Moment::Interrupted | Moment::End => true,
-        };
+        let checkpoint = moment.checkpoint_due(&self.checkpoints, self.model.state.step);
         let diag = if row {
             let speed = self.model.check_fluid()?;
             self.last = crate::run::output::Diagnostics::of(&self.model, speed);

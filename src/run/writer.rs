@@ -23,6 +23,19 @@ pub enum Moment {
     End,
 }
 
+impl Moment {
+    /// Whether a checkpoint is written at this moment, `when` being the
+    /// checkpoint schedule: on its steps, on Ctrl-C and at the end, never
+    /// before the first step.
+    pub fn checkpoint_due(self, when: &Schedule, step: u64) -> bool {
+        match self {
+            Moment::Start => false,
+            Moment::Step => when.due(step),
+            Moment::Interrupted | Moment::End => true,
+        }
+    }
+}
+
 /// An output of a run.
 pub trait Writer {
     /// After every step, also the one that blew up: what the step itself
@@ -81,11 +94,7 @@ impl Writer for Tables {
         if let Some(d) = row {
             self.files.record(model, d)?;
         }
-        let checkpoint = match moment {
-            Moment::Start => false,
-            Moment::Step => self.checkpoints.due(model.state.step),
-            Moment::Interrupted | Moment::End => true,
-        };
+        let checkpoint = moment.checkpoint_due(&self.checkpoints, model.state.step);
         if checkpoint {
             self.files.flush_events()?;
         }
@@ -193,11 +202,7 @@ impl Writer for Checkpoints {
         moment: Moment,
         _row: Option<&Diagnostics>,
     ) -> Result<(), OutputError> {
-        let due = match moment {
-            Moment::Start => false,
-            Moment::Step => self.when.due(model.state.step),
-            Moment::Interrupted | Moment::End => true,
-        };
+        let due = moment.checkpoint_due(&self.when, model.state.step);
         if due && self.last != Some(model.state.step) {
             crate::run::output::write_checkpoint(&self.dir, &model.state)?;
             self.last = Some(model.state.step);
