@@ -160,6 +160,10 @@ enum Command {
         /// Only this experiment (preset name; repeatable).
         #[arg(long = "only", value_name = "PRESET")]
         only: Vec<String>,
+        /// Set KEY=VALUE in every experiment's scenario, as `run --set`
+        /// (repeatable), e.g. `--set fluid.scheme=divergence-free`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Write the report, to PATH or (without one)
         /// docs/REPRODUCTION.md; its pictures go to `repro/` beside it.
         #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/REPRODUCTION.md")]
@@ -407,8 +411,9 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             jobs,
             end_s,
             only,
+            set,
             doc,
-        } => reproduce(out, seeds, jobs, end_s, only, doc),
+        } => reproduce(out, seeds, jobs, end_s, only, set, doc),
         Command::Gallery {
             out,
             jobs,
@@ -852,6 +857,7 @@ fn reproduce(
     jobs: Option<usize>,
     end_s: Option<f64>,
     only: Vec<String>,
+    sets: Vec<String>,
     doc: Option<PathBuf>,
 ) -> anyhow::Result<i32> {
     use biofilm_ib::studies::reproduce;
@@ -878,6 +884,7 @@ fn reproduce(
         jobs,
         end_s,
         only,
+        sets,
         stop: Default::default(),
     };
     {
@@ -990,6 +997,7 @@ fn gallery(
         jobs,
         end_s,
         only: reproduce::GALLERY.iter().map(|s| s.to_string()).collect(),
+        sets: Vec::new(),
         stop: Default::default(),
     };
     {

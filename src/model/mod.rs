@@ -18,7 +18,9 @@ pub mod substrate;
 
 pub use cell::{Cell, Event, EventKind};
 
-use crate::numerics::delta::{self as ib, Blob, BlobWeights, DeltaKernel, KernelWeights};
+use crate::numerics::delta::{
+    self as ib, Blob, BlobWeights, DeltaKernel, KernelWeights, PairWeights, Scheme,
+};
 use crate::numerics::fluid::FluidSolver;
 use crate::numerics::grid::Grid;
 use crate::numerics::units::UM;
@@ -79,6 +81,10 @@ pub struct Params {
     /// width, or `None` for the grid's kernel (the paper's choice, and what
     /// a fixed width of at most 4h is).
     pub fixed_delta: Option<Blob>,
+    /// How forces are spread and velocities interpolated: the paper's
+    /// kernel for both components, or the divergence-free pair (with the
+    /// grid kernel only; checked by the scenario).
+    pub scheme: Scheme,
     /// Run and tumble, chemotaxis.
     pub tumble: TumbleParams,
     /// The prescribed field sensed by chemotactic cells, if any.
@@ -278,6 +284,9 @@ pub struct Workspace {
     weights: Vec<KernelWeights>,
     /// Interpolated velocity of the structures' points (cm/s).
     vel: Vec<[f64; 2]>,
+    /// The divergence-free scheme's weights of every point, same order as
+    /// `force` (empty with the standard scheme).
+    pairs: Vec<PairWeights>,
     /// Neighbour search and point flags of the links.
     links: LinkWorkspace,
     /// The substrate solver, if any.
@@ -347,6 +356,7 @@ impl Model {
             positions: Vec::new(),
             weights: vec![KernelWeights::default(); np],
             vel: vec![[0.0; 2]; np],
+            pairs: Vec::new(),
             links: LinkWorkspace::default(),
             substrate: params.substrate.map(|p| {
                 let edges = structure::blocked_edges(&grid, &state.walls);
@@ -839,6 +849,10 @@ impl Model {
     /// the body force G on the channel region (already in place when the
     /// last fluid step reset the density to it).
     fn spread_forces(&mut self) {
+        if self.params.scheme == Scheme::DivergenceFree {
+            self.spread_forces_divergence_free();
+            return;
+        }
         let grid = &self.params.grid;
         let w = &mut self.work;
         if !w.density_is_body {
@@ -887,10 +901,52 @@ impl Model {
         }
     }
 
-    /// Step 6, first half: the velocity `U = J uⁿ⁺¹` of every structure
-    /// point, with the kernel weights of `Xⁿ` or under the fixed-width
-    /// footprint at `Xⁿ`.
+    /// Step 4 with the divergence-free scheme: the pair weights of every
+    /// structure point (kept for the interpolation) and the adjoint
+    /// spreading; the flagellar forces with the grid kernel
+    /// ([`ib::spread_divergence_free`]).
+    fn spread_forces_divergence_free(&mut self) {
+        let grid = &self.params.grid;
+        let w = &mut self.work;
+        if !w.density_is_body {
+            for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
+                *f = [g, 0.0];
+            }
+        }
+        w.density_is_body = false;
+        let walls = self.state.walls.iter().map(|w| &w.points[..]);
+        let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
+        let mut o = 0;
+        for pts in walls.chain(cells).chain([&w.swim_points[..]]) {
+            w.positions[o..o + pts.len()].copy_from_slice(pts);
+            o += pts.len();
+        }
+        // The points that move with the fluid: the pair, so that the
+        // interpolation is the spreading's adjoint.
+        let np = w.vel.len();
+        w.pairs.resize(np, PairWeights::default());
+        ib::pair_weights(self.params.kernel, grid, &w.positions[..np], &mut w.pairs);
+        ib::spread_divergence_free(grid, &w.pairs, &w.force[..np], &mut w.force_density);
+        // The flagellar forces, prescribed and never moved: the grid
+        // kernel, as the standard scheme spreads them (F_s keeps its
+        // calibration).
+        let (swim, weights) = (&w.positions[np..o], &mut w.weights[np..o]);
+        ib::compute_weights(self.params.kernel, grid, swim, weights);
+        ib::spread(grid, weights, &w.force[np..o], &mut w.force_density);
+    }
+
+    /// Step 6, first half: the velocity of every structure point, by the
+    /// scenario's scheme.
     fn interpolate_velocity(&mut self) {
+        match self.params.scheme {
+            Scheme::Standard => self.interpolate_standard(),
+            Scheme::DivergenceFree => self.interpolate_divergence_free(),
+        }
+    }
+
+    /// `U = J uⁿ⁺¹` (paper Eq. 5) with the kernel weights of `Xⁿ` or under
+    /// the fixed-width footprint at `Xⁿ`.
+    fn interpolate_standard(&mut self) {
         let w = &mut self.work;
         let uv = w.fluid.packed_velocity();
         let stride = w.fluid.row_stride();
@@ -901,6 +957,18 @@ impl Model {
             }
             Some(_) => w.blob_weights.interpolate(0, uv, stride, &mut w.vel),
         }
+    }
+
+    /// `U = J_div uⁿ⁺¹` ([`ib::interpolate_divergence_free`]) with the
+    /// weights of `Xⁿ`: a velocity field of `X` that is exactly
+    /// divergence-free, so rings keep their area up to the time step's and
+    /// the polygon's errors.
+    fn interpolate_divergence_free(&mut self) {
+        let w = &mut self.work;
+        let (uv, stride) = (w.fluid.packed_velocity(), w.fluid.row_stride());
+        let np = w.vel.len();
+        let pairs = &w.pairs[..np];
+        ib::interpolate_divergence_free(&self.params.grid, pairs, uv, stride, &mut w.vel);
     }
 
     /// Step 6: `Xⁿ⁺¹ = Xⁿ + Δt U`, with the blow-up check on `U`.

@@ -31,6 +31,24 @@ pub enum DeltaKernel {
     Peskin4,
 }
 
+/// How forces are spread and velocities interpolated (scenario key
+/// `fluid.scheme`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scheme {
+    /// Both velocity components with `δ_h = φ⊗φ` (paper Eqs. 3–5), default.
+    /// On the collocated grid the interpolated field has a divergence of
+    /// order h, through which a closed ring leaks area (docs/NUMERICS.md,
+    /// "Area conservation").
+    #[default]
+    Standard,
+    /// The divergence-free pair ([`PairWeights`], [`spread_divergence_free`],
+    /// [`interpolate_divergence_free`]): `u` with `φ̃⊗φ`, `v` with `φ⊗φ̃`,
+    /// `φ̃` the grid kernel averaged over a box of 2h, so the interpolated
+    /// velocity is exactly divergence-free in `X` and rings keep their area.
+    DivergenceFree,
+}
+
 impl DeltaKernel {
     /// Every kernel, for tests and studies that go through them all.
     pub const ALL: [DeltaKernel; 2] = [DeltaKernel::Cosine, DeltaKernel::Peskin4];
@@ -289,6 +307,192 @@ pub fn compute_weights_then(
         if m < chunk.len() {
             return;
         }
+    }
+}
+
+/// The weights of one point under the divergence-free scheme's pair of
+/// kernels: the grid kernel `a = φ` on the four nodes `k = −1 … 2` about the
+/// node at or below the point and its box average `φ̃ = φ * 𝟙_[−1,1]/2` on
+/// the six nodes `k = −2 … 3` (mesh units),
+///
+/// ```text
+/// φ̃(d) = ½ ∫_{d−1}^{d+1} φ(t) dt,   so   φ̃′(d) = (φ(d + 1) − φ(d − 1))/2 = (D₀φ)(d).
+/// ```
+///
+/// `u` is spread and interpolated with `φ̃(x)φ(y)`, `v` with `φ(x)φ̃(y)`.
+/// For every grid field with `D₀·u = 0` the interpolated velocity
+/// `Uₓ = Σ u φ̃ φ`, `U_y = Σ v φ φ̃` then has, by summation by parts,
+/// `∂Uₓ/∂X + ∂U_y/∂Y = Σ (D₀·u) φ φ = 0`: it is the curl of the stream
+/// function interpolated with `φ̃ ⊗ φ̃` (Bao, Donev, Griffith, McQueen &
+/// Peskin 2017), without computing the stream function. Both kernels'
+/// weights sum to one and the pair's first moments are the grid kernel's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairWeights {
+    /// Node indices along x, `f − 2 … f + 3` (wrapped).
+    pub ix: [u32; 6],
+    /// Node indices along y.
+    pub jy: [u32; 6],
+    /// `φ̃` along x and y, six nodes.
+    pub wide_x: [f64; 6],
+    /// `φ̃` along y.
+    pub wide_y: [f64; 6],
+    /// `φ` along x on the nodes `ix[1..5]`.
+    pub narrow_x: [f64; 4],
+    /// `φ` along y on the nodes `jy[1..5]`.
+    pub narrow_y: [f64; 4],
+}
+
+impl DeltaKernel {
+    /// `Φ(k − r)` for `k = −1 … 2`, `Φ(t) = ∫₀ᵗ φ` (odd, ±½ for |t| ≥ 2),
+    /// `r ∈ [0, 1)`: in closed form for both kernels (the cosine kernel's
+    /// from `sin, cos(πr/2)`; Peskin's with one `asin`, all four sharing the
+    /// argument `(1 − 2r)/√2`).
+    fn antiderivative4(self, r: f64) -> [f64; 4] {
+        match self {
+            DeltaKernel::Cosine => {
+                let (s, c) = sin_cos_quarter(r);
+                let b = std::f64::consts::FRAC_2_PI;
+                [
+                    0.25 * (-1.0 - r - b * c),
+                    0.25 * (-r - b * s),
+                    0.25 * (1.0 - r + b * c),
+                    0.25 * (2.0 - r + b * s),
+                ]
+            }
+            DeltaKernel::Peskin4 => {
+                // ∫ √(2 − u²) du = (u/2)√(2 − u²) + asin(u/√2) =: F(u), odd;
+                // Φ(t) = (3t − t²)/8 + (F(2t − 1) − F(−1))/16 on [0, 1],
+                // Φ(1) + (5t − t² − 4)/8 − (F(2t − 3) − F(−1))/16 on [1, 2].
+                let u = 1.0 - 2.0 * r;
+                let fu = 0.5 * u * (2.0 - u * u).max(0.0).sqrt()
+                    + (u * std::f64::consts::FRAC_1_SQRT_2)
+                        .clamp(-1.0, 1.0)
+                        .asin();
+                let fm = -0.5 - std::f64::consts::FRAC_PI_4;
+                let phi1 = 0.25 + (1.0 + std::f64::consts::FRAC_PI_2) / 16.0;
+                let low = |t: f64, f: f64| (3.0 * t - t * t) / 8.0 + (f - fm) / 16.0;
+                let high = |t: f64, f: f64| phi1 + (5.0 * t - t * t - 4.0) / 8.0 - (f - fm) / 16.0;
+                [
+                    -high(1.0 + r, -fu),
+                    -low(r, -fu),
+                    low(1.0 - r, fu),
+                    high(2.0 - r, fu),
+                ]
+            }
+        }
+    }
+
+    /// The box-averaged kernel `φ̃(k − r)` for `k = −2 … 3` ([`PairWeights`]),
+    /// `(Φ(k − r + 1) − Φ(k − r − 1))/2`; sums to one.
+    pub fn wide_weights6(self, r: f64) -> [f64; 6] {
+        let [p1, p0, q1, q2] = self.antiderivative4(r);
+        // Φ(k − r) for k = −3 … 4
+        let p = [-0.5, -0.5, p1, p0, q1, q2, 0.5, 0.5];
+        std::array::from_fn(|m| 0.5 * (p[m + 2] - p[m]))
+    }
+}
+
+/// The six wrapped node indices `f − 2 … f + 3`.
+#[inline]
+fn axis_indices6(f: i64, n: usize) -> [u32; 6] {
+    let n = n as i64;
+    std::array::from_fn(|m| (f - 2 + m as i64).rem_euclid(n) as u32)
+}
+
+impl PairWeights {
+    /// The pair weights of the point `p` (cm) on `grid` with `kernel` as `φ`.
+    pub fn compute(kernel: DeltaKernel, grid: &Grid, p: [f64; 2]) -> Self {
+        let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
+        let axis = |x: f64, a: usize| {
+            let s = x * inv[a];
+            let f = s.floor();
+            (axis_indices6(f as i64, n[a]), s - f)
+        };
+        let ((ix, rx), (jy, ry)) = (axis(p[0], 0), axis(p[1], 1));
+        PairWeights {
+            ix,
+            jy,
+            wide_x: kernel.wide_weights6(rx),
+            wide_y: kernel.wide_weights6(ry),
+            narrow_x: kernel.weights4(rx),
+            narrow_y: kernel.weights4(ry),
+        }
+    }
+}
+
+/// [`PairWeights::compute`] for every point.
+pub fn pair_weights(
+    kernel: DeltaKernel,
+    grid: &Grid,
+    points: &[[f64; 2]],
+    out: &mut [PairWeights],
+) {
+    for (p, w) in points.iter().zip(out.iter_mut()) {
+        *w = PairWeights::compute(kernel, grid, *p);
+    }
+}
+
+/// The divergence-free scheme's spreading, the adjoint of
+/// [`interpolate_divergence_free`]: adds `fₓ = Σₗ Fₓ φ̃(x)φ(y)/(hx hy)` and
+/// `f_y = Σₗ F_y φ(x)φ̃(y)/(hx hy)` (dyn/cm³ from dyn/cm), so that
+/// `Σᵢⱼ f·u hx hy = Σₗ F·U` and the coupling keeps the standard scheme's
+/// energy balance.
+pub fn spread_divergence_free(
+    grid: &Grid,
+    weights: &[PairWeights],
+    forces: &[[f64; 2]],
+    f: &mut [[f64; 2]],
+) {
+    let nx = grid.nx;
+    let inv_area = 1.0 / grid.cell_area();
+    for (w, force) in weights.iter().zip(forces) {
+        let (fx, fy) = (force[0] * inv_area, force[1] * inv_area);
+        for b in 0..6 {
+            let row = w.jy[b] as usize * nx;
+            if (1..5).contains(&b) {
+                let g = fx * w.narrow_y[b - 1];
+                for a in 0..6 {
+                    f[row + w.ix[a] as usize][0] += g * w.wide_x[a];
+                }
+            }
+            let g = fy * w.wide_y[b];
+            for a in 1..5 {
+                f[row + w.ix[a] as usize][1] += g * w.narrow_x[a - 1];
+            }
+        }
+    }
+}
+
+/// The divergence-free interpolation ([`PairWeights`]): from the packed
+/// grid velocity `uv` (row stride `row_stride`, as [`interpolate`] reads
+/// it), `Uₓ = Σᵢⱼ u φ̃(xᵢ − X)φ(yⱼ − Y)`, `U_y = Σᵢⱼ v φ(xᵢ − X)φ̃(yⱼ − Y)`
+/// (cm/s).
+pub fn interpolate_divergence_free(
+    grid: &Grid,
+    weights: &[PairWeights],
+    uv: &[[f64; 2]],
+    row_stride: usize,
+    vel: &mut [[f64; 2]],
+) {
+    assert!(row_stride >= grid.nx && uv.len() >= (grid.ny - 1) * row_stride + grid.nx);
+    for (w, out) in weights.iter().zip(vel.iter_mut()) {
+        let mut s = [0.0; 2];
+        for b in 0..6 {
+            let row = &uv[w.jy[b] as usize * row_stride..];
+            if (1..5).contains(&b) {
+                let mut r = 0.0;
+                for a in 0..6 {
+                    r += row[w.ix[a] as usize][0] * w.wide_x[a];
+                }
+                s[0] += r * w.narrow_y[b - 1];
+            }
+            let mut r = 0.0;
+            for a in 1..5 {
+                r += row[w.ix[a] as usize][1] * w.narrow_x[a - 1];
+            }
+            s[1] += r * w.wide_y[b];
+        }
+        *out = s;
     }
 }
 

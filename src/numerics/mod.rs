@@ -8,4 +8,5 @@ pub mod fluid;
 pub mod grid;
 pub mod pool;
 pub mod simd;
+pub mod stream;
 pub mod units;

@@ -94,6 +94,7 @@ impl Model {
                 radius,
             },
             fixed_delta: footprint,
+            scheme: sc.fluid.scheme,
             tumble: TumbleParams {
                 rate0: sc.motility.tumble_rate_per_s,
                 rate1: sc.motility.tumble_rate_increase_per_s,

@@ -5,7 +5,7 @@
 //! `Model::from_scenario`, and nowhere else. Unknown keys are rejected.
 //! See `docs/SCENARIO.md` for every key, its unit, default and meaning.
 
-use crate::numerics::delta::DeltaKernel;
+use crate::numerics::delta::{DeltaKernel, Scheme};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -126,6 +126,14 @@ pub struct FluidSection {
     /// Support (diameter) of the fixed-width delta (µm); on a grid whose 4h
     /// is as wide or wider, the grid kernel is used (2.5 µm: 4h at 128×64).
     pub delta_width_um: f64,
+    /// How forces are spread and velocities interpolated: `"standard"`
+    /// (both components with the delta kernel, paper Eqs. 3–5) or
+    /// `"divergence-free"` (each component with `delta_kernel` along one
+    /// axis and its 2h box average along the other, so the interpolated
+    /// velocity is exactly divergence-free and rings keep their area; with
+    /// the grid kernel only).
+    /// docs/NUMERICS.md, "Area conservation".
+    pub scheme: Scheme,
     /// Explicit advection on (Navier–Stokes) or off (unsteady Stokes).
     pub advection: bool,
     /// Uniform initial velocity (µm/s).
@@ -142,6 +150,7 @@ impl Default for FluidSection {
             delta_kernel: DeltaKernel::Cosine,
             delta_spreading: Spreading::FixedWidth,
             delta_width_um: DELTA_WIDTH_UM,
+            scheme: Scheme::Standard,
             advection: true,
             initial_velocity_um_s: [0.0, 0.0],
         }
@@ -923,6 +932,9 @@ impl Scenario {
         if self.fluid.delta_spreading == Spreading::FixedWidth {
             self.delta_width("fluid.delta_width_um", self.fluid.delta_width_um)?;
         }
+        if self.fluid.scheme == Scheme::DivergenceFree {
+            self.divergence_free_scheme()?;
+        }
         if c.points != 0 && c.points < 3 {
             return Err(invalid(
                 "cells.points",
@@ -1102,6 +1114,25 @@ impl Scenario {
         v.sort_unstable();
         v.dedup();
         v
+    }
+
+    /// `fluid.scheme = "divergence-free"` has no fixed-width form: every
+    /// point's footprint must be the grid kernel.
+    fn divergence_free_scheme(&self) -> Result<(), ScenarioError> {
+        let f = &self.fluid;
+        let d = &self.domain;
+        let four_h = 4.0 * (d.length_x_um / d.nx as f64).max(d.length_y_um / d.ny as f64);
+        if f.delta_spreading == Spreading::FixedWidth && f.delta_width_um > four_h * (1.0 + 1e-9) {
+            return Err(invalid(
+                "fluid.scheme",
+                "divergence-free",
+                &format!(
+                    "works with the grid kernel only, and on this grid the fixed-width delta (fluid.delta_width_um = {} µm) is wider than 4h = {four_h} µm: set fluid.delta_spreading = \"grid-kernel\"",
+                    f.delta_width_um
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The fixed-width delta's support (µm, already checked positive and finite): within

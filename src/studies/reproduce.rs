@@ -117,6 +117,9 @@ pub struct Options {
     pub end_s: Option<f64>,
     /// Only these presets (empty: all six).
     pub only: Vec<String>,
+    /// `KEY=VALUE` settings applied to every experiment (as `run --set`),
+    /// e.g. `fluid.scheme=divergence-free` to rerun them on another scheme.
+    pub sets: Vec<String>,
     /// Set to stop: runs in flight are abandoned (their checkpoint is kept).
     pub stop: Arc<AtomicBool>,
 }
@@ -128,6 +131,7 @@ impl Default for Options {
             jobs: 1,
             end_s: None,
             only: Vec::new(),
+            sets: Vec::new(),
             stop: Arc::default(),
         }
     }
@@ -164,9 +168,15 @@ impl RunResult {
 }
 
 /// The scenario of one (experiment, seed), as `run <preset> --seed N
-/// [--end-s T]` builds it.
-pub fn scenario_of(preset: &str, seed: u64, end_s: Option<f64>) -> Result<Scenario, ScenarioError> {
-    let mut sets = vec![format!("seed={seed}")];
+/// [--end-s T] [--set K=V …]` builds it.
+pub fn scenario_of(
+    preset: &str,
+    seed: u64,
+    end_s: Option<f64>,
+    extra: &[String],
+) -> Result<Scenario, ScenarioError> {
+    let mut sets = extra.to_vec();
+    sets.push(format!("seed={seed}"));
     if let Some(t) = end_s {
         sets.push(format!("time.end_s={t:e}"));
     }
@@ -488,7 +498,7 @@ pub fn run(
     let mut jobs = Vec::new();
     for e in &exps {
         for &s in &opts.seeds {
-            let sc = scenario_of(e.preset, s, opts.end_s)?;
+            let sc = scenario_of(e.preset, s, opts.end_s, &opts.sets)?;
             jobs.push((e.preset, s, sc));
         }
     }

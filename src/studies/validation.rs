@@ -3,7 +3,7 @@
 //! the tests in `tests/` call the same functions and assert on them.
 
 use crate::model::Model;
-use crate::numerics::delta::{self as ib, DeltaKernel, KernelWeights};
+use crate::numerics::delta::{self as ib, DeltaKernel, KernelWeights, Scheme};
 use crate::numerics::fluid::{self, FluidSolver};
 use crate::numerics::grid::Grid;
 use crate::scenario::{InitialCell, Scenario, WallSpec, UM};
@@ -189,6 +189,13 @@ pub fn channel_flow(
     poiseuille_run(sc)
 }
 
+/// [`poiseuille`] with `scheme` ([`use_scheme`]).
+pub fn poiseuille_scheme(nx: usize, ny: usize, g: f64, end_s: f64, scheme: Scheme) -> Poiseuille {
+    let mut sc = channel_scenario(nx, ny, g, end_s);
+    use_scheme(&mut sc, scheme);
+    poiseuille_run(sc)
+}
+
 fn poiseuille_run(sc: Scenario) -> Poiseuille {
     let (nx, ny, g) = (sc.domain.nx, sc.domain.ny, sc.fluid.body_force_dyn_per_cm3);
     let mut model = Model::from_scenario(&sc).expect("valid channel scenario");
@@ -265,7 +272,22 @@ pub struct AtRest {
 /// A ring in its stress-free shape between the paper's walls, no body
 /// force: nothing should move. Steps 400 times.
 pub fn ring_at_rest(nx: usize, ny: usize) -> AtRest {
+    ring_at_rest_with(nx, ny, Scheme::Standard)
+}
+
+/// Sets `fluid.scheme`, with the divergence-free scheme's footprint (the
+/// grid kernel) when it is chosen.
+pub fn use_scheme(sc: &mut Scenario, scheme: Scheme) {
+    sc.fluid.scheme = scheme;
+    if scheme == Scheme::DivergenceFree {
+        sc.fluid.delta_spreading = crate::scenario::Spreading::GridKernel;
+    }
+}
+
+/// [`ring_at_rest`] with `scheme` ([`use_scheme`]).
+pub fn ring_at_rest_with(nx: usize, ny: usize, scheme: Scheme) -> AtRest {
     let mut sc = channel_scenario(nx, ny, 0.0, 400.0 * 1.25e-6);
+    use_scheme(&mut sc, scheme);
     sc.initial_cells.push(cell_at(40.3, 20.2));
     sc.initial_cells.push(InitialCell {
         center_um: [20.0, 15.0],
@@ -316,6 +338,11 @@ pub struct Carried {
 /// walls: it must be carried at U without deforming (the mean mode is exact
 /// and the kernel weights sum to one). 400 steps of 1.25 µs.
 pub fn ring_in_uniform_flow(n: usize) -> Carried {
+    ring_in_uniform_flow_with(n, Scheme::Standard)
+}
+
+/// [`ring_in_uniform_flow`] with `scheme` ([`use_scheme`]).
+pub fn ring_in_uniform_flow_with(n: usize, scheme: Scheme) -> Carried {
     let mut sc = Scenario {
         domain: crate::scenario::DomainSection {
             length_x_um: 20.0,
@@ -326,6 +353,7 @@ pub fn ring_in_uniform_flow(n: usize) -> Carried {
         ..Default::default()
     };
     sc.fluid.initial_velocity_um_s = [200.0, 100.0];
+    use_scheme(&mut sc, scheme);
     sc.motility.swimming = false;
     sc.time.end_s = 400.0 * sc.time.dt_s;
     sc.initial_cells.push(InitialCell {
@@ -489,6 +517,10 @@ pub const CASES: &[Case] = &[
     Case {
         name: "peer ellipse",
         run: case_peer_ellipse,
+    },
+    Case {
+        name: "divergence-free scheme",
+        run: case_divergence_free_scheme,
     },
     Case {
         name: "lone swimmer",
@@ -729,46 +761,310 @@ fn case_ellipse_relaxation() -> Vec<CaseRow> {
     rows
 }
 
+/// The `peer-ellipse` preset run to its end (t = 1.45 s).
+#[derive(Clone, Debug)]
+pub struct PeerEllipse {
+    /// Grid nodes per side.
+    pub n: usize,
+    /// `(A_end − A₀)/A₀`.
+    pub area_change: f64,
+    /// Largest `|A(t) − A₀|/A₀` over the run.
+    pub worst_area_change: f64,
+    /// Aspect ratio at the end.
+    pub final_aspect: f64,
+    /// The aspect ratio's local maxima `(t s, aspect)`, every step
+    /// sampled: the relaxation's envelope and period.
+    pub peaks: Vec<(f64, f64)>,
+}
+
 /// The `peer-ellipse` preset (the pyIB2d comparison of issue 19) on an
-/// `n × n` grid with 2n ring points, run to its end (t = 1.45 s):
-/// `(ΔA/A, final aspect ratio)`.
-pub fn peer_ellipse(n: usize) -> (f64, f64) {
-    let sc = Scenario::load(
-        "peer-ellipse",
-        &[
-            format!("domain.nx={n}"),
-            format!("domain.ny={n}"),
-            format!("cells.points={}", 2 * n),
-        ],
-    )
-    .expect("preset is valid");
+/// `n × n` grid with 2n ring points, with `scheme` and time step `dt_s`
+/// (the preset's 2.5e-4 s when `None`).
+pub fn peer_ellipse(n: usize, scheme: Scheme, dt_s: Option<f64>) -> PeerEllipse {
+    let mut sets = vec![
+        format!("domain.nx={n}"),
+        format!("domain.ny={n}"),
+        format!("cells.points={}", 2 * n),
+    ];
+    if let Some(dt) = dt_s {
+        sets.push(format!("time.dt_s={dt}"));
+    }
+    let mut sc = Scenario::load("peer-ellipse", &sets).expect("preset is valid");
+    use_scheme(&mut sc, scheme);
     let mut m = Model::from_scenario(&sc).expect("valid");
     let a0 = m.state.cells[0].ring.area();
+    let mut worst: f64 = 0.0;
+    let (mut peaks, mut prev) = (Vec::new(), [f64::NAN; 2]);
     for _ in 0..sc.end_step() {
         m.step().expect("the peer's ellipse is stable");
+        let ring = &m.state.cells[0].ring;
+        worst = worst.max((ring.area() / a0 - 1.0).abs());
+        let ar = ring.aspect_ratio();
+        // prev[1] a local maximum: above both neighbours
+        if prev[1] > prev[0] && prev[1] >= ar {
+            peaks.push(((m.state.step - 1) as f64 * sc.time.dt_s, prev[1]));
+        }
+        prev = [prev[1], ar];
     }
     let ring = &m.state.cells[0].ring;
-    (ring.area() / a0 - 1.0, ring.aspect_ratio())
+    PeerEllipse {
+        n,
+        area_change: ring.area() / a0 - 1.0,
+        worst_area_change: worst,
+        final_aspect: ring.aspect_ratio(),
+        peaks,
+    }
 }
 
 /// The validation case "peer ellipse": the pyIB2d comparison's ellipse
 /// with the paper's collocated scheme, beside the peer's published area
-/// loss on the same grids. A measurement, not yet a target: it passes when
-/// the loss falls under refinement (issue 19 asks a new scheme for ≤ 1 %).
+/// loss on the same grids. A measurement: it passes when the loss falls
+/// under refinement (the divergence-free scheme's rows follow).
 fn case_peer_ellipse() -> Vec<CaseRow> {
     let mut rows = Vec::new();
     let peer = [(32, 25.3), (64, 17.8), (128, 11.5)];
     let mut last = f64::INFINITY;
     for (n, peer_loss) in peer {
-        let (da, aspect) = peer_ellipse(n);
-        let falling = da.abs() < last;
-        last = da.abs();
+        let r = peer_ellipse(n, Scheme::Standard, None);
+        let falling = r.area_change.abs() < last;
+        last = r.area_change.abs();
         rows.push(row(
-            "Peer ellipse (pyIB2d's case: unit box, Peskin 4-point, 0.4 × 0.2, t = 1.45 s), collocated scheme: ΔA/A",
+            "Peer ellipse (pyIB2d's case: unit box, Peskin 4-point, 0.4 × 0.2, t = 1.45 s), standard scheme: ΔA/A",
             format!("{n}×{n}, {} ring points", 2 * n),
             format!("|ΔA/A| falling with refinement (pyIB2d: −{peer_loss} %)"),
-            format!("ΔA/A = {:+.2} %; final aspect {aspect:.3}", 100.0 * da),
+            format!(
+                "ΔA/A = {:+.2} %; final aspect {:.3}",
+                100.0 * r.area_change,
+                r.final_aspect
+            ),
             falling,
+        ));
+    }
+    rows
+}
+
+/// The interpolation of the Taylor–Green field `u = −cos x sin y`,
+/// `v = sin x cos y` on `[0, 2π)²` (`n × n` nodes; exactly `D₀`-divergence-free
+/// when sampled) at 256 random points with `scheme` and Peskin's
+/// four-point kernel: `(max |U − u(X)| / max |u|, max |∇·U| h / max |u|)`,
+/// the divergence by centred differences of `U` over ±1e-4 h.
+pub fn interpolated_taylor_green(n: usize, scheme: Scheme, kernel: DeltaKernel) -> (f64, f64) {
+    let l = 2.0 * std::f64::consts::PI;
+    let grid = Grid::new(n, n, l, l);
+    let mut uv = vec![[0.0; 2]; grid.len()];
+    for j in 0..n {
+        for i in 0..n {
+            let [x, y] = grid.node(i, j);
+            uv[j * n + i] = [-x.cos() * y.sin(), x.sin() * y.cos()];
+        }
+    }
+    let at = |p: [f64; 2]| -> [f64; 2] {
+        let w = [KernelWeights::compute(kernel, &grid, p)];
+        let mut vel = [[0.0; 2]];
+        match scheme {
+            Scheme::Standard => ib::interpolate(&grid, &w, &uv, n, &mut vel),
+            Scheme::DivergenceFree => {
+                let pair = [ib::PairWeights::compute(kernel, &grid, p)];
+                ib::interpolate_divergence_free(&grid, &pair, &uv, n, &mut vel);
+            }
+        }
+        vel[0]
+    };
+    let mut rng = test_rng(19);
+    let (mut err, mut div): (f64, f64) = (0.0, 0.0);
+    let e = 1e-4 * grid.hx;
+    for _ in 0..256 {
+        let p = [rng.gen_range(0.0..l), rng.gen_range(0.0..l)];
+        let u = at(p);
+        let exact = [-p[0].cos() * p[1].sin(), p[0].sin() * p[1].cos()];
+        err = err.max((u[0] - exact[0]).hypot(u[1] - exact[1]));
+        let d = (at([p[0] + e, p[1]])[0] - at([p[0] - e, p[1]])[0] + at([p[0], p[1] + e])[1]
+            - at([p[0], p[1] - e])[1])
+            / (2.0 * e);
+        div = div.max(d.abs() * grid.hx);
+    }
+    (err, div)
+}
+
+/// The validation case "divergence-free scheme": `fluid.scheme =
+/// "divergence-free"` (Peskin's four-point kernel, grid kernel) on the
+/// peer's ellipse beside the standard scheme with the same kernel, and on
+/// the cases the standard scheme passes.
+fn case_divergence_free_scheme() -> Vec<CaseRow> {
+    let mut rows = Vec::new();
+    let (std_s, div_s) = (Scheme::Standard, Scheme::DivergenceFree);
+    // Interpolation of an exactly divergence-free field.
+    type Pair = (f64, f64);
+    let tg: Vec<(usize, Pair, Pair)> = [16, 32, 64]
+        .iter()
+        .map(|&n| {
+            let k = DeltaKernel::Cosine;
+            let (a, b) = (
+                interpolated_taylor_green(n, std_s, k),
+                interpolated_taylor_green(n, div_s, k),
+            );
+            (n, a, b)
+        })
+        .collect();
+    for k in 0..tg.len() {
+        let (n, st, dv) = tg[k];
+        let ratio = (k > 0).then(|| tg[k - 1].2 .0 / dv.0);
+        rows.push(row(
+            "Taylor–Green field interpolated at 256 random points (cosine kernel): divergence-free scheme's max error and max |∇·U|·h, beside the standard scheme's",
+            format!("{n}²"),
+            "|∇·U|·h ≤ 1e-9 (exactly divergence-free; the standard scheme's ∇·U does not vanish under refinement); error falling at least linearly".into(),
+            format!(
+                "error {:.2e}{}, |∇·U|·h {:.1e}; standard: error {:.2e}, |∇·U|·h {:.1e}",
+                dv.0,
+                ratio.map_or(String::new(), |r| format!(" (÷{r:.2} per halving)")),
+                dv.1,
+                st.0,
+                st.1
+            ),
+            dv.1 <= 1e-9 && ratio.is_none_or(|r| r >= 1.8),
+        ));
+    }
+    // The peer's ellipse with both schemes.
+    let std_runs: Vec<PeerEllipse> = [64, 128]
+        .iter()
+        .map(|&n| peer_ellipse(n, std_s, None))
+        .collect();
+    let div_runs: Vec<PeerEllipse> = [32, 64, 128]
+        .iter()
+        .map(|&n| peer_ellipse(n, div_s, None))
+        .collect();
+    for r in &div_runs {
+        let std_r = std_runs.iter().find(|s| s.n == r.n);
+        let target = r.n >= 64;
+        rows.push(row(
+            "Peer ellipse (pyIB2d's case), divergence-free scheme: ΔA/A at t = 1.45 s and the largest |ΔA/A| on the way",
+            format!("{0}×{0}, {1} ring points", r.n, 2 * r.n),
+            if target {
+                "|ΔA/A| ≤ 1 % (pyIB2d: 17.8 % at 64², 11.5 % at 128²)".into()
+            } else {
+                "reported".into()
+            },
+            format!(
+                "ΔA/A = {:+.3} % (largest {:.3} %){}",
+                100.0 * r.area_change,
+                100.0 * r.worst_area_change,
+                std_r.map_or(String::new(), |s| format!(
+                    "; standard scheme {:+.2} %",
+                    100.0 * s.area_change
+                ))
+            ),
+            !target || r.worst_area_change <= 0.01,
+        ));
+    }
+    // What is left is the forward Euler step's O(Δt) error: refine Δt with h.
+    let scaled: Vec<PeerEllipse> = [(64, 2.5e-4), (128, 1.25e-4), (256, 6.25e-5)]
+        .iter()
+        .map(|&(n, dt)| peer_ellipse(n, div_s, Some(dt)))
+        .collect();
+    for k in 1..scaled.len() {
+        let (a, b) = (&scaled[k - 1], &scaled[k]);
+        let ratio = a.worst_area_change / b.worst_area_change;
+        rows.push(row(
+            "Peer ellipse, divergence-free scheme, Δt ∝ h (2.5e-4 s at 64²): largest |ΔA/A|, ratio per halving of h and Δt",
+            format!("{0}² → {1}²", a.n, b.n),
+            "ratio ≥ 1.6 (the remaining loss is the O(Δt) error of the explicit step)".into(),
+            format!(
+                "{:.3} % → {:.3} % (÷{ratio:.2})",
+                100.0 * a.worst_area_change,
+                100.0 * b.worst_area_change
+            ),
+            ratio >= 1.6,
+        ));
+    }
+    // The aspect ratio's relaxation, scheme against scheme.
+    for (s, d) in std_runs.iter().zip(div_runs.iter().filter(|d| d.n >= 64)) {
+        let k = s.peaks.len().min(d.peaks.len()).min(3);
+        let worst = (0..k)
+            .map(|i| (d.peaks[i].1 / s.peaks[i].1 - 1.0).abs())
+            .fold(0.0, f64::max);
+        let period = |p: &[(f64, f64)]| (p[k - 1].0 - p[0].0) / (k - 1) as f64;
+        let (ps, pd) = (period(&s.peaks), period(&d.peaks));
+        let fmt = |p: &[(f64, f64)]| {
+            p[..k]
+                .iter()
+                .map(|(t, a)| format!("{a:.3} at {t:.3} s"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        rows.push(row(
+            "Peer ellipse: the aspect ratio's first three maxima and their spacing, divergence-free against standard scheme",
+            format!("{0}×{0}", s.n),
+            "maxima and spacing within 2 %".into(),
+            format!(
+                "divergence-free {}; standard {}; spacing {pd:.4} s vs {ps:.4} s",
+                fmt(&d.peaks),
+                fmt(&s.peaks)
+            ),
+            k == 3 && worst <= 0.02 && (pd / ps - 1.0).abs() <= 0.02,
+        ));
+    }
+    // The cases the standard scheme passes.
+    let g = 2000.0;
+    let (ps, pd) = (
+        poiseuille_scheme(128, 64, g, 1.5e-3, std_s),
+        poiseuille_scheme(128, 64, g, 1.5e-3, div_s),
+    );
+    let e = |p: &Poiseuille| (p.u_max_um_s - p.expected_um_s) / p.expected_um_s;
+    rows.push(row(
+        "Poiseuille between tethered walls, G = 2000 dyn/cm³, divergence-free scheme: u_max vs GH²/(8μ)",
+        "128×64".into(),
+        format!("{:.1} µm/s within 5 %, steady", pd.expected_um_s),
+        format!(
+            "{:.2} µm/s ({:+.2} %), profile error {:.2} %; standard scheme: {:+.2} %",
+            pd.u_max_um_s,
+            100.0 * e(&pd),
+            100.0 * pd.profile_error,
+            100.0 * e(&ps)
+        ),
+        e(&pd).abs() <= 0.05 && pd.unsteadiness < 1e-6,
+    ));
+    let r = ring_at_rest_with(128, 64, div_s);
+    rows.push(row(
+        "Ring at rest between walls, divergence-free scheme (400 steps): max point displacement / R",
+        "128×64".into(),
+        "≤ 1e-9".into(),
+        format!("{:.2e}", r.max_displacement / r.radius),
+        r.max_displacement / r.radius <= 1e-9,
+    ));
+    let c = ring_in_uniform_flow_with(64, div_s);
+    rows.push(row(
+        "Ring carried by a uniform flow, divergence-free scheme (400 steps): centroid error / (U t); shape change / R",
+        "64×64".into(),
+        "both ≤ 1e-9".into(),
+        format!("{:.2e}; {:.2e}", c.displacement_error, c.shape_change / c.radius),
+        c.displacement_error <= 1e-9 && c.shape_change / c.radius <= 1e-9,
+    ));
+    // The lone swimmer, against the standard scheme on the same grid (both
+    // with the grid kernel): the cell (R = 0.8h at 128×64) is narrower than
+    // the pair's six-node footprint, so the speeds differ where the cell is
+    // under-resolved and meet under refinement.
+    let mut gaps = Vec::new();
+    for (nx, ny) in [(128, 64), (256, 128)] {
+        let grid_kernel = crate::scenario::Spreading::GridKernel;
+        let (ls, ld) = (
+            lone_swimmer_with(nx, ny, 2, grid_kernel),
+            lone_swimmer_scheme(nx, ny, 2, div_s),
+        );
+        let gap = ld.speed_um_s / ls.speed_um_s - 1.0;
+        let closing = gaps.last().is_none_or(|&g: &f64| gap.abs() < g.abs());
+        gaps.push(gap);
+        rows.push(row(
+            "Lone swimmer, divergence-free scheme (grid kernel, F_s unchanged): net speed along its axis over 2 whole periods, against the standard scheme on the same grid",
+            format!("{nx}×{ny}"),
+            "within 20 % of the standard scheme, the gap closing under refinement; lateral < 10 % of the speed".into(),
+            format!(
+                "{:.2} µm/s along, {:+.2} across; standard scheme {:.2} µm/s ({:+.1} %)",
+                ld.speed_um_s,
+                ld.lateral_um_s,
+                ls.speed_um_s,
+                100.0 * gap
+            ),
+            gap.abs() <= 0.2 && closing && ld.lateral_um_s.abs() < 0.1 * ld.speed_um_s,
         ));
     }
     rows
@@ -1021,6 +1317,21 @@ pub fn lone_swimmer_with(
     )
     .expect("preset is valid");
     sc.fluid.delta_spreading = spreading;
+    lone_swimmer_run(sc, periods)
+}
+
+/// [`lone_swimmer`] with `scheme` ([`use_scheme`]).
+pub fn lone_swimmer_scheme(nx: usize, ny: usize, periods: u32, scheme: Scheme) -> LoneSwimmer {
+    let mut sc = Scenario::load(
+        "lone-swimmer",
+        &[format!("domain.nx={nx}"), format!("domain.ny={ny}")],
+    )
+    .expect("preset is valid");
+    use_scheme(&mut sc, scheme);
+    lone_swimmer_run(sc, periods)
+}
+
+fn lone_swimmer_run(sc: Scenario, periods: u32) -> LoneSwimmer {
     let mut m = Model::from_scenario(&sc).expect("valid");
     let steps = (periods as f64 * sc.motility.flagellar_period_s / sc.time.dt_s).round() as u64;
     let c0 = m.state.cells[0].ring.centroid();
