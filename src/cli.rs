@@ -164,6 +164,13 @@ enum Command {
         /// (repeatable), e.g. `--set fluid.scheme=divergence-free`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Run every experiment twice, as it is (into DIR/base) and with
+        /// KEY=VALUE set too (into DIR/versus; repeatable), and report the
+        /// findings side by side; with --doc the report goes to PATH or
+        /// docs/REPRODUCTION-VERSUS.md (never over docs/REPRODUCTION.md:
+        /// that PATH is taken as the default).
+        #[arg(long = "versus", value_name = "KEY=VALUE")]
+        versus: Vec<String>,
         /// Write the report, to PATH or (without one)
         /// docs/REPRODUCTION.md; its pictures go to `repro/` beside it.
         #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/REPRODUCTION.md")]
@@ -257,6 +264,10 @@ enum Command {
         /// each one off, all off, in one process).
         #[arg(long)]
         no_kernels: bool,
+        /// Skip the table of the divergence-free scheme's step against the
+        /// standard one's.
+        #[arg(long)]
+        no_schemes: bool,
     },
 }
 
@@ -412,8 +423,9 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             end_s,
             only,
             set,
+            versus,
             doc,
-        } => reproduce(out, seeds, jobs, end_s, only, set, doc),
+        } => reproduce(out, seeds, jobs, end_s, only, (set, versus), doc),
         Command::Gallery {
             out,
             jobs,
@@ -479,7 +491,10 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             full,
             threads,
             no_kernels,
-        } => bench(doc, steps, &grids, no_cells, full, threads, no_kernels),
+            no_schemes,
+        } => bench(
+            doc, steps, &grids, no_cells, full, threads, no_kernels, no_schemes,
+        ),
     }
 }
 
@@ -857,7 +872,7 @@ fn reproduce(
     jobs: Option<usize>,
     end_s: Option<f64>,
     only: Vec<String>,
-    sets: Vec<String>,
+    (sets, versus): (Vec<String>, Vec<String>),
     doc: Option<PathBuf>,
 ) -> anyhow::Result<i32> {
     use biofilm_ib::studies::reproduce;
@@ -908,6 +923,32 @@ fn reproduce(
         jobs,
         out.display()
     );
+    if !versus.is_empty() {
+        let base = match run_experiments(&out.join("base"), &opts, &bar)? {
+            Ok(r) => r,
+            Err(code) => return Ok(code),
+        };
+        let other_opts = reproduce::Options {
+            sets: [opts.sets.clone(), versus.clone()].concat(),
+            ..opts.clone()
+        };
+        bar.reset();
+        let other = match run_experiments(&out.join("versus"), &other_opts, &bar)? {
+            Ok(r) => r,
+            Err(code) => return Ok(code),
+        };
+        let md = reproduce::versus_markdown(&base, &other, &opts.sets, &versus, &machine(), end_s);
+        print!("{md}");
+        if let Some(doc) = doc {
+            let doc = if doc == std::path::Path::new("docs/REPRODUCTION.md") {
+                PathBuf::from("docs/REPRODUCTION-VERSUS.md")
+            } else {
+                doc
+            };
+            write_doc(&doc, &md)?;
+        }
+        return Ok(0);
+    }
     let results = match run_experiments(&out, &opts, &bar)? {
         Ok(r) => r,
         Err(code) => return Ok(code),
@@ -1133,6 +1174,7 @@ fn bench(
     full: Option<PathBuf>,
     threads: usize,
     no_kernels: bool,
+    no_schemes: bool,
 ) -> anyhow::Result<i32> {
     check_threads(Some(threads))?;
     let mut grids = vec![(64, 32), (128, 64), (256, 128), (512, 256)];
@@ -1191,6 +1233,19 @@ fn bench(
                 );
                 kernel_rows.push(k);
             }
+        }
+    }
+    let mut scheme_rows = Vec::new();
+    if !no_schemes {
+        for r in &rows {
+            let (nx, ny) = (r.nx, r.ny);
+            eprintln!("… {nx}×{ny}, standard and divergence-free scheme in turn");
+            let c = biofilm_ib::studies::bench::run_scheme_comparison(nx, ny, 20, r.steps);
+            println!(
+                "{nx}×{ny}: standard scheme {:.1} µs/step, divergence-free {:.1} µs/step, ratio {:.3}; clock {:.2} GHz",
+                c.standard.us_per_step, c.divergence_free.us_per_step, c.ratio, c.standard.clock_ghz
+            );
+            scheme_rows.push(c);
         }
     }
     let mut cell_rows = Vec::new();
@@ -1280,6 +1335,9 @@ fn bench(
         }
     }
     extra.push_str(&biofilm_ib::studies::bench::kernels_markdown(&kernel_rows));
+    if !scheme_rows.is_empty() {
+        extra.push_str(&biofilm_ib::studies::bench::schemes_markdown(&scheme_rows));
+    }
     if let Some(doc) = doc {
         write_doc(
             &doc,

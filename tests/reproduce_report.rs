@@ -78,3 +78,41 @@ fn an_unknown_experiment_is_refused() {
     let e = reproduce::run(out.path(), &opts, &|_, _, _| {}).unwrap_err();
     assert!(e.to_string().contains("fig9-nothing"), "{e}");
 }
+
+/// `reproduce --versus`: the same experiments under a second setting, the
+/// findings side by side, and the cells' area drift of each — smaller with
+/// the divergence-free scheme than with the standard one already over the
+/// first 2 ms of Fig. 2 (+0.04 % against 0.00 %).
+#[test]
+fn versus_report_sets_two_schemes_side_by_side() {
+    let out = tempfile::tempdir().unwrap();
+    let base = Options {
+        seeds: vec![1],
+        jobs: 1,
+        end_s: Some(0.002),
+        only: vec!["fig2-motile-strong".into()],
+        ..Default::default()
+    };
+    let versus = vec!["fluid.scheme=divergence-free".to_string()];
+    let other = Options {
+        sets: versus.clone(),
+        ..base.clone()
+    };
+    let a = reproduce::run(&out.path().join("base"), &base, &|_, _, _| {}).unwrap();
+    let b = reproduce::run(&out.path().join("versus"), &other, &|_, _, _| {}).unwrap();
+    let text = std::fs::read_to_string(
+        out.path()
+            .join("versus/fig2-motile-strong/seed1/scenario.toml"),
+    )
+    .unwrap();
+    assert!(text.contains("scheme = \"divergence-free\""), "{text}");
+    let (da, db) = (a[0].get("area_drift_worst"), b[0].get("area_drift_worst"));
+    assert!(da.is_finite() && db.is_finite(), "{da} {db}");
+    assert!(
+        db.abs() < da.abs(),
+        "divergence-free {db} against standard {da}"
+    );
+    let md = reproduce::versus_markdown(&a, &b, &[], &versus, "test machine", Some(0.002));
+    assert!(md.contains("| fig2-motile-strong | 1 |"), "{md}");
+    assert!(md.contains("`fluid.scheme=divergence-free`"), "{md}");
+}

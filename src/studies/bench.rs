@@ -579,6 +579,71 @@ pub fn run_kernel_comparison(nx: usize, ny: usize, warmup: u64, steps: u64) -> V
         .collect()
 }
 
+/// The divergence-free scheme's step against the standard one's.
+#[derive(Clone, Debug)]
+pub struct SchemeRow {
+    /// The standard scheme.
+    pub standard: BenchRow,
+    /// The divergence-free scheme, its blocks alternated with the standard's.
+    pub divergence_free: BenchRow,
+    /// Median over blocks of (divergence-free block / standard block).
+    pub ratio: f64,
+}
+
+/// Times the benchmark scenario (64 rings, the grid kernel for every point)
+/// with `fluid.scheme = "standard"` and `"divergence-free"`, one model
+/// each in this process, twenty blocks in turn ([`run_bench_scenarios`]).
+pub fn run_scheme_comparison(nx: usize, ny: usize, warmup: u64, steps: u64) -> SchemeRow {
+    use crate::numerics::delta::Scheme;
+    let mut sc = bench_scenario(nx, ny, 64, 12);
+    sc.fluid.delta_spreading = crate::scenario::Spreading::GridKernel;
+    let mut dv = sc.clone();
+    dv.fluid.scheme = Scheme::DivergenceFree;
+    let mut rows = run_bench_scenarios(&[sc, dv], warmup, steps);
+    let divergence_free = rows.pop().expect("two rows");
+    let standard = rows.pop().expect("two rows");
+    // over_first_us is the median of (dv − std) per block: as a ratio of
+    // the standard step
+    let ratio = 1.0 + divergence_free.over_first_us / standard.us_per_step;
+    SchemeRow {
+        standard,
+        divergence_free,
+        ratio,
+    }
+}
+
+/// The schemes table of docs/PERFORMANCE.md.
+pub fn schemes_markdown(rows: &[SchemeRow]) -> String {
+    let mut s = String::from(
+        "\n## IB schemes\n\n`fluid.scheme = \"divergence-free\"` against the standard scheme (docs/NUMERICS.md, \"Area conservation\"): the benchmark scenario (64 rings of 12 points, grid kernel), one model per scheme in one process, twenty blocks in turn. The new scheme spreads and interpolates on 6×4 nodes per component instead of 4×4 and needs no extra transform. Ratio: 1 + the median over blocks of (divergence-free − standard) / the standard step.\n\n| grid | standard µs/step | divergence-free µs/step | ratio | spread (std → div-free) | interpolate (std → div-free) | step / FFT pair (std, div-free) | clock GHz |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let stage = |r: &BenchRow, name: &str| {
+        r.stages
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map_or(f64::NAN, |s| s.1)
+    };
+    for r in rows {
+        let (a, b) = (&r.standard, &r.divergence_free);
+        s.push_str(&format!(
+            "| {}×{} | {:.1} | {:.1} | {:.3} | {:.1} → {:.1} | {:.1} → {:.1} | {:.2}, {:.2} | {:.2} |\n",
+            a.nx,
+            a.ny,
+            a.us_per_step,
+            b.us_per_step,
+            r.ratio,
+            stage(a, "spread"),
+            stage(b, "spread"),
+            stage(a, "interpolate"),
+            stage(b, "interpolate"),
+            a.step_per_fft_pair,
+            b.step_per_fft_pair,
+            a.clock_ghz
+        ));
+    }
+    s
+}
+
 /// The kernels table of docs/PERFORMANCE.md.
 pub fn kernels_markdown(rows: &[KernelRow]) -> String {
     if rows.is_empty() {
