@@ -924,13 +924,15 @@ fn reproduce(
         out.display()
     );
     if !versus.is_empty() {
-        let base = match run_experiments(&out.join("base"), &opts, &bar)? {
-            Ok(r) => r,
-            Err(code) => return Ok(code),
-        };
         let other_opts = reproduce::Options {
             sets: [opts.sets.clone(), versus.clone()].concat(),
             ..opts.clone()
+        };
+        reproduce::check_settings(&opts)?;
+        reproduce::check_settings(&other_opts)?;
+        let base = match run_experiments(&out.join("base"), &opts, &bar)? {
+            Ok(r) => r,
+            Err(code) => return Ok(code),
         };
         bar.reset();
         let other = match run_experiments(&out.join("versus"), &other_opts, &bar)? {
@@ -940,8 +942,9 @@ fn reproduce(
         let md = reproduce::versus_markdown(&base, &other, &opts.sets, &versus, &machine(), end_s);
         print!("{md}");
         if let Some(doc) = doc {
-            let doc = if doc == std::path::Path::new("docs/REPRODUCTION.md") {
-                PathBuf::from("docs/REPRODUCTION-VERSUS.md")
+            // Never over the main report, however its path is spelled.
+            let doc = if doc.file_name() == Some(std::ffi::OsStr::new("REPRODUCTION.md")) {
+                doc.with_file_name("REPRODUCTION-VERSUS.md")
             } else {
                 doc
             };
@@ -981,6 +984,18 @@ fn reproduce(
             conv.as_deref(),
             notes.as_deref(),
         );
+        let md = if opts.sets.is_empty() {
+            md
+        } else {
+            md.replacen(
+                "do not edit by hand.\n\n",
+                &format!(
+                    "do not edit by hand.\n\n{}",
+                    reproduce::settings_note(&opts.sets)
+                ),
+                1,
+            )
+        };
         write_doc(&doc, &md)?;
     }
     Ok(0)

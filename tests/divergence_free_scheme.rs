@@ -201,21 +201,25 @@ fn peer_ellipse_keeps_its_area_with_the_divergence_free_scheme() {
 
 #[test]
 fn divergence_free_scheme_without_the_grid_kernel_is_refused() {
-    let e = Scenario::load(
-        "fig2-motile-strong",
-        &[
-            "fluid.scheme=divergence-free".into(),
-            "domain.nx=256".into(),
-            "domain.ny=128".into(),
-        ],
-    )
-    .unwrap_err();
-    assert!(matches!(e, ScenarioError::Invalid { .. }), "{e}");
-    let msg = e.to_string();
-    assert!(
-        msg.contains("fluid.scheme") && msg.contains("grid-kernel"),
-        "{msg}"
-    );
+    // Finer along both axes, and finer along x only (the fixed-width delta
+    // is active as soon as one axis is fine enough for it).
+    for (nx, ny) in [(256, 128), (256, 64)] {
+        let e = Scenario::load(
+            "fig2-motile-strong",
+            &[
+                "fluid.scheme=divergence-free".into(),
+                format!("domain.nx={nx}"),
+                format!("domain.ny={ny}"),
+            ],
+        )
+        .unwrap_err();
+        assert!(matches!(e, ScenarioError::Invalid { .. }), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("fluid.scheme") && msg.contains("grid-kernel"),
+            "{nx}×{ny}: {msg}"
+        );
+    }
     // The same with the grid kernel, and on the paper's grid, is fine.
     for sets in [
         vec![

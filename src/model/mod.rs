@@ -845,6 +845,31 @@ impl Model {
         );
     }
 
+    /// The force density starts from the body force G on the channel region
+    /// (already in place when the last fluid step reset it as it read it).
+    fn start_density(&mut self) {
+        let w = &mut self.work;
+        if !w.density_is_body {
+            for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
+                *f = [g, 0.0];
+            }
+        }
+        w.density_is_body = false;
+    }
+
+    /// Copies every point (the walls', the rings', the flagellar points) into
+    /// the workspace's `positions`, in the order of `force`; returns how many.
+    fn gather_positions(state: &State, w: &mut Workspace) -> usize {
+        let walls = state.walls.iter().map(|w| &w.points[..]);
+        let cells = state.cells.iter().map(|c| &c.ring.points[..]);
+        let mut o = 0;
+        for pts in walls.chain(cells).chain([&w.swim_points[..]]) {
+            w.positions[o..o + pts.len()].copy_from_slice(pts);
+            o += pts.len();
+        }
+        o
+    }
+
     /// Step 4: kernel weights of every point (once per step), spreading, and
     /// the body force G on the channel region (already in place when the
     /// last fluid step reset the density to it).
@@ -853,26 +878,14 @@ impl Model {
             self.spread_forces_divergence_free();
             return;
         }
+        self.start_density();
         let grid = &self.params.grid;
-        let w = &mut self.work;
-        if !w.density_is_body {
-            for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
-                *f = [g, 0.0];
-            }
-        }
-        w.density_is_body = false;
-        let walls = self.state.walls.iter().map(|w| &w.points[..]);
-        let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
-        let all = walls.chain(cells).chain([&w.swim_points[..]]);
         match &self.params.fixed_delta {
             // Every point under the grid kernel: its weights, computed once
             // and kept for the interpolation, spread batch by batch.
             None => {
-                let mut o = 0;
-                for pts in all {
-                    w.positions[o..o + pts.len()].copy_from_slice(pts);
-                    o += pts.len();
-                }
+                let w = &mut self.work;
+                let o = Self::gather_positions(&self.state, w);
                 let (forces, density) = (&w.force, &mut w.force_density);
                 ib::compute_weights_then(
                     self.params.kernel,
@@ -888,9 +901,12 @@ impl Model {
             // Every point under the fixed-width delta: its weights, computed
             // once and kept for the interpolation, then the spreading.
             Some(blob) => {
+                let w = &mut self.work;
+                let walls = self.state.walls.iter().map(|w| &w.points[..]);
+                let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
                 w.blob_weights.fit(blob, w.force.len());
                 let mut o = 0;
-                for pts in all {
+                for pts in walls.chain(cells).chain([&w.swim_points[..]]) {
                     blob.compute(pts, o, &mut w.blob_weights);
                     o += pts.len();
                 }
@@ -906,21 +922,10 @@ impl Model {
     /// spreading; the flagellar forces with the grid kernel
     /// ([`ib::spread_divergence_free`]).
     fn spread_forces_divergence_free(&mut self) {
+        self.start_density();
         let grid = &self.params.grid;
         let w = &mut self.work;
-        if !w.density_is_body {
-            for (f, &g) in w.force_density.iter_mut().zip(&w.body) {
-                *f = [g, 0.0];
-            }
-        }
-        w.density_is_body = false;
-        let walls = self.state.walls.iter().map(|w| &w.points[..]);
-        let cells = self.state.cells.iter().map(|c| &c.ring.points[..]);
-        let mut o = 0;
-        for pts in walls.chain(cells).chain([&w.swim_points[..]]) {
-            w.positions[o..o + pts.len()].copy_from_slice(pts);
-            o += pts.len();
-        }
+        let o = Self::gather_positions(&self.state, w);
         // The points that move with the fluid: the pair, so that the
         // interpolation is the spreading's adjoint.
         let np = w.vel.len();

@@ -332,7 +332,7 @@ pub struct PairWeights {
     pub ix: [u32; 6],
     /// Node indices along y.
     pub jy: [u32; 6],
-    /// `φ̃` along x and y, six nodes.
+    /// `φ̃` along x, six nodes.
     pub wide_x: [f64; 6],
     /// `φ̃` along y.
     pub wide_y: [f64; 6],

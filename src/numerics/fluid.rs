@@ -96,7 +96,7 @@ pub struct FluidSolver {
 }
 
 /// Centred-difference symbol `sin(2πk/n)/h`, exactly zero where it vanishes.
-fn centred_symbol(k: usize, n: usize, h: f64) -> f64 {
+pub(crate) fn centred_symbol(k: usize, n: usize, h: f64) -> f64 {
     if k == 0 || 2 * k == n {
         0.0
     } else {

@@ -1,7 +1,7 @@
-//! The stream function of the discretely divergence-free velocity, for the
-//! divergence-free interpolation (Bao, Donev, Griffith, McQueen & Peskin
-//! 2017, "An immersed boundary method with divergence-free velocity
-//! interpolation and force spreading", J. Comput. Phys. 347).
+//! The stream function of the discretely divergence-free velocity: the
+//! plain reference against which the divergence-free scheme's interpolation
+//! ([`crate::numerics::delta::interpolate_divergence_free`]) is tested (the
+//! scheme itself needs no stream function).
 //!
 //! The fluid step leaves `uⁿ⁺¹` with `D₀·u = 0` for the centred difference
 //! `D₀` ([`crate::numerics::fluid`]). On the periodic grid such a field is,
@@ -12,21 +12,18 @@
 //! u = D₀ʸψ,   v = −D₀ˣψ,   ψ̂ = (i sₓ v̂ − i s_y û)/|s|² = ω̂/|s|²,   ω = D₀ˣv − D₀ʸu,
 //! ```
 //!
-//! with `s` the symbol of `D₀` (`sin(2πk/n)/h`). `ψ` is one real forward
-//! and one real inverse transform away from `u` (one FFT pair, against the
-//! two pairs of the fluid step). The interpolated velocity is then the
-//! continuous curl of the kernel interpolant of `ψ`,
-//! `U(X) = ∇⊥ Σᵢⱼ ψᵢⱼ δ_h(xᵢⱼ − X) hx hy + ū` ([`crate::numerics::delta`]):
-//! a field of `X` whose divergence is zero exactly, so a closed membrane
-//! moving with it encloses a constant area up to the time-stepping and
-//! polygon errors only.
+//! with `s` the symbol of `D₀` (`sin(2πk/n)/h`): one real forward and one
+//! real inverse transform. The divergence-free scheme's velocity is the
+//! continuous curl of `ψ` interpolated with the box-averaged kernel,
+//! `U(X) = ∇⊥ Σᵢⱼ ψᵢⱼ φ̃(xᵢ − X) φ̃(yⱼ − Y) + ū` (Bao, Donev, Griffith,
+//! McQueen & Peskin 2017, J. Comput. Phys. 347; [`crate::numerics::delta::PairWeights`]).
 //!
 //! Modes with `s = 0` other than the mean (`kx = nx/2` with `ky ∈ {0, ny/2}`
 //! and `kx = 0, ky = ny/2` on even grids) are checkerboards that `ψ` cannot
-//! represent; both four-point kernels satisfy Peskin's even–odd condition,
-//! under which the standard interpolation does not see them either.
+//! represent; the tests use odd grids, which have none.
 
 use crate::numerics::fft::Fft2;
+use crate::numerics::fluid::centred_symbol;
 use crate::numerics::grid::Grid;
 use num_complex::Complex64;
 
@@ -44,15 +41,6 @@ pub struct StreamFunction {
     omega: Vec<f64>,
     psi: Vec<f64>,
     mean: [f64; 2],
-}
-
-/// Centred-difference symbol `sin(2πk/n)/h`, exactly zero where it vanishes.
-fn centred_symbol(k: usize, n: usize, h: f64) -> f64 {
-    if k == 0 || 2 * k == n {
-        0.0
-    } else {
-        (2.0 * std::f64::consts::PI * k as f64 / n as f64).sin() / h
-    }
 }
 
 impl StreamFunction {

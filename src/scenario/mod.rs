@@ -1121,7 +1121,9 @@ impl Scenario {
     fn divergence_free_scheme(&self) -> Result<(), ScenarioError> {
         let f = &self.fluid;
         let d = &self.domain;
-        let four_h = 4.0 * (d.length_x_um / d.nx as f64).max(d.length_y_um / d.ny as f64);
+        // The fixed-width delta is active when wider than 4h along either
+        // axis (Blob::new): refuse then.
+        let four_h = 4.0 * (d.length_x_um / d.nx as f64).min(d.length_y_um / d.ny as f64);
         if f.delta_spreading == Spreading::FixedWidth && f.delta_width_um > four_h * (1.0 + 1e-9) {
             return Err(invalid(
                 "fluid.scheme",

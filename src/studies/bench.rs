@@ -586,7 +586,8 @@ pub struct SchemeRow {
     pub standard: BenchRow,
     /// The divergence-free scheme, its blocks alternated with the standard's.
     pub divergence_free: BenchRow,
-    /// Median over blocks of (divergence-free block / standard block).
+    /// 1 + the median over blocks of (divergence-free block − standard
+    /// block) / the standard step.
     pub ratio: f64,
 }
 

@@ -183,6 +183,30 @@ pub fn scenario_of(
     Scenario::load(preset, &sets)
 }
 
+/// Builds every scenario `opts` would run, so that a bad setting is
+/// refused before hours of runs rather than after.
+pub fn check_settings(opts: &Options) -> Result<(), ScenarioError> {
+    for e in EXPERIMENTS {
+        if opts.only.is_empty() || opts.only.iter().any(|o| o == e.preset) {
+            for &seed in &opts.seeds {
+                scenario_of(e.preset, seed, opts.end_s, &opts.sets)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The line a report made with `sets` carries under its title.
+pub fn settings_note(sets: &[String]) -> String {
+    format!(
+        "**Settings applied to every experiment:** {}. This report does not stand for the presets as they are.\n\n",
+        sets.iter()
+            .map(|s| format!("`{s}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
 /// Whether `dir` holds a completed run of `sc`.
 fn is_done(dir: &Path, sc: &Scenario) -> bool {
     let ok_summary = std::fs::read_to_string(dir.join("summary.json"))

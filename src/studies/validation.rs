@@ -410,11 +410,17 @@ pub struct Relaxation {
 
 /// The `ellipse-relaxation` preset on an `n × n` grid.
 pub fn ellipse_relaxation(n: usize) -> Relaxation {
-    let sc = Scenario::load(
+    ellipse_relaxation_with(n, Scheme::Standard)
+}
+
+/// [`ellipse_relaxation`] with `scheme` ([`use_scheme`]).
+pub fn ellipse_relaxation_with(n: usize, scheme: Scheme) -> Relaxation {
+    let mut sc = Scenario::load(
         "ellipse-relaxation",
         &[format!("domain.nx={n}"), format!("domain.ny={n}")],
     )
     .expect("preset is valid");
+    use_scheme(&mut sc, scheme);
     let mut m = Model::from_scenario(&sc).expect("valid");
     let aspect = |r: &crate::model::structure::Ring| r.aspect_ratio();
     let a0 = m.state.cells[0].ring.area();
@@ -758,6 +764,29 @@ fn case_ellipse_relaxation() -> Vec<CaseRow> {
             r.final_aspect <= 1.02 && r.area_change.abs() <= 0.01 && falling,
         ));
     }
+    for (r, s) in [32, 64, 128]
+        .iter()
+        .map(|&n| ellipse_relaxation_with(n, Scheme::DivergenceFree))
+        .zip(&rel)
+    {
+        rows.push(row(
+            "Ellipse relaxation (the same), divergence-free scheme: |ΔA/A| and final aspect, beside the standard scheme's",
+            format!("{0}×{0}, {1} ring points", r.n, r.points),
+            "aspect ≤ 1.02 and within 1 % of the standard scheme's; |ΔA/A| ≤ 0.1 % and below the standard scheme's".into(),
+            format!(
+                "|ΔA/A| = {:.4} % (standard {:.3} %); aspect {:.3} → {:.4} (standard {:.4})",
+                100.0 * r.area_change.abs(),
+                100.0 * s.area_change.abs(),
+                r.initial_aspect,
+                r.final_aspect,
+                s.final_aspect
+            ),
+            r.final_aspect <= 1.02
+                && (r.final_aspect / s.final_aspect - 1.0).abs() <= 0.01
+                && r.area_change.abs() <= 0.001
+                && r.area_change.abs() < s.area_change.abs(),
+        ));
+    }
     rows
 }
 
@@ -956,11 +985,14 @@ fn case_divergence_free_scheme() -> Vec<CaseRow> {
             !target || r.worst_area_change <= 0.01,
         ));
     }
-    // What is left is the forward Euler step's O(Δt) error: refine Δt with h.
-    let scaled: Vec<PeerEllipse> = [(64, 2.5e-4), (128, 1.25e-4), (256, 6.25e-5)]
-        .iter()
-        .map(|&(n, dt)| peer_ellipse(n, div_s, Some(dt)))
-        .collect();
+    // What is left is the forward Euler step's O(Δt) error: refine Δt with h
+    // (64² at the preset's 2.5e-4 s is the run above).
+    let mut scaled = vec![div_runs[1].clone()];
+    scaled.extend(
+        [(128, 1.25e-4), (256, 6.25e-5)]
+            .iter()
+            .map(|&(n, dt)| peer_ellipse(n, div_s, Some(dt))),
+    );
     for k in 1..scaled.len() {
         let (a, b) = (&scaled[k - 1], &scaled[k]);
         let ratio = a.worst_area_change / b.worst_area_change;
@@ -979,6 +1011,16 @@ fn case_divergence_free_scheme() -> Vec<CaseRow> {
     // The aspect ratio's relaxation, scheme against scheme.
     for (s, d) in std_runs.iter().zip(div_runs.iter().filter(|d| d.n >= 64)) {
         let k = s.peaks.len().min(d.peaks.len()).min(3);
+        if k < 3 {
+            rows.push(row(
+                "Peer ellipse: the aspect ratio's first three maxima and their spacing, divergence-free against standard scheme",
+                format!("{0}×{0}", s.n),
+                "maxima and spacing within 2 %".into(),
+                format!("only {k} maxima found"),
+                false,
+            ));
+            continue;
+        }
         let worst = (0..k)
             .map(|i| (d.peaks[i].1 / s.peaks[i].1 - 1.0).abs())
             .fold(0.0, f64::max);
@@ -1000,7 +1042,7 @@ fn case_divergence_free_scheme() -> Vec<CaseRow> {
                 fmt(&d.peaks),
                 fmt(&s.peaks)
             ),
-            k == 3 && worst <= 0.02 && (pd / ps - 1.0).abs() <= 0.02,
+            worst <= 0.02 && (pd / ps - 1.0).abs() <= 0.02,
         ));
     }
     // The cases the standard scheme passes.
