@@ -395,8 +395,21 @@ impl DeltaKernel {
 /// The six wrapped node indices `f − 2 … f + 3`.
 #[inline]
 fn axis_indices6(f: i64, n: usize) -> [u32; 6] {
-    let n = n as i64;
-    std::array::from_fn(|m| (f - 2 + m as i64).rem_euclid(n) as u32)
+    // One wrap of the first node (a division only when it is outside the
+    // grid), then the others by a compare each.
+    let mut base = f - 2;
+    if base < 0 || base >= n as i64 {
+        base = base.rem_euclid(n as i64);
+    }
+    let mut i = base as usize;
+    std::array::from_fn(|_| {
+        let k = i as u32;
+        i += 1;
+        if i >= n {
+            i -= n;
+        }
+        k
+    })
 }
 
 impl PairWeights {
