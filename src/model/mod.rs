@@ -517,6 +517,9 @@ impl Model {
         w.positions.resize(np + ns, [0.0; 2]);
         w.swim_points.resize(ns, [0.0; 2]);
         w.vel.resize(np, [0.0; 2]);
+        if self.params.scheme == Scheme::DivergenceFree {
+            w.pairs.resize(np, PairWeights::default());
+        }
     }
 
     /// Advances the model by one time step Δt (paper §3, SPEC §2).
@@ -870,14 +873,19 @@ impl Model {
         o
     }
 
-    /// Step 4: kernel weights of every point (once per step), spreading, and
-    /// the body force G on the channel region (already in place when the
-    /// last fluid step reset the density to it).
+    /// Step 4: every point's force onto the grid, on top of the body force,
+    /// by the scenario's scheme.
     fn spread_forces(&mut self) {
-        if self.params.scheme == Scheme::DivergenceFree {
-            self.spread_forces_divergence_free();
-            return;
+        match self.params.scheme {
+            Scheme::Standard => self.spread_standard(),
+            Scheme::DivergenceFree => self.spread_divergence_free(),
         }
+    }
+
+    /// Kernel weights of every point (once per step), spreading, and the
+    /// body force G on the channel region (already in place when the last
+    /// fluid step reset the density to it).
+    fn spread_standard(&mut self) {
         self.start_density();
         let grid = &self.params.grid;
         match &self.params.fixed_delta {
@@ -917,11 +925,11 @@ impl Model {
         }
     }
 
-    /// Step 4 with the divergence-free scheme: the pair weights of every
-    /// structure point (kept for the interpolation) and the adjoint
-    /// spreading; the flagellar forces with the grid kernel
-    /// ([`ib::spread_divergence_free`]).
-    fn spread_forces_divergence_free(&mut self) {
+    /// The divergence-free scheme: the pair weights of every structure
+    /// point (kept for the interpolation) and the adjoint spreading
+    /// ([`ib::spread_divergence_free`]); the flagellar forces with the grid
+    /// kernel.
+    fn spread_divergence_free(&mut self) {
         self.start_density();
         let grid = &self.params.grid;
         let w = &mut self.work;
@@ -929,7 +937,6 @@ impl Model {
         // The points that move with the fluid: the pair, so that the
         // interpolation is the spreading's adjoint.
         let np = w.vel.len();
-        w.pairs.resize(np, PairWeights::default());
         ib::pair_weights(self.params.kernel, grid, &w.positions[..np], &mut w.pairs);
         ib::spread_divergence_free(grid, &w.pairs, &w.force[..np], &mut w.force_density);
         // The flagellar forces, prescribed and never moved: the grid
