@@ -351,13 +351,7 @@ impl DeltaKernel {
         match self {
             DeltaKernel::Cosine => {
                 let (s, c) = sin_cos_quarter(r);
-                let b = std::f64::consts::FRAC_2_PI;
-                [
-                    0.25 * (-1.0 - r - b * c),
-                    0.25 * (-r - b * s),
-                    0.25 * (1.0 - r + b * c),
-                    0.25 * (2.0 - r + b * s),
-                ]
+                cosine_antiderivative4(r, s, c)
             }
             DeltaKernel::Peskin4 => {
                 // ∫ √(2 − u²) du = (u/2)√(2 − u²) + asin(u/√2) =: F(u), odd;
@@ -385,11 +379,44 @@ impl DeltaKernel {
     /// The box-averaged kernel `φ̃(k − r)` for `k = −2 … 3` ([`PairWeights`]),
     /// `(Φ(k − r + 1) − Φ(k − r − 1))/2`; sums to one.
     pub fn wide_weights6(self, r: f64) -> [f64; 6] {
-        let [p1, p0, q1, q2] = self.antiderivative4(r);
-        // Φ(k − r) for k = −3 … 4
-        let p = [-0.5, -0.5, p1, p0, q1, q2, 0.5, 0.5];
-        std::array::from_fn(|m| 0.5 * (p[m + 2] - p[m]))
+        wide_from_antiderivative(self.antiderivative4(r))
     }
+
+    /// [`DeltaKernel::wide_weights6`] and [`DeltaKernel`]'s four weights at
+    /// `r` together (the cosine kernel's share one `sin, cos(πr/2)`).
+    #[inline]
+    fn pair_axis(self, r: f64) -> ([f64; 6], [f64; 4]) {
+        match self {
+            DeltaKernel::Cosine => {
+                let (s, c) = sin_cos_quarter(r);
+                let wide = wide_from_antiderivative(cosine_antiderivative4(r, s, c));
+                (wide, cosine_weights(s, c))
+            }
+            DeltaKernel::Peskin4 => (self.wide_weights6(r), self.weights4(r)),
+        }
+    }
+}
+
+/// The cosine kernel's `Φ(k − r)`, `k = −1 … 2`, from `s, c = sin, cos(πr/2)`:
+/// `Φ(t) = (t + (2/π) sin(πt/2))/4`.
+#[inline]
+fn cosine_antiderivative4(r: f64, s: f64, c: f64) -> [f64; 4] {
+    let b = std::f64::consts::FRAC_2_PI;
+    [
+        0.25 * (-1.0 - r - b * c),
+        0.25 * (-r - b * s),
+        0.25 * (1.0 - r + b * c),
+        0.25 * (2.0 - r + b * s),
+    ]
+}
+
+/// `φ̃(k − r) = (Φ(k − r + 1) − Φ(k − r − 1))/2` for `k = −2 … 3` from
+/// `Φ(k − r)`, `k = −1 … 2` (±½ beyond).
+#[inline]
+fn wide_from_antiderivative([p1, p0, q1, q2]: [f64; 4]) -> [f64; 6] {
+    // Φ(k − r) for k = −3 … 4
+    let p = [-0.5, -0.5, p1, p0, q1, q2, 0.5, 0.5];
+    std::array::from_fn(|m| 0.5 * (p[m + 2] - p[m]))
 }
 
 /// The six wrapped node indices `f − 2 … f + 3`.
@@ -418,17 +445,20 @@ impl PairWeights {
         let (inv, n) = ([1.0 / grid.hx, 1.0 / grid.hy], [grid.nx, grid.ny]);
         let axis = |x: f64, a: usize| {
             let s = x * inv[a];
-            let f = s.floor();
-            (axis_indices6(f as i64, n[a]), s - f)
+            // floor without a library call, as axis_nodes
+            let t = s as i64;
+            let f = if (t as f64) > s { t - 1 } else { t };
+            (axis_indices6(f, n[a]), s - f as f64)
         };
         let ((ix, rx), (jy, ry)) = (axis(p[0], 0), axis(p[1], 1));
+        let ((wide_x, narrow_x), (wide_y, narrow_y)) = (kernel.pair_axis(rx), kernel.pair_axis(ry));
         PairWeights {
             ix,
             jy,
-            wide_x: kernel.wide_weights6(rx),
-            wide_y: kernel.wide_weights6(ry),
-            narrow_x: kernel.weights4(rx),
-            narrow_y: kernel.weights4(ry),
+            wide_x,
+            wide_y,
+            narrow_x,
+            narrow_y,
         }
     }
 }
