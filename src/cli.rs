@@ -125,6 +125,25 @@ enum Command {
         #[arg(long = "case", value_name = "NAME")]
         cases: Vec<String>,
     },
+    /// The growth study: the lone growing cell on two grids and as a rod,
+    /// and growth-channel with Δt_bio halved and the relaxation doubled,
+    /// beside growth-eps (runs reused when finished); with --doc writes
+    /// docs/GROWTH.md and its pictures into docs/growth/.
+    GrowthStudy {
+        /// Where the runs go.
+        #[arg(long)]
+        out: PathBuf,
+        /// Biological time of the channel runs (h); default the preset's.
+        #[arg(long)]
+        hours: Option<f64>,
+        /// Runs at a time.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Write the report, to PATH or (without one) docs/GROWTH.md, and
+        /// the pictures beside it (growth/).
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/GROWTH.md")]
+        doc: Option<PathBuf>,
+    },
     /// The link-stiffness study (SPEC §5) and the substrate contrast of the
     /// saturated-walls case: full paper runs, two at a time; with --doc,
     /// writes docs/LINK_STIFFNESS.md (included in docs/VALIDATION.md).
@@ -448,6 +467,12 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             Ok(0)
         }
         Command::Validate { doc, cases } => validate(doc, &cases),
+        Command::GrowthStudy {
+            out,
+            hours,
+            jobs,
+            doc,
+        } => growth_study(&out, hours, jobs, doc),
         Command::Study { out, end_s, doc } => {
             let start = std::time::Instant::now();
             let runs = biofilm_ib::studies::validation::link_stiffness_study(&out, end_s)?;
@@ -776,6 +801,97 @@ fn write_doc(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
     biofilm_ib::run::output::write_atomic(path, text.as_bytes())?;
     println!("wrote {}", path.display());
     Ok(())
+}
+
+fn growth_study(
+    out: &std::path::Path,
+    hours: Option<f64>,
+    jobs: usize,
+    doc: Option<PathBuf>,
+) -> anyhow::Result<i32> {
+    use biofilm_ib::model::growth::GrowthShape;
+    use biofilm_ib::studies::growth;
+    if hours.is_some_and(|h| !(h.is_finite() && h > 0.0)) {
+        return Err(InputError(format!(
+            "--hours {}: give a biological time > 0 h",
+            hours.unwrap_or(0.0)
+        ))
+        .into());
+    }
+    let start = std::time::Instant::now();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::Relaxed));
+    }
+    eprintln!("the lone cell: 64×32, 128×64, and a rod …");
+    let cells = vec![
+        (
+            "isotropic, 64×32".to_string(),
+            growth::single_cell(64, 32, GrowthShape::Isotropic, 0.6),
+        ),
+        (
+            "isotropic, 128×64".to_string(),
+            growth::single_cell(128, 64, GrowthShape::Isotropic, 0.6),
+        ),
+        (
+            "rod, 64×32".to_string(),
+            growth::single_cell(64, 32, GrowthShape::Rod, 0.6),
+        ),
+    ];
+    eprintln!("growth-channel: base, half step, double relaxation, EPS ({jobs} at a time) …");
+    let runs = growth::split_study(out, hours, jobs, &stop)?;
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("interrupted: run the same command again to continue");
+        return Ok(130);
+    }
+    let ghz =
+        biofilm_ib::studies::bench::effective_clock_ghz(biofilm_ib::studies::bench::CLOCK_CHAIN);
+    let mut text = growth::split_markdown(&runs, &cells, ghz);
+    eprintln!("study took {:.0} s", start.elapsed().as_secs_f64());
+    if let Some(doc) = doc {
+        // the pictures: the base run's frames, an animation, the growth figure
+        let dir = doc
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join("growth");
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut pictures = String::from("\n## Pictures (the base run)\n\n");
+        for (name, sub) in [("base", "growth"), ("eps", "growth-eps")] {
+            let run = out.join(name);
+            let mut frames: Vec<PathBuf> = std::fs::read_dir(run.join("frames"))
+                .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                .unwrap_or_default();
+            frames.retain(|p| p.extension().is_some_and(|e| e == "png"));
+            frames.sort();
+            let images: Vec<_> = frames
+                .iter()
+                .filter_map(|p| biofilm_ib::run::render::load_png(p).ok())
+                .collect();
+            if images.is_empty() {
+                continue;
+            }
+            let gif = dir.join(format!("{sub}-animation.gif"));
+            biofilm_ib::run::render::save_gif(&images, &gif)?;
+            let last = dir.join(format!("{sub}-end.png"));
+            images[images.len() - 1].save_png(&last)?;
+            let mid = dir.join(format!("{sub}-half.png"));
+            images[images.len() / 2].save_png(&mid)?;
+            if let Ok(csv) = std::fs::read_to_string(run.join("growth.csv")) {
+                biofilm_ib::run::render::growth_plot(&csv)
+                    .save_png(&dir.join(format!("{sub}-plot.png")))?;
+            }
+            pictures.push_str(&format!(
+                "### {name}\n\nHalf time and end (cells blue, links orange, flow speed shaded): ![]({0}/{1}-half.png) ![]({0}/{1}-end.png)\n\nThe colony over time, a frame every {2} of biological time: ![]({0}/{1}-animation.gif)\n\n![]({0}/{1}-plot.png)\n\n",
+                "growth", sub, "30 min"
+            ));
+        }
+        text.push_str(&pictures);
+        write_doc(&doc, &text)?;
+    } else {
+        println!("{text}");
+    }
+    Ok(0)
 }
 
 fn validate(doc: Option<PathBuf>, wanted: &[String]) -> anyhow::Result<i32> {

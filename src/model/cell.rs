@@ -3,6 +3,7 @@
 //! `events.csv`. Their own file, so that links and the model's stages share
 //! them without importing the run loop.
 
+use crate::model::growth::Biomass;
 use crate::model::microbe::Motility;
 use crate::model::structure::Ring;
 use serde::{Deserialize, Serialize};
@@ -41,6 +42,12 @@ pub enum EventKind {
     CellWallLinkFormed,
     /// A cell–wall link broke (value: the wall).
     CellWallLinkBroken,
+    /// A cell divided (cell: the parent; value: a daughter; one row per
+    /// daughter; at: the parent's centroid).
+    Divided,
+    /// A cell no longer tied to a wall left the biofilm (value: its
+    /// biomass, µm²).
+    Detached,
 }
 
 impl EventKind {
@@ -55,6 +62,8 @@ impl EventKind {
             EventKind::CellCellLinkBroken => "cc_link_broken",
             EventKind::CellWallLinkFormed => "cw_link_formed",
             EventKind::CellWallLinkBroken => "cw_link_broken",
+            EventKind::Divided => "divided",
+            EventKind::Detached => "detached",
         }
     }
 }
@@ -71,6 +80,9 @@ pub struct Cell {
     /// Adhesion links held by this cell (0 until links exist; a linked cell
     /// is nonmotile).
     pub n_links: u32,
+    /// Biomass, EPS and source strength (used only when growth is on).
+    #[serde(default)]
+    pub growth: Biomass,
 }
 
 impl Cell {

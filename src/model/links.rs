@@ -105,6 +105,11 @@ pub struct LinkParams {
     pub max_cw: u32,
     /// Cell radius (cm): how far ring points reach from the centroid.
     pub cell_radius: f64,
+    /// With growth: the farthest any ring point may reach from its
+    /// centroid (cm), fixed for the run, so that the wall search does not
+    /// depend on the cells' sizes when it is built (a resumed run builds
+    /// it again); `None`: measured on the cells at the first update.
+    pub fixed_reach: Option<f64>,
 }
 
 /// What an update did.
@@ -345,7 +350,12 @@ pub fn update(
         let l = links[k];
         let d = link_vector(grid, cells, walls, &l);
         let len = d[0].hypot(d[1]);
-        let limit = if l.is_wall() { p.cw_break } else { p.cc_break };
+        let limit = match l.target {
+            Target::Wall { .. } => p.cw_break + reach_of(cells, l.cell),
+            Target::Cell { cell, .. } => {
+                p.cc_break + reach_of(cells, l.cell) + reach_of(cells, cell)
+            }
+        };
         if len > limit {
             links.swap_remove(k);
             counts.broken += 1;
@@ -373,10 +383,20 @@ pub fn update(
 
     // Form cell–cell links.
     if p.cell_cell && p.cc_form > 0.0 && p.max_cc > 0 {
-        candidate_pairs(grid, cells, p.cc_form, ws);
+        let widest = cells.iter().map(reach).fold(0.0, f64::max);
+        candidate_pairs(grid, cells, p.cc_form + 2.0 * widest, ws);
         for &(i, j) in &ws.pairs {
             let (i, j) = (i as usize, j as usize);
             let (a, b) = (cells[i].id, cells[j].id);
+            let extra = reach(&cells[i]) + reach(&cells[j]);
+            if extra > 0.0 || widest > 0.0 {
+                // the pair list was built for the widest reach: keep the
+                // pairs within this pair's own
+                let d = dist2(grid, cells[i].ring.centroid(), cells[j].ring.centroid());
+                if d >= (p.cc_form + extra).powi(2) {
+                    continue;
+                }
+            }
             let n = links
                 .iter()
                 .filter(|l| l.touches_cell(a) && l.touches_cell(b) && !l.is_wall())
@@ -393,7 +413,7 @@ pub fn update(
                 .map(|(q, x)| (q, *x));
             let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ob, &ws.used);
             if let Some((_, pi, qi)) =
-                best.filter(|b| b.0 <= (p.form_fraction * p.cc_break).powi(2))
+                best.filter(|b| b.0 <= (p.form_fraction * (p.cc_break + extra)).powi(2))
             {
                 ws.used[oa + pi as usize] = true;
                 ws.used[ob + qi as usize] = true;
@@ -419,17 +439,20 @@ pub fn update(
         if ws.wall_bins.len() != walls.len() {
             // every wall point within CW_F (segments) or CW_B of a ring point
             // (cells stay within a few radii of their centroid) is in reach
-            let radius = cells
-                .iter()
-                .map(|c| {
-                    let m = c.ring.centroid();
-                    c.ring
-                        .points
-                        .iter()
-                        .map(|q| dist2(grid, m, *q).sqrt())
-                        .fold(0.0, f64::max)
-                })
-                .fold(p.cell_radius, f64::max);
+            let measured = || {
+                cells
+                    .iter()
+                    .map(|c| {
+                        let m = c.ring.centroid();
+                        c.ring
+                            .points
+                            .iter()
+                            .map(|q| dist2(grid, m, *q).sqrt())
+                            .fold(0.0, f64::max)
+                    })
+                    .fold(p.cell_radius, f64::max)
+            };
+            let radius = p.fixed_reach.unwrap_or_else(measured);
             ws.wall_bins = walls
                 .iter()
                 .map(|w| {
@@ -456,7 +479,8 @@ pub fn update(
                         }
                     }
                 }
-                if dist >= p.cw_form {
+                let extra = reach(cell);
+                if dist >= p.cw_form + extra {
                     continue;
                 }
                 let wt = w as u32;
@@ -477,7 +501,7 @@ pub fn update(
                     .map(|&q| (q as usize, wall.points[q as usize]));
                 let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ow, &ws.used);
                 if let Some((_, pi, qi)) =
-                    best.filter(|b| b.0 <= (p.form_fraction * p.cw_break).powi(2))
+                    best.filter(|b| b.0 <= (p.form_fraction * (p.cw_break + extra)).powi(2))
                 {
                     ws.used[oa + pi as usize] = true;
                     ws.used[ow + qi as usize] = true;
@@ -510,6 +534,20 @@ pub fn update(
         cell.set_links(n, remotile, swimming);
     }
     counts
+}
+
+/// How far a cell's EPS widens its links' reach (cm): the thickness of
+/// its EPS shell (`model::growth`), 0 without EPS.
+fn reach(c: &Cell) -> f64 {
+    if c.growth.eps > 0.0 {
+        crate::model::growth::eps_reach(c.growth.biomass, c.growth.eps)
+    } else {
+        0.0
+    }
+}
+
+fn reach_of(cells: &[Cell], id: u64) -> f64 {
+    cell_index(cells, id).map_or(0.0, |k| reach(&cells[k]))
 }
 
 /// The closest pair of points carrying no link, one from `a` (flat offset

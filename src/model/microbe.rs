@@ -41,6 +41,12 @@ pub enum Purpose {
     Cell = 1,
     /// The places and swimming directions of inserted cells.
     Insertion = 2,
+    /// The planes of random divisions (growth).
+    Division = 3,
+    /// Each cell's division threshold (growth).
+    DivisionThreshold = 4,
+    /// The age of each cell present at the start (growth).
+    InitialAge = 5,
 }
 
 fn splitmix(mut z: u64) -> u64 {

@@ -11,6 +11,7 @@
 //! buffers, kernel weights, timers).
 
 pub mod cell;
+pub mod growth;
 pub mod links;
 pub mod microbe;
 pub mod structure;
@@ -23,6 +24,7 @@ use crate::numerics::delta::{
 };
 use crate::numerics::fluid::FluidSolver;
 use crate::numerics::grid::Grid;
+use crate::numerics::source::SourceFlow;
 use crate::numerics::units::UM;
 use links::{Link, LinkParams, LinkWorkspace};
 use microbe::{LinearField, Motility, Purpose, SwimParams, TumbleParams};
@@ -105,6 +107,8 @@ pub struct Params {
     pub substrate: Option<SubstrateParams>,
     /// Each wall's substrate condition.
     pub wall_substrate: Vec<WallSubstrate>,
+    /// Growth, division, EPS and detachment on the biological clock, if on.
+    pub growth: Option<growth::GrowthParams>,
 }
 
 /// Insertion and removal of cells (SPEC §7), in CGS and steps.
@@ -156,6 +160,29 @@ pub struct State {
     /// Substrate concentration, grid order (empty without substrate; 0 off
     /// the channel region).
     pub c: Vec<f64>,
+    /// Biological steps taken; the biological time is `bio_steps · Δt_bio`.
+    #[serde(default)]
+    pub bio_steps: u64,
+    /// Biomass grown since the start (cm², as area).
+    #[serde(default)]
+    pub biomass_grown: f64,
+    /// Substrate consumed by growth since the start (cm², as `c·area`).
+    #[serde(default)]
+    pub substrate_consumed: f64,
+    /// Biomass of the cells that detached or left (cm²).
+    #[serde(default)]
+    pub biomass_lost: f64,
+    /// Divisions since the start.
+    #[serde(default)]
+    pub divisions: u64,
+    /// The stream of random division planes (`None` without growth).
+    #[serde(default)]
+    pub division_rng: Option<Pcg64>,
+    /// The growing cells' source density `s` (1/s, grid order, zero sum)
+    /// of the last source update: the projection's `D₀·u = s` (empty
+    /// without growth).
+    #[serde(default)]
+    pub source: Vec<f64>,
 }
 
 impl State {
@@ -180,6 +207,9 @@ impl State {
 pub enum Stage {
     /// Insertion, removal and sensing schedules.
     Events,
+    /// The biological clock: growth, division, EPS, detachment, the
+    /// substrate's relaxation, and the cells' sources and EPS gel.
+    Growth,
     /// Ring and wall elastic forces (step 1).
     Elastic,
     /// Swimming forces and tumbles (step 2).
@@ -203,8 +233,9 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 10] = [
+    pub const ALL: [Stage; 11] = [
         Stage::Events,
+        Stage::Growth,
         Stage::Elastic,
         Stage::Swim,
         Stage::Links,
@@ -220,6 +251,7 @@ impl Stage {
     pub fn name(self) -> &'static str {
         match self {
             Stage::Events => "events",
+            Stage::Growth => "growth",
             Stage::Elastic => "elastic",
             Stage::Swim => "swim",
             Stage::Links => "links",
@@ -237,7 +269,7 @@ impl Stage {
 #[derive(Clone, Debug, Default)]
 pub struct StageTimers {
     /// Time per stage, indexed like [`Stage::ALL`].
-    pub total: [Duration; 10],
+    pub total: [Duration; 11],
 }
 
 impl StageTimers {
@@ -302,8 +334,35 @@ pub struct Workspace {
     /// Fixed-width delta weights of every point (the structures', then the
     /// flagellar points), same order as `force`, when the cells use one.
     blob_weights: BlobWeights,
+    /// Sources, their flow and the EPS gel of growing cells (`None`
+    /// without growth).
+    growth: Option<GrowthWork>,
     /// Per-stage wall time.
     pub timers: StageTimers,
+}
+
+/// The growth stage's workspace: the source density and its flow, the
+/// EPS drag, and per-cell scratch.
+#[derive(Debug)]
+struct GrowthWork {
+    flow: SourceFlow,
+    /// Source density `s` per node (1/s).
+    s: Vec<f64>,
+    /// The source flow `u_s = G Δ₀⁻¹ s` (cm/s, grid order).
+    us: Vec<f64>,
+    vs: Vec<f64>,
+    /// `(us, vs)` packed per node, for the interpolation.
+    packed: Vec<[f64; 2]>,
+    /// The source flow interpolated to every structure point (cm/s).
+    vel: Vec<[f64; 2]>,
+    /// Some cell's source is on (else the flow is zero and skipped).
+    active: bool,
+    /// Channel-region nodes (the sink's support).
+    region_nodes: Vec<u32>,
+    conc: Vec<f64>,
+    attached: Vec<bool>,
+    rates: Vec<f64>,
+    divisions: Vec<growth::Division>,
 }
 
 /// A run stopped because the solution blew up.
@@ -366,15 +425,43 @@ impl Model {
             centroids: Vec::with_capacity(256),
             centroid_blob: BlobWeights::default(),
             blob_weights: BlobWeights::default(),
+            growth: params.growth.map(|_| GrowthWork {
+                flow: SourceFlow::new(grid),
+                s: vec![0.0; grid.len()],
+                us: vec![0.0; grid.len()],
+                vs: vec![0.0; grid.len()],
+                packed: vec![[0.0; 2]; grid.len()],
+                vel: Vec::with_capacity(np * 4),
+                active: false,
+                region_nodes: (0..grid.len() as u32)
+                    .filter(|&k| region[k as usize])
+                    .collect(),
+                conc: Vec::with_capacity(1024),
+                attached: Vec::with_capacity(1024),
+                rates: Vec::with_capacity(1024),
+                divisions: Vec::new(),
+            }),
             timers: StageTimers::default(),
         };
-        Model {
+        let mut model = Model {
             params,
             state,
             region,
             work,
             events: Vec::with_capacity(1024),
-        }
+        };
+        model.source_flow_from_state();
+        model
+    }
+
+    /// Puts `state` (e.g. a checkpoint's) in place of the model's and
+    /// rebuilds what the workspace derives from it (the growing cells'
+    /// source flow), so that the next step is the one the run that saved
+    /// it would have taken, bit for bit.
+    pub fn restore(&mut self, state: State) {
+        self.state = state;
+        self.work.density_is_body = false;
+        self.source_flow_from_state();
     }
 
     /// The fluid-step threads worth using on `grid` with `cores` cores: 2
@@ -530,8 +617,13 @@ impl Model {
         self.events.clear();
         // Schedules at t = nΔt: insertion and removal every Δt_C, sensing.
         self.scheduled_events();
-        self.fit_buffers();
         let t1 = self.work.timers.lap(Stage::Events, t0);
+        // The biological clock (growth on): every relaxation, a biological
+        // step Δt_bio (detachment, growth, EPS, division, the substrate's
+        // relaxation); every few steps, the cells' sources and EPS gel.
+        self.biological_clock();
+        self.fit_buffers();
+        let t1 = self.work.timers.lap(Stage::Growth, t1);
         // 1. Elastic forces of every ring and wall.
         self.elastic_forces();
         let t2 = self.work.timers.lap(Stage::Elastic, t1);
@@ -551,14 +643,20 @@ impl Model {
         let (u, v) = (&mut self.state.u, &mut self.state.v);
         w.fluid.step_refill(u, v, &mut w.force_density, &w.body);
         w.density_is_body = true;
-        let t5 = w.timers.lap(Stage::Fluid, t4);
+        // (growth) the sources' flow: D₀·uⁿ⁺¹ = s (numerics::source)
+        self.add_source_flow();
+        let t5 = self.work.timers.lap(Stage::Fluid, t4);
         // 6. Interpolate uⁿ⁺¹ to every point (weights of Xⁿ) and move it.
         self.interpolate_velocity();
+        self.interpolate_source_flow();
         let t6 = self.work.timers.lap(Stage::Interpolate, t5);
         self.move_points()?;
         let t7 = self.work.timers.lap(Stage::Move, t6);
-        // 7. Substrate: advect–diffuse with uⁿ⁺¹, uptake at the new centroids.
-        self.update_substrate();
+        // 7. Substrate: advect–diffuse with uⁿ⁺¹, uptake at the new centroids
+        // (with growth, on the biological clock instead).
+        if self.params.growth.is_none() {
+            self.update_substrate();
+        }
         self.work.timers.lap(Stage::Substrate, t7);
         self.state.step += 1;
         Ok(())
@@ -711,6 +809,7 @@ impl Model {
                 Some(kind) => {
                     let cell = self.state.cells.remove(k);
                     self.state.cells_removed += 1;
+                    self.state.biomass_lost += cell.growth.biomass;
                     // its links go with it; partners may become free
                     let before = self.state.links.len();
                     self.state.links.retain(|l| !l.touches_cell(cell.id));
@@ -774,6 +873,7 @@ impl Model {
                 rng,
             ),
             n_links: 0,
+            growth: Default::default(),
         });
         self.state.cells_inserted += 1;
         self.events.push(Event {
@@ -816,6 +916,308 @@ impl Model {
                 self.work.force[np + s] = f;
                 s += 1;
             }
+        }
+    }
+
+    /// The biological clock (growth on): a biological step at every
+    /// relaxation's start, the cells' sources and EPS gel every
+    /// `source_every` steps.
+    fn biological_clock(&mut self) {
+        let Some(gp) = self.params.growth else {
+            return;
+        };
+        let step = self.state.step;
+        if step.is_multiple_of(gp.relax_steps) {
+            self.biology_step(&gp);
+        }
+        if step.is_multiple_of(gp.source_every) {
+            self.update_sources(&gp);
+        }
+    }
+
+    /// The concentration at each cell's centroid: the scenario's fixed
+    /// value, or the substrate field under the cell's footprint.
+    fn concentrations(&mut self, gp: &growth::GrowthParams, out: &mut Vec<f64>) {
+        out.clear();
+        if let Some(c) = gp.fixed_concentration {
+            out.resize(self.state.cells.len(), c);
+            return;
+        }
+        self.centroid_weights();
+        let w = &self.work;
+        let Some(sub) = &w.substrate else {
+            out.resize(self.state.cells.len(), 0.0);
+            return;
+        };
+        for k in 0..self.state.cells.len() {
+            out.push(match &self.params.fixed_delta {
+                None => sub.sense(&self.state.c, &self.region, &w.centroid_weights[k]),
+                Some(_) => sub.sense_blob(&self.state.c, &self.region, &w.centroid_blob, k),
+            });
+        }
+    }
+
+    /// One biological step Δt_bio (`model::growth`): detachment of the
+    /// cells no longer tied to a wall, Monod growth and uptake, EPS,
+    /// division, the target shapes, then the substrate relaxed for its own
+    /// time with the new uptake rates.
+    fn biology_step(&mut self, gp: &growth::GrowthParams) {
+        let mut gw = self.work.growth.take().expect("growth workspace");
+        let step = self.state.step;
+        let grid = self.params.grid;
+        // Detachment: what the last relaxation's links no longer tie to a wall.
+        if gp.detach && !self.state.walls.is_empty() && self.state.bio_steps > 0 {
+            growth::tied_to_walls(&self.state.cells, &self.state.links, &mut gw.attached);
+            let mut k = 0;
+            let mut gone = 0;
+            while k < self.state.cells.len() {
+                if gw.attached[k + gone] {
+                    k += 1;
+                    continue;
+                }
+                let cell = self.state.cells.remove(k);
+                gone += 1;
+                self.state.biomass_lost += cell.growth.biomass;
+                self.state.links.retain(|l| !l.touches_cell(cell.id));
+                self.events.push(Event {
+                    step,
+                    kind: EventKind::Detached,
+                    cell: cell.id,
+                    value: cell.growth.biomass / (UM * UM),
+                    at: cell.ring.centroid(),
+                });
+            }
+            if gone > 0 {
+                self.recount_links();
+            }
+        }
+        // Growth at the centroid's concentration; EPS from attached cells.
+        let mut conc = std::mem::take(&mut gw.conc);
+        self.concentrations(gp, &mut conc);
+        if self.state.walls.is_empty() {
+            gw.attached.clear();
+            gw.attached
+                .extend(self.state.cells.iter().map(|c| c.n_links > 0));
+        } else {
+            growth::tied_to_walls(&self.state.cells, &self.state.links, &mut gw.attached);
+        }
+        let (consumed, grown) = growth::grow(
+            gp,
+            &mut self.state.cells,
+            &conc,
+            &gw.attached,
+            &mut gw.rates,
+        );
+        gw.conc = conc;
+        self.state.substrate_consumed += consumed;
+        self.state.biomass_grown += grown;
+        // Division.
+        gw.divisions.clear();
+        let seed = self.params.seed;
+        let stream = move |id: u64| microbe::stream(seed, Purpose::Cell, id);
+        let rng = self
+            .state
+            .division_rng
+            .get_or_insert_with(|| microbe::stream(seed, Purpose::Division, 0));
+        growth::divide(
+            gp,
+            &grid,
+            self.params.rest_length_ratio,
+            &mut self.state.cells,
+            &self.state.walls,
+            &mut self.state.links,
+            &mut self.state.next_cell_id,
+            rng,
+            &stream,
+            seed,
+            &mut gw.divisions,
+        );
+        if !gw.divisions.is_empty() {
+            self.state.divisions += gw.divisions.len() as u64;
+            for d in &gw.divisions {
+                for daughter in d.daughters {
+                    self.events.push(Event {
+                        step,
+                        kind: EventKind::Divided,
+                        cell: d.parent,
+                        value: daughter as f64,
+                        at: d.at,
+                    });
+                }
+            }
+            self.recount_links();
+            // the uptake rates follow the cells: recomputed after division
+            let mut conc = std::mem::take(&mut gw.conc);
+            self.concentrations(gp, &mut conc);
+            gw.rates.clear();
+            gw.rates
+                .extend(self.state.cells.iter().zip(&conc).map(|(c, &x)| {
+                    if c.growth.grows {
+                        gp.rate(x) * c.growth.biomass / gp.yield_coefficient
+                    } else {
+                        0.0
+                    }
+                }));
+            gw.conc = conc;
+        }
+        // The target shapes of the new biomass.
+        let ratio = self.params.rest_length_ratio;
+        for cell in &mut self.state.cells {
+            if cell.growth.grows {
+                growth::set_target_shape(&mut cell.ring, cell.growth.target_area(), ratio, gp);
+            }
+        }
+        // The substrate on its own clock, in the relaxed flow.
+        if gp.fixed_concentration.is_none() && gp.substrate_relax > 0.0 {
+            self.centroid_weights();
+            let w = &mut self.work;
+            let footprints = match &self.params.fixed_delta {
+                None => Footprints::Kernel(&w.centroid_weights),
+                Some(_) => Footprints::Blob(&w.centroid_blob),
+            };
+            if let Some(sub) = &mut w.substrate {
+                sub.relax(
+                    &mut self.state.c,
+                    &self.state.u,
+                    &self.state.v,
+                    footprints,
+                    &gw.rates,
+                    gp.substrate_relax,
+                );
+            }
+        }
+        self.state.bio_steps += 1;
+        self.work.growth = Some(gw);
+    }
+
+    /// Every cell's link count and the linked ⇒ nonmotile rule, after cells
+    /// or links changed outside the link update.
+    fn recount_links(&mut self) {
+        let (swim, remotile) = (self.params.swim.enabled, self.params.remotile_after_unlink);
+        for k in 0..self.state.cells.len() {
+            let id = self.state.cells[k].id;
+            let n = self
+                .state
+                .links
+                .iter()
+                .filter(|l| l.touches_cell(id))
+                .count() as u32;
+            self.state.cells[k].set_links(n, remotile, swim);
+        }
+    }
+
+    /// The growing cells' sources `Qᵢ = (Bᵢ + Eᵢ − Aᵢ)/(f τ)` spread at
+    /// their centroids, the uniform sink over the channel region that makes
+    /// the net source zero, and their flow.
+    fn update_sources(&mut self, gp: &growth::GrowthParams) {
+        let tau = gp.area_response(self.params.dt);
+        self.centroid_weights();
+        let grid = self.params.grid;
+        let inv_area = 1.0 / grid.cell_area();
+        let nx = grid.nx;
+        let gw = self.work.growth.take().expect("growth workspace");
+        let w = &self.work;
+        let source = &mut self.state.source;
+        source.clear();
+        source.resize(grid.len(), 0.0);
+        let mut any = false;
+        // each cell's footprint: weights of nodes (dimensionless, sum 1)
+        let footprint = |k: usize, f: &mut dyn FnMut(usize, f64)| match &self.params.fixed_delta {
+            None => {
+                let kw = &w.centroid_weights[k];
+                for b in 0..4 {
+                    let row = kw.jy[b] as usize * nx;
+                    for a in 0..4 {
+                        f(row + kw.ix[a] as usize, kw.wx[a] * kw.wy[b]);
+                    }
+                }
+            }
+            Some(_) => w.centroid_blob.nodes(k, nx, &mut *f),
+        };
+        for (k, cell) in self.state.cells.iter_mut().enumerate() {
+            if !cell.growth.grows {
+                cell.growth.source = 0.0;
+                continue;
+            }
+            let q = (cell.growth.target_area() - cell.ring.area()) / (growth::SOURCE_SHARE * tau);
+            cell.growth.source = q;
+            if q != 0.0 {
+                any = true;
+                footprint(k, &mut |n, wt| source[n] += q * wt * inv_area);
+            }
+        }
+        if any && !gw.region_nodes.is_empty() {
+            let net: f64 = source.iter().sum();
+            let sink = net / gw.region_nodes.len() as f64;
+            for &n in &gw.region_nodes {
+                source[n as usize] -= sink;
+            }
+        }
+        self.work.growth = Some(gw);
+        self.source_flow_from_state();
+    }
+
+    /// The source flow of `state.source` into the workspace (also after a
+    /// resume: the checkpoint holds the source, so the flow is the one the
+    /// uninterrupted run had, bit for bit), and the gel's drag nodes.
+    fn source_flow_from_state(&mut self) {
+        let Some(gw) = self.work.growth.as_mut() else {
+            return;
+        };
+        let s = &self.state.source;
+        gw.active = s.len() == gw.s.len() && s.iter().any(|&x| x != 0.0);
+        if gw.active {
+            gw.s.copy_from_slice(s);
+            gw.flow.solve(&gw.s, &mut gw.us, &mut gw.vs);
+            for ((p, &a), &b) in gw.packed.iter_mut().zip(&gw.us).zip(&gw.vs) {
+                *p = [a, b];
+            }
+        }
+    }
+
+    /// Adds the sources' flow to `uⁿ⁺¹`, so that `D₀·uⁿ⁺¹ = s`.
+    fn add_source_flow(&mut self) {
+        let Some(gw) = self.work.growth.as_ref().filter(|g| g.active) else {
+            return;
+        };
+        for (u, &a) in self.state.u.iter_mut().zip(&gw.us) {
+            *u += a;
+        }
+        for (v, &b) in self.state.v.iter_mut().zip(&gw.vs) {
+            *v += b;
+        }
+    }
+
+    /// Adds the sources' flow, interpolated by the step's scheme with the
+    /// same weights, to the points' velocity.
+    fn interpolate_source_flow(&mut self) {
+        let w = &mut self.work;
+        let Some(gw) = w.growth.as_mut().filter(|g| g.active) else {
+            return;
+        };
+        let np = w.vel.len();
+        gw.vel.resize(np, [0.0; 2]);
+        let grid = &self.params.grid;
+        let stride = grid.nx;
+        match (self.params.scheme, &self.params.fixed_delta) {
+            (Scheme::DivergenceFree, _) => ib::interpolate_divergence_free(
+                grid,
+                &w.pairs[..np],
+                &gw.packed,
+                stride,
+                &mut gw.vel,
+            ),
+            (Scheme::Standard, None) => {
+                ib::interpolate(grid, &w.weights[..np], &gw.packed, stride, &mut gw.vel)
+            }
+            (Scheme::Standard, Some(_)) => {
+                w.blob_weights
+                    .interpolate(0, &gw.packed, stride, &mut gw.vel)
+            }
+        }
+        for (v, s) in w.vel.iter_mut().zip(&gw.vel) {
+            v[0] += s[0];
+            v[1] += s[1];
         }
     }
 
@@ -1105,6 +1507,46 @@ impl Model {
         }
         let count = |s: usize| reached.iter().filter(|r| r[s]).count();
         (count(0), count(1))
+    }
+
+    /// The colony's numbers now (`None` without growth): biomass, EPS,
+    /// the areas' lag behind the biomass, what was grown, consumed and
+    /// lost, the footprint, and the net fluid source.
+    pub fn growth_report(&self) -> Option<growth::GrowthReport> {
+        let gp = self.params.growth?;
+        let um2 = UM * UM;
+        let cells = &self.state.cells;
+        let mut tied = Vec::new();
+        growth::tied_to_walls(cells, &self.state.links, &mut tied);
+        let (mut ring, mut err) = (0.0, 0.0f64);
+        for c in cells.iter().filter(|c| c.growth.grows) {
+            let a = c.ring.area();
+            ring += a;
+            err = err.max((a - c.growth.target_area()).abs() / c.growth.target_area());
+        }
+        let centres: Vec<[f64; 2]> = cells.iter().map(|c| c.ring.centroid()).collect();
+        let g = &self.params.grid;
+        let cell = g.cell_area();
+        let s = &self.state.source;
+        Some(growth::GrowthReport {
+            bio_time_h: self.state.bio_steps as f64 * gp.dt_bio / 3600.0,
+            n_cells: cells.len(),
+            n_tied: tied.iter().filter(|&&t| t).count(),
+            biomass_um2: cells.iter().map(|c| c.growth.biomass).sum::<f64>() / um2,
+            eps_um2: cells.iter().map(|c| c.growth.eps).sum::<f64>() / um2,
+            ring_area_um2: ring / um2,
+            max_area_error: err,
+            grown_um2: self.state.biomass_grown / um2,
+            consumed_um2: self.state.substrate_consumed / um2,
+            lost_um2: self.state.biomass_lost / um2,
+            divisions: self.state.divisions,
+            footprint_um2: growth::footprint(g, &centres, 1.0 * UM, 0.25 * UM) / um2,
+            colony_speed_um_s: growth::mean_near(g, &centres, 1.0 * UM, |k| {
+                self.state.u[k].hypot(self.state.v[k])
+            }) / UM,
+            net_source_um2_s: s.iter().sum::<f64>() * cell / um2,
+            peak_source_um2_s: s.iter().fold(0.0f64, |m, x| m.max(x.abs())) * cell / um2,
+        })
     }
 
     /// Which structure the flat point index `k` belongs to.

@@ -255,6 +255,73 @@ impl SubstrateSolver {
         }
     }
 
+    /// Advances `c` by `duration` (s) in the fixed flow `(u, v)` with each
+    /// cell taking up substrate at a prescribed rate `rates[q]` (cm² of
+    /// `c·area` per second, growth's Monod uptake `μB/Y`) under its
+    /// footprint: explicit sub-steps at the scheme's limit, each followed by
+    /// `c ← max(0, c − h R)`, `R = Σ_q rates[q] δ(x − X̄_q)`. The substrate
+    /// on the biological clock (`model::growth`): relaxed towards the
+    /// quasi-steady field of the current uptake.
+    pub fn relax(
+        &mut self,
+        c: &mut [f64],
+        u: &[f64],
+        v: &[f64],
+        centroids: Footprints,
+        rates: &[f64],
+        duration: f64,
+    ) {
+        let n = self.substeps_for(duration, u, v);
+        let h = duration / n as f64;
+        let nx = self.grid.nx;
+        let inv_area = 1.0 / self.grid.cell_area();
+        let mut touched = Vec::new();
+        {
+            let rate = &mut self.rate;
+            let mut add = |k: usize, r: f64| {
+                if rate[k] == 0.0 {
+                    touched.push(k);
+                }
+                rate[k] += r;
+            };
+            match centroids {
+                Footprints::Kernel(ws) => {
+                    for (w, &q) in ws.iter().zip(rates) {
+                        for b in 0..4 {
+                            let row = w.jy[b] as usize * nx;
+                            for a in 0..4 {
+                                add(row + w.ix[a] as usize, q * inv_area * w.wy[b] * w.wx[a]);
+                            }
+                        }
+                    }
+                }
+                Footprints::Blob(w) => {
+                    for (k, &q) in rates.iter().enumerate().take(w.len()) {
+                        w.nodes(k, nx, |node, wt| add(node, q * inv_area * wt));
+                    }
+                }
+            }
+        }
+        touched.retain(|&k| self.in_region[k]);
+        for _ in 0..n {
+            self.advect_diffuse(c, u, v, h);
+            for &(k0, len) in &self.runs {
+                let r = k0 as usize..(k0 + len) as usize;
+                c[r.clone()].copy_from_slice(&self.next[r]);
+            }
+            for &t in &self.others {
+                let k = self.nodes[t as usize] as usize;
+                c[k] = self.next[k];
+            }
+            for &k in &touched {
+                c[k] = (c[k] - h * self.rate[k]).max(0.0);
+            }
+        }
+        for r in self.rate.iter_mut() {
+            *r = 0.0;
+        }
+    }
+
     fn advect_diffuse(&mut self, c: &[f64], u: &[f64], v: &[f64], dt: f64) -> &mut Self {
         let (hx, hy) = (self.grid.hx, self.grid.hy);
         let d = self.p.diffusivity;

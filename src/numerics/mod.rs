@@ -8,5 +8,6 @@ pub mod fluid;
 pub mod grid;
 pub mod pool;
 pub mod simd;
+pub mod source;
 pub mod stream;
 pub mod units;

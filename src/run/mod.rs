@@ -129,6 +129,7 @@ impl Simulation {
             Some(d) => Some(crate::run::output::Outputs::create(
                 d,
                 &resolved_toml(&model, &resolved),
+                model.params.growth.is_some(),
             )?),
             None => None,
         };
@@ -209,7 +210,7 @@ impl Simulation {
                 end_s: crate::run::output::format_time(scenario.time.end_s, dt),
             });
         }
-        model.state = ck.state;
+        model.restore(ck.state);
         let rows = Schedule::every(scenario.output.interval_s, scenario.time.dt_s);
         let outputs = Some(crate::run::output::Outputs::reopen(
             dir,

@@ -54,11 +54,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
 }
 
 /// The files of one run directly in its directory (SPEC §9, `render`).
-pub const RUN_FILES: [&str; 8] = [
+pub const RUN_FILES: [&str; 9] = [
     "scenario.toml",
     "diagnostics.csv",
     "cells.csv",
     "events.csv",
+    "growth.csv",
     "checkpoint.json",
     "summary.json",
     "animation.gif",
@@ -526,18 +527,25 @@ fn append(path: &Path) -> Result<CsvWriter, OutputError> {
     })
 }
 
+/// Header of `growth.csv` (runs with growth on): one row per output row,
+/// the colony's numbers ([`crate::model::growth::GrowthReport`]).
+pub const GROWTH_HEADER: &str = "step,time_s,bio_time_h,n_cells,n_tied,biomass_um2,eps_um2,ring_area_um2,max_area_error,grown_um2,consumed_um2,lost_um2,divisions,footprint_um2,flow_rate_um2_s,colony_speed_um_s,net_source_um2_s,peak_source_um2_s";
+
 /// The open output files of a run.
 pub struct Outputs {
     dir: PathBuf,
     diagnostics: CsvWriter,
     cells: CsvWriter,
     events: CsvWriter,
+    /// `growth.csv`, for runs with growth.
+    growth: Option<CsvWriter>,
 }
 
 impl Outputs {
     /// Creates `dir` (if needed) and the CSV files, and writes the resolved
     /// scenario.
-    pub fn create(dir: &Path, scenario_toml: &str) -> Result<Self, OutputError> {
+    /// With `growth`, `growth.csv` too.
+    pub fn create(dir: &Path, scenario_toml: &str, growth: bool) -> Result<Self, OutputError> {
         std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
         write_atomic(&dir.join("scenario.toml"), scenario_toml.as_bytes())?;
         Ok(Outputs {
@@ -545,6 +553,11 @@ impl Outputs {
             diagnostics: CsvWriter::create(&dir.join("diagnostics.csv"), DIAGNOSTICS_HEADER)?,
             cells: CsvWriter::create(&dir.join("cells.csv"), CELLS_HEADER)?,
             events: CsvWriter::create(&dir.join("events.csv"), EVENTS_HEADER)?,
+            growth: if growth {
+                Some(CsvWriter::create(&dir.join("growth.csv"), GROWTH_HEADER)?)
+            } else {
+                None
+            },
         })
     }
 
@@ -560,11 +573,19 @@ impl Outputs {
         truncate_rows(&dir.join("diagnostics.csv"), keep)?;
         truncate_rows(&dir.join("cells.csv"), keep)?;
         truncate_rows(&dir.join("events.csv"), |s| s < step)?;
+        let growth = dir.join("growth.csv");
+        let growth = if growth.exists() {
+            truncate_rows(&growth, keep)?;
+            Some(append(&growth)?)
+        } else {
+            None
+        };
         Ok(Outputs {
             dir: dir.to_path_buf(),
             diagnostics: append(&dir.join("diagnostics.csv"))?,
             cells: append(&dir.join("cells.csv"))?,
             events: append(&dir.join("events.csv"))?,
+            growth,
         })
     }
 
@@ -620,6 +641,30 @@ impl Outputs {
             ))?;
         }
         self.cells.flush()?;
+        if let (Some(w), Some(r)) = (&mut self.growth, model.growth_report()) {
+            w.line(&format!(
+                "{},{:.9e},{:.9e},{},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                model.state.step,
+                model.time(),
+                r.bio_time_h,
+                r.n_cells,
+                r.n_tied,
+                r.biomass_um2,
+                r.eps_um2,
+                r.ring_area_um2,
+                r.max_area_error,
+                r.grown_um2,
+                r.consumed_um2,
+                r.lost_um2,
+                r.divisions,
+                r.footprint_um2,
+                diag.flow_rate_um2_s,
+                r.colony_speed_um_s,
+                r.net_source_um2_s,
+                r.peak_source_um2_s
+            ))?;
+            w.flush()?;
+        }
         self.diagnostics.flush()
     }
 

@@ -360,3 +360,37 @@ pub fn save_gif(images: &[Image], path: &Path) -> std::io::Result<()> {
 pub fn diagnostics_plot(csv: &str) -> Image {
     figure::diagnostics(csv)
 }
+
+/// A run's `growth.csv` as labelled panels against biological time (h):
+/// cells (in the box, tied to a wall, divisions), biomass (grown, EPS,
+/// detached), the volume flux, the colony's footprint, the substrate
+/// consumed and the ring areas' lag behind the biomass.
+pub fn growth_plot(csv: &str) -> Image {
+    figure::growth(csv)
+}
+
+/// Reads an 8-bit RGB or RGBA PNG (as [`Image::save_png`] writes them).
+pub fn load_png(path: &Path) -> std::io::Result<Image> {
+    let file = std::fs::File::open(path)?;
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .map_err(std::io::Error::other)?;
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).map_err(std::io::Error::other)?;
+    let (w, h) = (info.width as usize, info.height as usize);
+    let channels = match info.color_type {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        other => {
+            return Err(std::io::Error::other(format!(
+                "{}: a {other:?} PNG, not RGB",
+                path.display()
+            )))
+        }
+    };
+    let rgb = buf[..w * h * channels]
+        .chunks(channels)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    Ok(Image { w, h, rgb })
+}

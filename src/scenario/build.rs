@@ -64,6 +64,29 @@ impl Model {
                 })?
             }
         };
+        let growth = sc.growth.enabled.then(|| {
+            let g = &sc.growth;
+            crate::model::growth::GrowthParams {
+                mu_max: g.mu_max_per_h / 3600.0,
+                half_saturation: g.half_saturation,
+                yield_coefficient: g.yield_coefficient,
+                division_ratio: g.division_area_ratio,
+                division_spread: g.division_spread,
+                birth_biomass: crate::model::growth::polygon_area(radius, ring_points),
+                rod_width: 2.0 * radius,
+                plane: g.division_plane,
+                shape: g.shape,
+                fixed_concentration: g.fixed_concentration,
+                eps: g.eps.then_some(crate::model::growth::EpsParams {
+                    yield_fraction: g.eps_yield,
+                }),
+                dt_bio: g.clock.step_min * 60.0,
+                relax_steps: steps_every(g.clock.relax_s, dt),
+                substrate_relax: g.clock.substrate_relax_s,
+                source_every: steps_every(g.clock.source_interval_s, dt),
+                detach: g.detach,
+            }
+        });
         let params = Params {
             grid,
             dt,
@@ -135,6 +158,13 @@ impl Model {
                 max_cc: sc.links.max_cell_cell,
                 max_cw: sc.links.max_cell_wall,
                 cell_radius: radius,
+                // the largest a growing cell gets (its capsule included),
+                // with room for its deformation
+                fixed_reach: sc.growth.enabled.then(|| {
+                    let g = &sc.growth;
+                    let eps = if g.eps { 1.0 + g.eps_yield } else { 1.0 };
+                    1.5 * radius * (g.division_area_ratio * (1.0 + g.division_spread) * eps).sqrt()
+                }),
             },
             link_every: steps_every(sc.links.interval_s, dt),
             substrate: sc.substrate.enabled.then_some(SubstrateParams {
@@ -143,6 +173,7 @@ impl Model {
                 wall_value: sc.substrate.wall_value,
             }),
             wall_substrate: sc.walls.iter().map(|w| w.substrate).collect(),
+            growth,
         };
 
         let mut walls = Vec::new();
@@ -197,13 +228,39 @@ impl Model {
                 Some(d) => d.to_radians(),
                 None => rng.gen::<f64>() * std::f64::consts::TAU,
             };
-            let ring = make_ring(&params, c, ic.aspect, ic.angle_deg.to_radians());
+            let mut ring = make_ring(&params, c, ic.aspect, ic.angle_deg.to_radians());
+            let mut biomass = params.growth.map_or(0.0, |g| g.birth_biomass);
+            let threshold = params
+                .growth
+                .map_or(0.0, |g| g.threshold(params.seed, k as u64));
+            if let (Some(g), true) = (&params.growth, sc.growth.random_initial_age && ic.grows) {
+                // B = (threshold/2)·2^U: the age distribution of steady growth
+                let u = microbe::stream(params.seed, Purpose::InitialAge, k as u64).gen::<f64>();
+                biomass = (0.5 * threshold * 2f64.powf(u)).max(g.birth_biomass);
+                let scale = (biomass / ring.area()).sqrt();
+                let m = ring.centroid();
+                for p in &mut ring.points {
+                    *p = [m[0] + scale * (p[0] - m[0]), m[1] + scale * (p[1] - m[1])];
+                }
+                crate::model::growth::set_target_shape(
+                    &mut ring,
+                    biomass,
+                    params.rest_length_ratio,
+                    g,
+                );
+            }
             let axis = direction - ring.orientation_with(&params.ring_basis);
             cells.push(Cell {
                 id: k as u64,
                 ring,
                 motility: Motility::new(params.swim.enabled, axis, params.tumble.rate0, rng),
                 n_links: 0,
+                growth: crate::model::growth::Biomass {
+                    biomass,
+                    threshold,
+                    grows: ic.grows,
+                    ..Default::default()
+                },
             });
         }
 
@@ -272,6 +329,15 @@ impl Model {
             links: Vec::new(),
             links_formed: 0,
             links_broken: 0,
+            bio_steps: 0,
+            biomass_grown: 0.0,
+            substrate_consumed: 0.0,
+            biomass_lost: 0.0,
+            divisions: 0,
+            division_rng: params
+                .growth
+                .map(|_| microbe::stream(sc.seed, Purpose::Division, 0)),
+            source: Vec::new(),
             c: if sc.substrate.enabled {
                 region
                     .iter()

@@ -317,6 +317,117 @@ impl Default for SubstrateSection {
     }
 }
 
+/// Growth, division, EPS and detachment (`model::growth`; off by
+/// default, when every cell keeps its size and the substrate's uptake is
+/// the paper's `a·c`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GrowthSection {
+    /// Cells grow, divide, secrete EPS (if `eps`) and detach.
+    pub enabled: bool,
+    /// μ_max of the Monod rate μ = μ_max c/(K_s + c) (1/h).
+    pub mu_max_per_h: f64,
+    /// K_s, in units of c (1 = the saturated wall's value).
+    pub half_saturation: f64,
+    /// Y: µm² of cells grown per µm² of saturated substrate (`c·area`)
+    /// consumed. 2e-3 is a yield of 0.5 g/g with a saturating 1 g/l and a
+    /// cell dry mass of 0.25 g/cm³.
+    pub yield_coefficient: f64,
+    /// A cell divides when its biomass reaches this multiple of a newborn's
+    /// (the mean over cells).
+    pub division_area_ratio: f64,
+    /// Each cell's threshold lies uniformly within ± this fraction of the
+    /// mean, drawn from its own stream (0: all at the mean).
+    pub division_spread: f64,
+    /// The cells present at t = 0 are of random age (biomass between half
+    /// their threshold and it, uniform in log, as in a population growing
+    /// steadily) instead of newborn: their divisions do not come in
+    /// lockstep.
+    pub random_initial_age: bool,
+    /// `"across-long-axis"`, `"random"` or `"perpendicular-to-wall"`.
+    pub division_plane: crate::model::growth::DivisionPlane,
+    /// `"isotropic"` (the target is a circle) or `"rod"` (a stadium of the
+    /// birth diameter's width, elongating).
+    pub shape: crate::model::growth::GrowthShape,
+    /// c at every cell instead of the substrate field (then no substrate
+    /// is needed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fixed_concentration: Option<f64>,
+    /// Cells no longer tied to a wall through links detach and are removed
+    /// (their biomass is counted in growth.csv).
+    pub detach: bool,
+    /// Attached cells secrete EPS: a capsule that takes room in the flow
+    /// (the ring encloses it) and binds (links reach across it).
+    pub eps: bool,
+    /// EPS area secreted per area of biomass grown (attached cells).
+    pub eps_yield: f64,
+    /// The biological clock.
+    pub clock: BioClockSection,
+}
+
+impl Default for GrowthSection {
+    fn default() -> Self {
+        GrowthSection {
+            enabled: false,
+            mu_max_per_h: 1.0,
+            half_saturation: 0.1,
+            yield_coefficient: 2e-3,
+            division_area_ratio: 2.0,
+            division_spread: 0.0,
+            random_initial_age: false,
+            division_plane: Default::default(),
+            shape: Default::default(),
+            fixed_concentration: None,
+            detach: true,
+            eps: false,
+            eps_yield: 1.0,
+            clock: BioClockSection::default(),
+        }
+    }
+}
+
+impl GrowthSection {
+    /// Off: what a scenario without a `[growth]` table has (not written).
+    pub fn is_off(&self) -> bool {
+        *self == GrowthSection::default()
+    }
+}
+
+/// The split of time scales (`[growth.clock]`): a biological step of
+/// minutes, then the flow, the cells and the links relaxed by the IB
+/// solver for a short physical time; motility and insertion keep the fluid
+/// clock; the substrate relaxes on its own after each biological step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BioClockSection {
+    /// Δt_bio: biological time per biological step (min).
+    pub step_min: f64,
+    /// Physical time of the IB relaxation after each biological step (s);
+    /// a whole number of time steps.
+    pub relax_s: f64,
+    /// Physical time the substrate is advanced after each biological step
+    /// (s), in the relaxed flow with the new uptake rates.
+    pub substrate_relax_s: f64,
+    /// Physical time between updates of the cells' sources and EPS gel (s).
+    pub source_interval_s: f64,
+    /// End of the run in biological time (h); sets time.end_s (the number
+    /// of relaxations) when given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub end_h: Option<f64>,
+}
+
+impl Default for BioClockSection {
+    fn default() -> Self {
+        BioClockSection {
+            step_min: 6.0,
+            relax_s: 0.01,
+            substrate_relax_s: 0.2,
+            source_interval_s: 1.25e-4,
+            end_h: None,
+        }
+    }
+}
+
 /// Swimming, run-and-tumble and chemotaxis of every cell (SPEC §4).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -424,6 +535,18 @@ pub struct InitialCell {
     /// Initial swimming direction (degrees from +x); random if absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub swim_direction_deg: Option<f64>,
+    /// With growth on: this cell grows (false: an inert cell of fixed
+    /// size, e.g. a neighbour whose area is watched).
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub grows: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 fn one() -> f64 {
@@ -516,6 +639,9 @@ pub struct Scenario {
     pub links: LinksSection,
     /// The substrate.
     pub substrate: SubstrateSection,
+    /// Growth, division, EPS and detachment over biological time.
+    #[serde(skip_serializing_if = "GrowthSection::is_off")]
+    pub growth: GrowthSection,
     /// Cells present at t = 0.
     pub initial_cells: Vec<InitialCell>,
     /// Walls.
@@ -573,6 +699,18 @@ pub const PRESETS: &[Preset] = &[
     Preset {
         name: "peer-ellipse",
         toml: include_str!("../../presets/peer-ellipse.toml"),
+    },
+    Preset {
+        name: "growth-single-cell",
+        toml: include_str!("../../presets/growth-single-cell.toml"),
+    },
+    Preset {
+        name: "growth-channel",
+        toml: include_str!("../../presets/growth-channel.toml"),
+    },
+    Preset {
+        name: "growth-eps",
+        toml: include_str!("../../presets/growth-eps.toml"),
     },
     Preset {
         name: "appendix-convergence",
@@ -728,6 +866,105 @@ impl DomainSection {
     }
 }
 
+impl Scenario {
+    /// Growth's rates, yields and clock; growth needs a concentration (the
+    /// substrate field or a fixed value).
+    fn validate_growth(&self) -> Result<(), ScenarioError> {
+        let g = &self.growth;
+        if !g.enabled {
+            return Ok(());
+        }
+        non_negative("growth.mu_max_per_h", g.mu_max_per_h)?;
+        non_negative("growth.half_saturation", g.half_saturation)?;
+        positive("growth.yield_coefficient", g.yield_coefficient)?;
+        if !(g.division_area_ratio.is_finite() && g.division_area_ratio > 1.0) {
+            return Err(invalid(
+                "growth.division_area_ratio",
+                g.division_area_ratio,
+                "a cell must grow before it divides: give a ratio above 1 (2 = at twice the birth area)",
+            ));
+        }
+        if !(g.division_spread.is_finite() && (0.0..0.5).contains(&g.division_spread)) {
+            return Err(invalid(
+                "growth.division_spread",
+                g.division_spread,
+                "must lie in [0, 0.5): a fraction of the mean threshold",
+            ));
+        }
+        if g.division_area_ratio * (1.0 - g.division_spread) <= 1.0 {
+            return Err(invalid(
+                "growth.division_spread",
+                g.division_spread,
+                &format!(
+                    "a cell could divide below its birth size: the lowest threshold, division_area_ratio × (1 − spread) = {}, must exceed 1",
+                    g.division_area_ratio * (1.0 - g.division_spread)
+                ),
+            ));
+        }
+        let grow_per_step = (g.mu_max_per_h / 60.0 * g.clock.step_min).exp();
+        if grow_per_step >= g.division_area_ratio * (1.0 - g.division_spread) {
+            return Err(invalid(
+                "growth.clock.step_min",
+                g.clock.step_min,
+                &format!(
+                    "a cell would grow {grow_per_step:.3}× in one biological step at μ_max = {} /h, past its division threshold: take a shorter step",
+                    g.mu_max_per_h
+                ),
+            ));
+        }
+        if let Some(c) = g.fixed_concentration {
+            non_negative("growth.fixed_concentration", c)?;
+        } else if !self.substrate.enabled {
+            return Err(invalid(
+                "growth.fixed_concentration",
+                "(none)",
+                "growing cells need a concentration: set substrate.enabled = true or give growth.fixed_concentration",
+            ));
+        }
+        non_negative("growth.eps_yield", g.eps_yield)?;
+        let k = &g.clock;
+        positive("growth.clock.step_min", k.step_min)?;
+        positive("growth.clock.relax_s", k.relax_s)?;
+        non_negative("growth.clock.substrate_relax_s", k.substrate_relax_s)?;
+        positive("growth.clock.source_interval_s", k.source_interval_s)?;
+        let dt = self.time.dt_s;
+        if k.relax_s < 10.0 * dt {
+            return Err(invalid(
+                "growth.clock.relax_s",
+                k.relax_s,
+                &format!("the relaxation must last at least 10 time steps (time.dt_s = {dt} s)"),
+            ));
+        }
+        if k.source_interval_s > 0.25 * k.relax_s {
+            return Err(invalid(
+                "growth.clock.source_interval_s",
+                k.source_interval_s,
+                &format!(
+                    "the sources must be updated at least 4 times per relaxation (growth.clock.relax_s = {} s)",
+                    k.relax_s
+                ),
+            ));
+        }
+        if let Some(h) = k.end_h {
+            positive("growth.clock.end_h", h)?;
+        }
+        Ok(())
+    }
+
+    /// `growth.clock.end_h` turned into `time.end_s`: one relaxation per
+    /// biological step, as many steps as reach the end (rounded up). The
+    /// key is cleared, so the written scenario holds the end time alone.
+    fn resolve_biological_end(&mut self) {
+        let k = &mut self.growth.clock;
+        let usable = k.step_min.is_finite() && k.step_min > 0.0 && k.relax_s.is_finite();
+        if let (true, true, Some(h)) = (self.growth.enabled, usable, k.end_h) {
+            let steps = (h * 60.0 / k.step_min - 1e-9).ceil().max(1.0);
+            self.time.end_s = steps * k.relax_s;
+            k.end_h = None;
+        }
+    }
+}
+
 impl TimeSection {
     /// Positive Δt, end time and CFL cap; at least one step.
     pub fn validate(&self) -> Result<(), ScenarioError> {
@@ -859,6 +1096,8 @@ impl Scenario {
                 sets.join(" ")
             )))?
         };
+        let mut sc = sc;
+        sc.resolve_biological_end();
         sc.validate()?;
         Ok(sc)
     }
@@ -1050,6 +1289,7 @@ impl Scenario {
         }
         self.links.validate()?;
         self.substrate.validate()?;
+        self.validate_growth()?;
         let sb = &self.substrate;
         if self.motility.chemotaxis == Chemotaxis::Substrate && !sb.enabled {
             return Err(invalid(

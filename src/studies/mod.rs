@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod convergence;
+pub mod growth;
 pub mod reproduce;
 pub mod sweep;
 pub mod validation;

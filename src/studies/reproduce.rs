@@ -226,7 +226,11 @@ fn is_done(dir: &Path, sc: &Scenario) -> bool {
 /// stopped. A run of the same scenario that was interrupted continues from
 /// its checkpoint (bit for bit, as `resume`); a directory holding anything
 /// else is refused, never deleted.
-fn ensure_run(sc: &Scenario, dir: &Path, stop: &Arc<AtomicBool>) -> Result<bool, ReproduceError> {
+pub(crate) fn ensure_run(
+    sc: &Scenario,
+    dir: &Path,
+    stop: &Arc<AtomicBool>,
+) -> Result<bool, ReproduceError> {
     if is_done(dir, sc) {
         return Ok(true);
     }
@@ -268,7 +272,7 @@ pub fn final_model(dir: &Path) -> Result<(Scenario, Model), ReproduceError> {
     let ck: crate::run::output::Checkpoint = serde_json::from_slice(&read("checkpoint.json")?)
         .map_err(|e| ReproduceError::Run(format!("{}/checkpoint.json: {e}", dir.display())))?;
     let mut model = Model::from_scenario(&sc)?;
-    model.state = ck.state;
+    model.restore(ck.state);
     Ok((sc, model))
 }
 

@@ -255,6 +255,7 @@ pub fn cell_at(x_um: f64, y_um: f64) -> InitialCell {
         aspect: 1.0,
         angle_deg: 0.0,
         swim_direction_deg: None,
+        grows: true,
     }
 }
 
@@ -294,6 +295,7 @@ pub fn ring_at_rest_with(nx: usize, ny: usize, scheme: Scheme) -> AtRest {
         aspect: 1.0,
         angle_deg: 37.0,
         swim_direction_deg: None,
+        grows: true,
     });
     let mut m = Model::from_scenario(&sc).expect("valid");
     let start: Vec<[f64; 2]> = m
@@ -361,6 +363,7 @@ pub fn ring_in_uniform_flow_with(n: usize, scheme: Scheme) -> Carried {
         aspect: 1.0,
         angle_deg: 11.0,
         swim_direction_deg: None,
+        grows: true,
     });
     let mut m = Model::from_scenario(&sc).expect("valid");
     let c0 = m.state.cells[0].ring.centroid();

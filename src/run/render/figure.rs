@@ -338,10 +338,8 @@ fn col(r: &[f64], k: usize) -> f64 {
 fn draw_diagnostics(
     rows: &[Vec<f64>],
     buf: &mut [u8],
-    (w, h): (u32, u32),
+    size: (u32, u32),
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
-    root.fill(&WHITE)?;
     let panels = [
         Panel {
             title: "(a) cells",
@@ -391,9 +389,98 @@ fn draw_diagnostics(
             empty: "no cells in this run",
         },
     ];
+    draw_panels(rows, &panels, (1, "time t (s)"), buf, size)
+}
+
+/// The growth figure (see [`super::growth_plot`]): a `growth.csv` against
+/// biological time.
+pub fn growth(csv: &str) -> Image {
+    register_font();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .filter(|r: &Vec<f64>| r.len() >= 18)
+        .collect();
+    let (w, h) = (1100u32, 1000u32);
+    let mut img = Image::new(w as usize, h as usize);
+    let panels = [
+        Panel {
+            title: "(a) cells",
+            y: "cells",
+            curves: vec![
+                ("in the box", CELL, |r| col(r, 3)),
+                ("tied to a wall", LINK, |r| col(r, 4)),
+                ("divisions so far", RGBColor(120, 40, 170), |r| col(r, 12)),
+            ],
+            empty: "",
+        },
+        Panel {
+            title: "(b) biomass",
+            y: "area (µm²)",
+            curves: vec![
+                ("biomass", RGBColor(30, 140, 60), |r| col(r, 5)),
+                ("EPS", RGBColor(230, 120, 0), |r| col(r, 6)),
+                ("detached or left", RGBColor(90, 90, 90), |r| col(r, 11)),
+            ],
+            empty: "",
+        },
+        Panel {
+            title: "(c) volume flux through the channel",
+            y: "flux (µm²/s)",
+            curves: vec![("flux", BLACK, |r| col(r, 14))],
+            empty: "",
+        },
+        Panel {
+            title: "(d) footprint of the colony",
+            y: "area within 1 µm of a cell (µm²)",
+            curves: vec![("footprint", CELL, |r| col(r, 13))],
+            empty: "",
+        },
+        Panel {
+            title: "(e) flow through the colony",
+            y: "mean speed within 1 µm of a cell (µm/s)",
+            curves: vec![("speed", RGBColor(30, 140, 160), |r| col(r, 15))],
+            empty: "",
+        },
+        Panel {
+            title: "(f) ring areas behind the biomass",
+            y: "largest |A − B|/B",
+            curves: vec![("area lag", CELL, |r| col(r, 8))],
+            empty: "",
+        },
+    ];
+    if let Err(e) = draw_panels(
+        &rows,
+        &panels,
+        (2, "biological time (h)"),
+        &mut img.rgb,
+        (w, h),
+    ) {
+        tracing::warn!("drawing the growth figure: {e}");
+    }
+    img
+}
+
+/// Six panels of curves against the column `x.0` of the rows, labelled
+/// `x.1`.
+fn draw_panels(
+    rows: &[Vec<f64>],
+    panels: &[Panel],
+    x: (usize, &str),
+    buf: &mut [u8],
+    (w, h): (u32, u32),
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (xc, x_desc) = x;
     let areas = root.split_evenly((3, 2));
-    let t_end = rows.last().map_or(0.0, |r| r[1]).max(1e-12);
-    for (area, p) in areas.iter().zip(&panels) {
+    let t_end = rows.last().map_or(0.0, |r| r[xc]).max(1e-12);
+    for (area, p) in areas.iter().zip(panels) {
         let values: Vec<f64> = rows
             .iter()
             .flat_map(|r| p.curves.iter().map(move |c| (c.2)(r)))
@@ -410,7 +497,7 @@ fn draw_diagnostics(
             chart
                 .configure_mesh()
                 .disable_y_axis()
-                .x_desc("time t (s)")
+                .x_desc(x_desc)
                 .label_style((FAMILY, 14))
                 .axis_desc_style((FAMILY, 15))
                 .light_line_style(WHITE)
@@ -445,7 +532,7 @@ fn draw_diagnostics(
         let mut chart = builder.build_cartesian_2d(0.0..t_end, lo..hi)?;
         chart
             .configure_mesh()
-            .x_desc("time t (s)")
+            .x_desc(x_desc)
             .y_desc(p.y)
             .x_label_formatter(&|v| number(*v))
             .y_label_formatter(&|v| number(*v))
@@ -457,7 +544,7 @@ fn draw_diagnostics(
             let colour = *colour;
             let pts: Vec<(f64, f64)> = rows
                 .iter()
-                .map(|r| (r[1], f(r)))
+                .map(|r| (r[xc], f(r)))
                 .filter(|(_, v)| v.is_finite())
                 .collect();
             chart
