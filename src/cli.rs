@@ -127,7 +127,7 @@ enum Command {
     },
     /// The growth study: the lone growing cell on two grids and as a rod,
     /// and growth-channel with Δt_bio halved and the relaxation doubled,
-    /// beside growth-eps (runs reused when finished); with --doc writes
+    /// beside growth-eps and weak links (runs reused when finished); with --doc writes
     /// docs/GROWTH.md and its pictures into docs/growth/.
     GrowthStudy {
         /// Where the runs go.
@@ -839,7 +839,9 @@ fn growth_study(
             growth::single_cell(64, 32, GrowthShape::Rod, 0.6),
         ),
     ];
-    eprintln!("growth-channel: base, half step, double relaxation, EPS ({jobs} at a time) …");
+    eprintln!(
+        "growth-channel: base, half step, double relaxation, EPS, weak links ({jobs} at a time) …"
+    );
     let runs = growth::split_study(out, hours, jobs, &stop)?;
     if stop.load(std::sync::atomic::Ordering::Relaxed) {
         eprintln!("interrupted: run the same command again to continue");
@@ -856,7 +858,13 @@ fn growth_study(
             .unwrap_or(std::path::Path::new("."))
             .join("growth");
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let mut pictures = String::from("\n## Pictures (the base run)\n\n");
+        let every = {
+            let sc = biofilm_ib::scenario::Scenario::load("growth-channel", &[])?;
+            let k = &sc.growth.clock;
+            let png = sc.output.png_interval_s.unwrap_or(k.relax_s);
+            format!("{} min", png / k.relax_s * k.step_min)
+        };
+        let mut pictures = String::from("\n## Pictures\n\n");
         for (name, sub) in [("base", "growth"), ("eps", "growth-eps")] {
             let run = out.join(name);
             let mut frames: Vec<PathBuf> = std::fs::read_dir(run.join("frames"))
@@ -882,8 +890,8 @@ fn growth_study(
                     .save_png(&dir.join(format!("{sub}-plot.png")))?;
             }
             pictures.push_str(&format!(
-                "### {name}\n\nHalf time and end (cells blue, links orange, flow speed shaded): ![]({0}/{1}-half.png) ![]({0}/{1}-end.png)\n\nThe colony over time, a frame every {2} of biological time: ![]({0}/{1}-animation.gif)\n\n![]({0}/{1}-plot.png)\n\n",
-                "growth", sub, "30 min"
+                "### {name}\n\nHalf time and end (rings blue, links red, walls black; colour: the substrate; arrows: the flow): ![]({0}/{1}-half.png) ![]({0}/{1}-end.png)\n\nThe colony over time, a frame every {2} of biological time: ![]({0}/{1}-animation.gif)\n\n![]({0}/{1}-plot.png)\n\n",
+                "growth", sub, every
             ));
         }
         text.push_str(&pictures);

@@ -1,6 +1,6 @@
 //! Every preset runs its first 0.01 s (or its whole length if shorter) with
-//! the invariants of a healthy run: cell counts consistent with insertions
-//! and removals, finite fields, substrate within [0, 1], links on live cells.
+//! the invariants of a healthy run: cell counts consistent with insertions,
+//! divisions and removals, finite fields, substrate within [0, 1], links on live cells.
 use biofilm_ib::run::Simulation;
 use biofilm_ib::scenario::{Scenario, PRESETS};
 
@@ -16,9 +16,10 @@ fn check(name: &str) {
         .unwrap_or_else(|e| panic!("{name}: {e}"));
     let st = &sim.model.state;
     assert_eq!(s.status, "completed", "{name}");
+    // a division replaces one cell by two
     assert_eq!(
         st.cells.len() as u64,
-        n0 + st.cells_inserted - st.cells_removed,
+        n0 + st.cells_inserted + st.divisions - st.cells_removed,
         "{name}: cell bookkeeping"
     );
     assert!(
@@ -60,7 +61,7 @@ fn check(name: &str) {
 
 #[test]
 fn every_preset_runs_its_first_hundredth_of_a_second() {
-    assert_eq!(PRESETS.len(), 11);
+    assert_eq!(PRESETS.len(), 14);
     for p in PRESETS {
         check(p.name);
     }

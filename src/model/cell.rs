@@ -3,10 +3,50 @@
 //! `events.csv`. Their own file, so that links and the model's stages share
 //! them without importing the run loop.
 
-use crate::model::growth::Biomass;
 use crate::model::microbe::Motility;
 use crate::model::structure::Ring;
 use serde::{Deserialize, Serialize};
+
+/// The per-cell growth state (`model::growth`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Biomass {
+    /// Biomass as the area it fills (cm²): the ring's target area.
+    pub biomass: f64,
+    /// EPS secreted and carried (cm²).
+    pub eps: f64,
+    /// Grows at all (a cell of an initial list may be inert).
+    pub grows: bool,
+    /// Current source strength Q (cm²/s).
+    pub source: f64,
+    /// The biomass at which this cell divides (cm²).
+    pub threshold: f64,
+}
+
+impl Biomass {
+    /// The area the ring is grown to (cm²): the biomass and the EPS
+    /// capsule around it.
+    pub fn target_area(&self) -> f64 {
+        self.biomass + self.eps
+    }
+}
+
+impl Default for Biomass {
+    fn default() -> Self {
+        Biomass {
+            biomass: 0.0,
+            eps: 0.0,
+            grows: true,
+            source: 0.0,
+            threshold: 0.0,
+        }
+    }
+}
+
+/// The EPS shell's thickness (cm) of a cell of biomass `b` and EPS `e`:
+/// how far EPS widens the reach of its links (`model::growth`).
+pub fn eps_reach(b: f64, e: f64) -> f64 {
+    ((b + e.max(0.0)) / std::f64::consts::PI).sqrt() - (b.max(0.0) / std::f64::consts::PI).sqrt()
+}
 
 /// Something that happened to a cell, for `events.csv`.
 #[derive(Clone, Debug, PartialEq)]

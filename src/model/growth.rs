@@ -47,9 +47,10 @@
 //! detached biomass and removed (in the channel's flow it leaves within
 //! 0.1 s, far below Δt_bio).
 
+pub use crate::model::cell::Biomass;
+use crate::model::cell::Cell;
 use crate::model::links::{self, Link, Target};
 use crate::model::structure::{self, Ring};
-use crate::model::Cell;
 use crate::numerics::grid::Grid;
 use rand::Rng;
 use rand_pcg::Pcg64;
@@ -165,41 +166,6 @@ impl GrowthParams {
     }
 }
 
-/// The per-cell growth state (in [`Cell`]).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Biomass {
-    /// Biomass as the area it fills (cm²): the ring's target area.
-    pub biomass: f64,
-    /// EPS secreted and carried (cm²).
-    pub eps: f64,
-    /// Grows at all (a cell of an initial list may be inert).
-    pub grows: bool,
-    /// Current source strength Q (cm²/s).
-    pub source: f64,
-    /// The biomass at which this cell divides (cm²).
-    pub threshold: f64,
-}
-
-impl Biomass {
-    /// The area the ring is grown to (cm²): the biomass and the EPS
-    /// capsule around it.
-    pub fn target_area(&self) -> f64 {
-        self.biomass + self.eps
-    }
-}
-
-impl Default for Biomass {
-    fn default() -> Self {
-        Biomass {
-            biomass: 0.0,
-            eps: 0.0,
-            grows: true,
-            source: 0.0,
-            threshold: 0.0,
-        }
-    }
-}
-
 /// Polygon area of the regular `n`-gon of circumradius `r` (cm²).
 pub fn polygon_area(r: f64, n: usize) -> f64 {
     0.5 * n as f64 * r * r * (std::f64::consts::TAU / n as f64).sin()
@@ -306,9 +272,7 @@ fn shoelace(p: &[[f64; 2]]) -> f64 {
 }
 
 /// The EPS shell's thickness (cm) of a cell of biomass `b` and EPS `e`.
-pub fn eps_reach(b: f64, e: f64) -> f64 {
-    ((b + e.max(0.0)) / std::f64::consts::PI).sqrt() - (b.max(0.0) / std::f64::consts::PI).sqrt()
-}
+pub use crate::model::cell::eps_reach;
 
 /// The biological step's growth of every growing cell at the concentration
 /// `conc[k]` at its centroid: biomass, EPS (of `attached[k]` cells), and

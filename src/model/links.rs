@@ -540,7 +540,7 @@ pub fn update(
 /// its EPS shell (`model::growth`), 0 without EPS.
 fn reach(c: &Cell) -> f64 {
     if c.growth.eps > 0.0 {
-        crate::model::growth::eps_reach(c.growth.biomass, c.growth.eps)
+        crate::model::cell::eps_reach(c.growth.biomass, c.growth.eps)
     } else {
         0.0
     }

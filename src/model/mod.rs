@@ -149,7 +149,8 @@ pub struct State {
     pub insertion_rng: Pcg64,
     /// Cells inserted since the start.
     pub cells_inserted: u64,
-    /// Cells removed since the start.
+    /// Cells removed since the start (through the outflow or upstream, or
+    /// detached from the biofilm).
     pub cells_removed: u64,
     /// Adhesion links, sorted by (cell, point).
     pub links: Vec<Link>,
@@ -977,6 +978,7 @@ impl Model {
                 }
                 let cell = self.state.cells.remove(k);
                 gone += 1;
+                self.state.cells_removed += 1;
                 self.state.biomass_lost += cell.growth.biomass;
                 self.state.links.retain(|l| !l.touches_cell(cell.id));
                 self.events.push(Event {

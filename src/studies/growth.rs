@@ -236,8 +236,9 @@ pub fn read_growth_csv(path: &std::path::Path) -> std::io::Result<Vec<Vec<f64>>>
 }
 
 /// The time-split study: `preset` as it is, with Δt_bio halved, with the
-/// relaxation doubled (each to the same biological end), and the EPS preset
-/// beside it; run (or reused) under `out` on `jobs` threads.
+/// relaxation doubled (each to the same biological end), and beside them
+/// the EPS preset and the paper's weak links (where links break and cells
+/// detach); run (or reused) under `out` on `jobs` threads.
 pub fn split_study(
     out: &std::path::Path,
     hours: Option<f64>,
@@ -274,6 +275,12 @@ pub fn split_study(
             "growth-eps",
             "EPS on (growth-eps)".into(),
             vec![end.clone()],
+        ),
+        (
+            "weak-links",
+            "growth-channel",
+            "the paper's weak links (10 dyn/cm²)".into(),
+            vec![end.clone(), "links.stiffness_dyn_per_cm2=10.0".into()],
         ),
     ];
     let mut jobs_list = Vec::new();
@@ -335,7 +342,7 @@ pub fn split_study(
         ));
     }
     let mut runs = results.into_inner().unwrap_or_else(|e| e.into_inner());
-    let order = ["base", "half-step", "double-relax", "eps"];
+    let order = ["base", "half-step", "double-relax", "eps", "weak-links"];
     runs.sort_by_key(|r| order.iter().position(|&n| n == r.name));
     Ok(runs)
 }

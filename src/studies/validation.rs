@@ -524,6 +524,10 @@ pub const CASES: &[Case] = &[
         run: case_ellipse_relaxation,
     },
     Case {
+        name: "growth: a lone cell",
+        run: case_growth_lone_cell,
+    },
+    Case {
         name: "peer ellipse",
         run: case_peer_ellipse,
     },
@@ -723,6 +727,44 @@ fn case_ring_at_rest() -> Vec<CaseRow> {
         ),
         r.max_displacement / r.radius <= 1e-9,
     ));
+    rows
+}
+
+/// The validation case "growth: a lone cell" (issue 20): the ring's area
+/// doubles in ln 2/μ, the cell divides at its threshold into two halves,
+/// an inert neighbour keeps its area, the net source is zero, on two grids
+/// and for a rod.
+fn case_growth_lone_cell() -> Vec<CaseRow> {
+    use crate::model::growth::GrowthShape;
+    let mut rows = Vec::new();
+    for (nx, ny, shape, name) in [
+        (64, 32, GrowthShape::Isotropic, "isotropic"),
+        (128, 64, GrowthShape::Isotropic, "isotropic"),
+        (64, 32, GrowthShape::Rod, "rod"),
+    ] {
+        let c = crate::studies::growth::single_cell(nx, ny, shape, 0.6);
+        let err = (c.doubling_h - c.expected_h).abs() / c.expected_h;
+        rows.push(row(
+            "A lone attached cell at c = 1 (growth-single-cell): doubling time of its ring's area against ln 2/μ; daughters against half the parent; an inert neighbour's area over a doubling; net fluid source",
+            format!("{nx}×{ny}, {name}"),
+            "≤ 2 %; ≤ 2 %; ≤ 0.5 %; ≤ 1e-11 of the peak".into(),
+            format!(
+                "{:.4} h vs {:.4} h ({:+.2} %); {:.3} %; {:.3} %; {:.1e}",
+                c.doubling_h,
+                c.expected_h,
+                100.0 * (c.doubling_h / c.expected_h - 1.0),
+                100.0 * c.daughters_error,
+                100.0 * c.neighbour_drift,
+                c.net_source
+            ),
+            err <= 0.02
+                && c.daughters_error <= 0.02
+                && c.neighbour_drift <= 0.005
+                && c.net_source <= 1e-11
+                && c.threshold_before < 1.0
+                && c.threshold_after >= 1.0,
+        ));
+    }
     rows
 }
 
