@@ -38,7 +38,8 @@ pub struct SingleCell {
 
 /// The growth-single-cell preset on an `nx × ny` grid with `shape`, with an
 /// inert (non-growing) cell 12 µm along the wall, run for `hours` of
-/// biological time, read after every relaxation.
+/// biological time, read after every relaxation; Δt within the model's
+/// stability estimate.
 pub fn single_cell(nx: usize, ny: usize, shape: GrowthShape, hours: f64) -> SingleCell {
     let mut sc = Scenario::load(
         "growth-single-cell",
@@ -53,6 +54,20 @@ pub fn single_cell(nx: usize, ny: usize, shape: GrowthShape, hours: f64) -> Sing
         swim_direction_deg: None,
         grows: false,
     });
+    // Δt at 80 % of the model's smallest stability estimate, capped at the
+    // preset's and dividing the relaxation into whole steps: on finer grids
+    // the ring's bending constant S_b = κ/Δs⁵ limits the explicit step (at
+    // 128×64 the estimate is 6.0e-7 s and the preset's 1.25e-6 s blows up
+    // before the first division)
+    let limit = Model::from_scenario(&sc)
+        .expect("valid")
+        .stability_limits()
+        .iter()
+        .map(|l| l.1)
+        .fold(f64::INFINITY, f64::min);
+    let relax = sc.growth.clock.relax_s;
+    let dt = sc.time.dt_s.min(0.8 * limit);
+    sc.time.dt_s = relax / (relax / dt).ceil();
     let bio_steps = (hours * 60.0 / sc.growth.clock.step_min).round() as u64;
     sc.time.end_s = bio_steps as f64 * sc.growth.clock.relax_s;
     sc.validate().expect("valid");
