@@ -63,3 +63,44 @@ fn a_rod_shaped_cell_also_doubles_in_ln2_over_mu() {
         s.neighbour_drift
     );
 }
+
+#[test]
+fn a_cell_that_nothing_ties_to_a_wall_detaches_with_its_biomass() {
+    use biofilm_ib::model::{EventKind, Model};
+    use biofilm_ib::scenario::{InitialCell, Scenario};
+    let mut sc = Scenario::load("growth-single-cell", &[]).unwrap();
+    // 8.5 µm from the wall, 12 µm from the attached cell: beyond CW_F and CC_F
+    sc.initial_cells.push(InitialCell {
+        center_um: [32.0, 13.5],
+        aspect: 1.0,
+        angle_deg: 0.0,
+        swim_direction_deg: None,
+        grows: true,
+    });
+    let mut m = Model::from_scenario(&sc).unwrap();
+    let relax = m.params.growth.unwrap().relax_steps;
+    let free = m.state.cells[1].id;
+    let mut detached = Vec::new();
+    for _ in 0..=relax {
+        m.step().unwrap();
+        detached.extend(
+            m.events
+                .iter()
+                .filter(|e| e.kind == EventKind::Detached)
+                .map(|e| (e.cell, e.value)),
+        );
+    }
+    // the free cell grew for one biological step, then left at the second
+    assert_eq!(detached.len(), 1, "{detached:?}");
+    assert_eq!(detached[0].0, free);
+    assert_eq!(m.state.cells.len(), 1);
+    assert_eq!(m.state.cells_removed, 1);
+    let lost_um2 = m.state.biomass_lost / 1e-8;
+    assert!(
+        (lost_um2 - detached[0].1).abs() < 1e-9 * lost_um2,
+        "{lost_um2} µm²"
+    );
+    assert!(lost_um2 > 0.75, "it had grown: {lost_um2} µm²");
+    // the attached cell stays, tied by its wall links
+    assert!(m.state.links.iter().any(|l| l.is_wall()));
+}

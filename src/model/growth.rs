@@ -26,7 +26,8 @@
 //! biomass; a ring under its target has no other way to grow. Rest lengths
 //! (and the bending reference) are those of the target shape: the regular
 //! polygon of area `B`, or for rods a stadium of the birth width and area
-//! `B` along the cell's long axis.
+//! `B` along the cell's long axis; the point constants follow the ring's
+//! spacing, so a grown cell has the same continuum moduli.
 //!
 //! **Division** at `B ≥ ratio × B_birth`: two rings of the parent's point
 //! count, each with half the biomass, EPS and enclosed area, side by side
@@ -50,7 +51,7 @@
 pub use crate::model::cell::Biomass;
 use crate::model::cell::Cell;
 use crate::model::links::{self, Link, Target};
-use crate::model::structure::{self, Ring};
+use crate::model::structure::{self, Ring, RingConstants};
 use crate::numerics::grid::Grid;
 use rand::Rng;
 use rand_pcg::Pcg64;
@@ -116,6 +117,12 @@ pub struct GrowthParams {
     pub birth_biomass: f64,
     /// Width of rod-shaped cells (cm): the birth diameter.
     pub rod_width: f64,
+    /// The newborn ring's point spacing Δs₀ (cm) and point constants: a
+    /// grown ring keeps the cells' continuum moduli, `S_t = k_s/Δs`,
+    /// `S_b = κ_b/Δs⁵` at its own spacing.
+    pub birth_spacing: f64,
+    /// See [`GrowthParams::birth_spacing`].
+    pub birth_constants: RingConstants,
     /// Division plane.
     pub plane: DivisionPlane,
     /// Target shape.
@@ -256,9 +263,25 @@ pub fn set_target_shape(ring: &mut Ring, b: f64, rest_ratio: f64, p: &GrowthPara
             pts
         }
     };
-    let fresh = Ring::new(&reference, ring.points.clone(), rest_ratio, ring.k);
+    // the same continuum moduli at the target's mean spacing: the point
+    // constants of a ring of `n` points scale as 1/Δs and 1/Δs⁵, so a grown
+    // ring does not stiffen (and the explicit step keeps its stability)
+    let perimeter: f64 = (0..n)
+        .map(|m| {
+            let (a, q) = (reference[m], reference[(m + 1) % n]);
+            (q[0] - a[0]).hypot(q[1] - a[1])
+        })
+        .sum();
+    let ratio = p.birth_spacing / (perimeter / n as f64);
+    let k0 = p.birth_constants;
+    let k = RingConstants {
+        stretch: k0.stretch * ratio,
+        bend: k0.bend * ratio.powi(5),
+    };
+    let fresh = Ring::new(&reference, ring.points.clone(), rest_ratio, k);
     ring.rest_length = fresh.rest_length;
     ring.rest_cross = fresh.rest_cross;
+    ring.k = k;
 }
 
 fn shoelace(p: &[[f64; 2]]) -> f64 {
@@ -666,6 +689,11 @@ mod tests {
             division_spread: 0.0,
             birth_biomass: 1.0,
             rod_width: 1.0,
+            birth_spacing: 1.0,
+            birth_constants: RingConstants {
+                stretch: 1.0,
+                bend: 1.0,
+            },
             plane: DivisionPlane::Random,
             shape: GrowthShape::Isotropic,
             fixed_concentration: None,

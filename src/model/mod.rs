@@ -874,7 +874,15 @@ impl Model {
                 rng,
             ),
             n_links: 0,
-            growth: Default::default(),
+            // with growth, a newborn's biomass and its own threshold
+            growth: match &self.params.growth {
+                Some(g) => growth::Biomass {
+                    biomass: g.birth_biomass,
+                    threshold: g.threshold(self.params.seed, id),
+                    ..Default::default()
+                },
+                None => Default::default(),
+            },
         });
         self.state.cells_inserted += 1;
         self.events.push(Event {

@@ -118,6 +118,8 @@ pub struct SubstrateSolver {
     next: Vec<f64>,
     /// Uptake rate R (1/s), nonzero only under the centroids during a step.
     rate: Vec<f64>,
+    /// The region nodes under some cell's footprint in [`SubstrateSolver::relax`].
+    touched: Vec<usize>,
     in_region: Vec<bool>,
     /// Sub-steps used in the last step.
     pub substeps: u32,
@@ -197,6 +199,7 @@ impl SubstrateSolver {
             others,
             next: vec![0.0; grid.len()],
             rate: vec![0.0; grid.len()],
+            touched: Vec::with_capacity(1024),
             in_region: region.to_vec(),
             substeps: 1,
         }
@@ -275,7 +278,8 @@ impl SubstrateSolver {
         let h = duration / n as f64;
         let nx = self.grid.nx;
         let inv_area = 1.0 / self.grid.cell_area();
-        let mut touched = Vec::new();
+        let mut touched = std::mem::take(&mut self.touched);
+        touched.clear();
         {
             let rate = &mut self.rate;
             let mut add = |k: usize, r: f64| {
@@ -317,9 +321,11 @@ impl SubstrateSolver {
                 c[k] = (c[k] - h * self.rate[k]).max(0.0);
             }
         }
+        // (nodes outside the region were given a rate too: clear them all)
         for r in self.rate.iter_mut() {
             *r = 0.0;
         }
+        self.touched = touched;
     }
 
     fn advect_diffuse(&mut self, c: &[f64], u: &[f64], v: &[f64], dt: f64) -> &mut Self {

@@ -74,6 +74,8 @@ impl Model {
                 division_spread: g.division_spread,
                 birth_biomass: crate::model::growth::polygon_area(radius, ring_points),
                 rod_width: 2.0 * radius,
+                birth_spacing: ds,
+                birth_constants: ring_constants,
                 plane: g.division_plane,
                 shape: g.shape,
                 fixed_concentration: g.fixed_concentration,

@@ -294,8 +294,15 @@ pub fn split_study(
         (
             "weak-links",
             "growth-channel",
-            "the paper's weak links (10 dyn/cm²)".into(),
-            vec![end.clone(), "links.stiffness_dyn_per_cm2=10.0".into()],
+            "the paper's weak links (10 dyn/cm²), 4× the flow".into(),
+            vec![
+                end.clone(),
+                "links.stiffness_dyn_per_cm2=10.0".into(),
+                format!(
+                    "fluid.body_force_dyn_per_cm3={}",
+                    4.0 * base.fluid.body_force_dyn_per_cm3
+                ),
+            ],
         ),
     ];
     let mut jobs_list = Vec::new();
