@@ -60,7 +60,7 @@ fn biomass_produced_is_yield_times_substrate_consumed() {
         let y = 2e-3; // the presets' growth.yield_coefficient, checked below
         let text = std::fs::read_to_string(d.path().join("scenario.toml")).unwrap();
         assert!(text.contains("yield_coefficient = 0.002"), "the preset's Y");
-        let produced = e[5] - a[5] + e[11];
+        let produced = e[5] - a[5] + e[11] - e[18];
         let consumed = e[10];
         assert!(e[12] >= 6.0, "{preset}: divisions {}", e[12]);
         assert!(

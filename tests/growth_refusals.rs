@@ -36,7 +36,22 @@ fn growth_that_cannot_run_is_refused_with_the_key_and_the_reason() {
     // too few source updates per relaxation
     let m = refusal(&["growth.clock.source_interval_s=0.005"]);
     assert!(
-        m.contains("growth.clock.source_interval_s") && m.contains("4 times"),
+        m.contains("growth.clock.source_interval_s") && m.contains("10 times"),
+        "{m}"
+    );
+    // … a whole number of steps dividing the relaxation
+    let m = refusal(&["growth.clock.source_interval_s=3.75e-4"]);
+    assert!(m.contains("dividing the relaxation"), "{m}");
+    // a relaxation that is not whole steps
+    let m = refusal(&["growth.clock.relax_s=0.0100005"]);
+    assert!(m.contains("whole number of time steps"), "{m}");
+    // an end that is not a time
+    let m = refusal(&["growth.clock.end_h=-1"]);
+    assert!(m.contains("growth.clock.end_h"), "{m}");
+    // detachment without cell–wall links would empty the box
+    let m = refusal(&["links.cell_wall=false"]);
+    assert!(
+        m.contains("growth.detach") && m.contains("links.cell_wall"),
         "{m}"
     );
     // a threshold that could lie below the birth size

@@ -28,6 +28,11 @@ impl Biomass {
     pub fn target_area(&self) -> f64 {
         self.biomass + self.eps
     }
+
+    /// The state of a cell of a run without growth.
+    pub fn is_default(&self) -> bool {
+        *self == Biomass::default()
+    }
 }
 
 impl Default for Biomass {
@@ -120,8 +125,10 @@ pub struct Cell {
     /// Adhesion links held by this cell (0 until links exist; a linked cell
     /// is nonmotile).
     pub n_links: u32,
-    /// Biomass, EPS and source strength (used only when growth is on).
-    #[serde(default)]
+    /// Biomass, EPS and source strength (used only when growth is on; not
+    /// written while it holds the defaults, so checkpoints without growth
+    /// are as before).
+    #[serde(default, skip_serializing_if = "Biomass::is_default")]
     pub growth: Biomass,
 }
 

@@ -16,13 +16,18 @@
 //!
 //! **Area.** An incompressible flow cannot let a closed IB ring grow, so the
 //! cell is a fluid source (Rejniak 2007's IBCell; Chaste's immersed-boundary
-//! cells): `s(x) = Σᵢ Qᵢ δ_h(x − X̄ᵢ) − Q̄` (1/s), where the sink `Q̄` spreads
-//! `ΣQᵢ` uniformly over the channel's fluid region so that the net source
-//! is zero to round-off, and the projection solves `D₀·u = s`
+//! cells): `s(x) = Σᵢ Qᵢ δ_h(x − X̄ᵢ) − q(x)` (1/s). The sink `q` takes,
+//! on each grid row, that row's share of the sources back out of the
+//! channel's fluid nodes of the row that no cell's footprint covers: the net
+//! source is zero to round-off, no cell is drained by it, and the row
+//! averages of `s` vanish, so the sources' flow has no net component
+//! through the walls (the displaced fluid leaves along the channel, as out
+//! of its periodic ends). The projection solves `D₀·u = s`
 //! ([`crate::numerics::source`]). The strength follows the area the ring
-//! still lacks, `Qᵢ = (Bᵢ − Aᵢ) / (f τ)` with `τ` a fifth of the relaxation
-//! and `f` ([`SOURCE_SHARE`]) the share of a kernel-spread source a ring of
-//! the paper's size holds, so the ring's enclosed area `Aᵢ` follows its
+//! still lacks, `Qᵢ = (Bᵢ + Eᵢ − Aᵢ) / (f τ)` with `τ` a fifth of the
+//! relaxation and `f` ([`SOURCE_SHARE`]) the share of a kernel-spread source
+//! a ring of the paper's size holds, so the ring's enclosed area `Aᵢ`
+//! follows its biomass and EPS;
 //! biomass; a ring under its target has no other way to grow. Rest lengths
 //! (and the bending reference) are those of the target shape: the regular
 //! polygon of area `B`, or for rods a stadium of the birth width and area
@@ -60,8 +65,10 @@ use serde::{Deserialize, Serialize};
 /// The share of a source spread with the grid kernel at a ring's centroid
 /// that falls inside a ring of about the kernel's half width (R ≈ 0.8h,
 /// the paper's cells): the gain of the area feedback. Measured, not
-/// derived: the ring's area rate per unit source is 0.3–0.5 there; a value
-/// below it only makes the feedback faster.
+/// derived: the ring's area rate per unit source is 0.3–0.5 there. A value
+/// below the true share makes the feedback faster and its gain per source
+/// update larger; the scenario keeps that gain below 2 (stable) for a share
+/// up to 1 by refusing source updates rarer than a tenth of the relaxation.
 pub const SOURCE_SHARE: f64 = 0.3;
 
 /// Where the division plane lies (scenario key `growth.division_plane`).
@@ -137,7 +144,8 @@ pub struct GrowthParams {
     pub relax_steps: u64,
     /// Physical time the substrate is relaxed after each biological step (s).
     pub substrate_relax: f64,
-    /// Steps between updates of the cells' sources (and the EPS gel).
+    /// Steps between updates of the cells' sources (a divisor of
+    /// `relax_steps`).
     pub source_every: u64,
     /// Cells no longer tied to a wall are counted detached and removed.
     pub detach: bool,
@@ -163,7 +171,9 @@ impl GrowthParams {
 
     /// The Monod rate μ(c) (1/s).
     pub fn rate(&self, c: f64) -> f64 {
-        let c = c.max(0.0);
+        if c <= 0.0 {
+            return 0.0;
+        }
         self.mu_max * c / (self.half_saturation + c)
     }
 
@@ -575,6 +585,8 @@ pub struct GrowthReport {
     pub consumed_um2: f64,
     /// Biomass that detached or left (µm²).
     pub lost_um2: f64,
+    /// Biomass of the cells the inflow inserted (µm²).
+    pub inserted_um2: f64,
     /// Divisions since the start.
     pub divisions: u64,
     /// The colony's footprint: the area within 1 µm of a cell's centroid

@@ -162,28 +162,39 @@ pub struct State {
     /// the channel region).
     pub c: Vec<f64>,
     /// Biological steps taken; the biological time is `bio_steps · Δt_bio`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
     pub bio_steps: u64,
     /// Biomass grown since the start (cm², as area).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
     pub biomass_grown: f64,
     /// Substrate consumed by growth since the start (cm², as `c·area`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
     pub substrate_consumed: f64,
     /// Biomass of the cells that detached or left (cm²).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
     pub biomass_lost: f64,
+    /// Biomass of the cells inserted by the inflow (cm²).
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub biomass_inserted: f64,
     /// Divisions since the start.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
     pub divisions: u64,
     /// The stream of random division planes (`None` without growth).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub division_rng: Option<Pcg64>,
     /// The growing cells' source density `s` (1/s, grid order, zero sum)
     /// of the last source update: the projection's `D₀·u = s` (empty
     /// without growth).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub source: Vec<f64>,
+}
+
+fn is_zero_u64(x: &u64) -> bool {
+    *x == 0
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl State {
@@ -209,7 +220,7 @@ pub enum Stage {
     /// Insertion, removal and sensing schedules.
     Events,
     /// The biological clock: growth, division, EPS, detachment, the
-    /// substrate's relaxation, and the cells' sources and EPS gel.
+    /// substrate's relaxation, and the cells' sources.
     Growth,
     /// Ring and wall elastic forces (step 1).
     Elastic,
@@ -335,7 +346,7 @@ pub struct Workspace {
     /// Fixed-width delta weights of every point (the structures', then the
     /// flagellar points), same order as `force`, when the cells use one.
     blob_weights: BlobWeights,
-    /// Sources, their flow and the EPS gel of growing cells (`None`
+    /// Sources and their flow of growing cells (`None`
     /// without growth).
     growth: Option<GrowthWork>,
     /// Per-stage wall time.
@@ -343,7 +354,7 @@ pub struct Workspace {
 }
 
 /// The growth stage's workspace: the source density and its flow, the
-/// EPS drag, and per-cell scratch.
+/// the sink's nodes, and per-cell scratch.
 #[derive(Debug)]
 struct GrowthWork {
     flow: SourceFlow,
@@ -358,8 +369,8 @@ struct GrowthWork {
     vel: Vec<[f64; 2]>,
     /// Some cell's source is on (else the flow is zero and skipped).
     active: bool,
-    /// Channel-region nodes (the sink's support).
-    region_nodes: Vec<u32>,
+    /// Nodes a cell's ring or kernel reaches (the sink avoids them).
+    covered: Vec<bool>,
     conc: Vec<f64>,
     attached: Vec<bool>,
     rates: Vec<f64>,
@@ -434,9 +445,7 @@ impl Model {
                 packed: vec![[0.0; 2]; grid.len()],
                 vel: Vec::with_capacity(np * 4),
                 active: false,
-                region_nodes: (0..grid.len() as u32)
-                    .filter(|&k| region[k as usize])
-                    .collect(),
+                covered: vec![false; grid.len()],
                 conc: Vec::with_capacity(1024),
                 attached: Vec::with_capacity(1024),
                 rates: Vec::with_capacity(1024),
@@ -621,7 +630,7 @@ impl Model {
         let t1 = self.work.timers.lap(Stage::Events, t0);
         // The biological clock (growth on): every relaxation, a biological
         // step Δt_bio (detachment, growth, EPS, division, the substrate's
-        // relaxation); every few steps, the cells' sources and EPS gel.
+        // relaxation); every few steps, the cells' sources.
         self.biological_clock();
         self.fit_buffers();
         let t1 = self.work.timers.lap(Stage::Growth, t1);
@@ -885,6 +894,9 @@ impl Model {
             },
         });
         self.state.cells_inserted += 1;
+        if let Some(g) = &self.params.growth {
+            self.state.biomass_inserted += g.birth_biomass;
+        }
         self.events.push(Event {
             step: self.state.step,
             kind: EventKind::Inserted,
@@ -929,7 +941,7 @@ impl Model {
     }
 
     /// The biological clock (growth on): a biological step at every
-    /// relaxation's start, the cells' sources and EPS gel every
+    /// relaxation's start, the cells' sources every
     /// `source_every` steps.
     fn biological_clock(&mut self) {
         let Some(gp) = self.params.growth else {
@@ -1125,7 +1137,7 @@ impl Model {
         let grid = self.params.grid;
         let inv_area = 1.0 / grid.cell_area();
         let nx = grid.nx;
-        let gw = self.work.growth.take().expect("growth workspace");
+        let mut gw = self.work.growth.take().expect("growth workspace");
         let w = &self.work;
         let source = &mut self.state.source;
         source.clear();
@@ -1156,11 +1168,54 @@ impl Model {
                 footprint(k, &mut |n, wt| source[n] += q * wt * inv_area);
             }
         }
-        if any && !gw.region_nodes.is_empty() {
-            let net: f64 = source.iter().sum();
-            let sink = net / gw.region_nodes.len() as f64;
-            for &n in &gw.region_nodes {
-                source[n as usize] -= sink;
+        if any {
+            // The sink, row by row (model::growth): the nodes a cell's ring
+            // and kernel reach are left alone.
+            let covered = &mut gw.covered;
+            covered.clear();
+            covered.resize(grid.len(), false);
+            let (hx, hy) = (grid.hx, grid.hy);
+            for cell in &self.state.cells {
+                let c = grid.wrap(cell.ring.centroid());
+                let reach =
+                    (cell.growth.target_area().max(cell.ring.area()) / std::f64::consts::PI).sqrt()
+                        * 1.5
+                        + 2.0 * hx.max(hy);
+                let (ri, rj) = ((reach / hx).ceil() as i64, (reach / hy).ceil() as i64);
+                let (ci, cj) = ((c[0] / hx).round() as i64, (c[1] / hy).round() as i64);
+                for j in cj - rj..=cj + rj {
+                    for i in ci - ri..=ci + ri {
+                        let (x, y) = (i as f64 * hx - c[0], j as f64 * hy - c[1]);
+                        if x.hypot(y) <= reach {
+                            let a = i.rem_euclid(grid.nx as i64) as usize;
+                            let b = j.rem_euclid(grid.ny as i64) as usize;
+                            covered[b * nx + a] = true;
+                        }
+                    }
+                }
+            }
+            let region = &self.region;
+            for j in 0..grid.ny {
+                let row = j * nx..(j + 1) * nx;
+                let net: f64 = source[row.clone()].iter().sum();
+                if net == 0.0 {
+                    continue;
+                }
+                // open fluid nodes of the row, else its fluid nodes, else all
+                let open = |k: &usize| region[*k] && !covered[*k];
+                let n_open = row.clone().filter(open).count();
+                let n_fluid = row.clone().filter(|k| region[*k]).count();
+                let (pick, n): (&dyn Fn(&usize) -> bool, usize) = if n_open > 0 {
+                    (&open, n_open)
+                } else if n_fluid > 0 {
+                    (&|k: &usize| region[*k], n_fluid)
+                } else {
+                    (&|_: &usize| true, nx)
+                };
+                let sink = net / n as f64;
+                for k in row.filter(pick) {
+                    source[k] -= sink;
+                }
             }
         }
         self.work.growth = Some(gw);
@@ -1169,7 +1224,7 @@ impl Model {
 
     /// The source flow of `state.source` into the workspace (also after a
     /// resume: the checkpoint holds the source, so the flow is the one the
-    /// uninterrupted run had, bit for bit), and the gel's drag nodes.
+    /// uninterrupted run had, bit for bit).
     fn source_flow_from_state(&mut self) {
         let Some(gw) = self.work.growth.as_mut() else {
             return;
@@ -1549,6 +1604,7 @@ impl Model {
             grown_um2: self.state.biomass_grown / um2,
             consumed_um2: self.state.substrate_consumed / um2,
             lost_um2: self.state.biomass_lost / um2,
+            inserted_um2: self.state.biomass_inserted / um2,
             divisions: self.state.divisions,
             footprint_um2: growth::footprint(g, &centres, 1.0 * UM, 0.25 * UM) / um2,
             colony_speed_um_s: growth::mean_near(g, &centres, 1.0 * UM, |k| {

@@ -529,7 +529,7 @@ fn append(path: &Path) -> Result<CsvWriter, OutputError> {
 
 /// Header of `growth.csv` (runs with growth on): one row per output row,
 /// the colony's numbers ([`crate::model::growth::GrowthReport`]).
-pub const GROWTH_HEADER: &str = "step,time_s,bio_time_h,n_cells,n_tied,biomass_um2,eps_um2,ring_area_um2,max_area_error,grown_um2,consumed_um2,lost_um2,divisions,footprint_um2,flow_rate_um2_s,colony_speed_um_s,net_source_um2_s,peak_source_um2_s";
+pub const GROWTH_HEADER: &str = "step,time_s,bio_time_h,n_cells,n_tied,biomass_um2,eps_um2,ring_area_um2,max_area_error,grown_um2,consumed_um2,lost_um2,divisions,footprint_um2,flow_rate_um2_s,colony_speed_um_s,net_source_um2_s,peak_source_um2_s,inserted_um2";
 
 /// The open output files of a run.
 pub struct Outputs {
@@ -643,7 +643,7 @@ impl Outputs {
         self.cells.flush()?;
         if let (Some(w), Some(r)) = (&mut self.growth, model.growth_report()) {
             w.line(&format!(
-                "{},{:.9e},{:.9e},{},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                "{},{:.9e},{:.9e},{},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
                 model.state.step,
                 model.time(),
                 r.bio_time_h,
@@ -661,7 +661,8 @@ impl Outputs {
                 diag.flow_rate_um2_s,
                 r.colony_speed_um_s,
                 r.net_source_um2_s,
-                r.peak_source_um2_s
+                r.peak_source_um2_s,
+                r.inserted_um2
             ))?;
             w.flush()?;
         }

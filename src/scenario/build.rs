@@ -335,6 +335,7 @@ impl Model {
             biomass_grown: 0.0,
             substrate_consumed: 0.0,
             biomass_lost: 0.0,
+            biomass_inserted: 0.0,
             divisions: 0,
             division_rng: params
                 .growth

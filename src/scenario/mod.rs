@@ -408,7 +408,8 @@ pub struct BioClockSection {
     /// Physical time the substrate is advanced after each biological step
     /// (s), in the relaxed flow with the new uptake rates.
     pub substrate_relax_s: f64,
-    /// Physical time between updates of the cells' sources and EPS gel (s).
+    /// Physical time between updates of the cells' sources (s): whole
+    /// steps, dividing the relaxation.
     pub source_interval_s: f64,
     /// End of the run in biological time (h); sets time.end_s (the number
     /// of relaxations) when given.
@@ -935,18 +936,54 @@ impl Scenario {
                 &format!("the relaxation must last at least 10 time steps (time.dt_s = {dt} s)"),
             ));
         }
-        if k.source_interval_s > 0.25 * k.relax_s {
+        let whole = |x: f64| (x / dt - (x / dt).round()).abs() <= 1e-6 * (x / dt).max(1.0);
+        if !whole(k.relax_s) {
+            return Err(invalid(
+                "growth.clock.relax_s",
+                k.relax_s,
+                &format!("must be a whole number of time steps (time.dt_s = {dt} s)"),
+            ));
+        }
+        if k.source_interval_s > 0.1 * k.relax_s {
             return Err(invalid(
                 "growth.clock.source_interval_s",
                 k.source_interval_s,
                 &format!(
-                    "the sources must be updated at least 4 times per relaxation (growth.clock.relax_s = {} s)",
+                    "the sources must be updated at least 10 times per relaxation (growth.clock.relax_s = {} s), or the area feedback can overshoot",
                     k.relax_s
                 ),
             ));
         }
+        let (r, q) = (
+            (k.relax_s / dt).round() as u64,
+            (k.source_interval_s / dt).round().max(1.0) as u64,
+        );
+        if !whole(k.source_interval_s) || !r.is_multiple_of(q) {
+            return Err(invalid(
+                "growth.clock.source_interval_s",
+                k.source_interval_s,
+                &format!(
+                    "must be a whole number of time steps dividing the relaxation (growth.clock.relax_s = {} s, time.dt_s = {dt} s), so that every relaxation starts with fresh sources",
+                    k.relax_s
+                ),
+            ));
+        }
+        if k.substrate_relax_s > 10.0 {
+            return Err(invalid(
+                "growth.clock.substrate_relax_s",
+                k.substrate_relax_s,
+                "at most 10 s: the explicit substrate takes about 10⁴ sub-steps per second at the paper's grid, every biological step",
+            ));
+        }
         if let Some(h) = k.end_h {
             positive("growth.clock.end_h", h)?;
+        }
+        if g.detach && !self.walls.is_empty() && !self.links.cell_wall {
+            return Err(invalid(
+                "growth.detach",
+                "true",
+                "with links.cell_wall = false no cell is ever tied to a wall, so every cell would detach at the second biological step: turn links.cell_wall on or set growth.detach = false",
+            ));
         }
         Ok(())
     }
@@ -957,7 +994,9 @@ impl Scenario {
     fn resolve_biological_end(&mut self) {
         let k = &mut self.growth.clock;
         let usable = k.step_min.is_finite() && k.step_min > 0.0 && k.relax_s.is_finite();
-        if let (true, true, Some(h)) = (self.growth.enabled, usable, k.end_h) {
+        // an unusable end_h stays for validate() to refuse with its key
+        let good = k.end_h.is_some_and(|h| h.is_finite() && h > 0.0);
+        if let (true, true, true, Some(h)) = (self.growth.enabled, usable, good, k.end_h) {
             let steps = (h * 60.0 / k.step_min - 1e-9).ceil().max(1.0);
             self.time.end_s = steps * k.relax_s;
             k.end_h = None;

@@ -233,6 +233,8 @@ pub mod col {
     pub const NET: usize = 16;
     /// Peak source (µm²/s).
     pub const PEAK: usize = 17;
+    /// Inserted biomass (µm²).
+    pub const INSERTED: usize = 18;
 }
 
 /// Reads a `growth.csv` into rows of numbers.
@@ -246,7 +248,7 @@ pub fn read_growth_csv(path: &std::path::Path) -> std::io::Result<Vec<Vec<f64>>>
                 .map(|x| x.parse().unwrap_or(f64::NAN))
                 .collect()
         })
-        .filter(|r: &Vec<f64>| r.len() > col::PEAK)
+        .filter(|r: &Vec<f64>| r.len() > col::INSERTED)
         .collect())
 }
 
@@ -435,15 +437,15 @@ pub fn split_markdown(runs: &[SplitRun], cells: &[(String, SingleCell)], clock_g
         ));
     }
     s.push_str(&format!(
-        "\nWall times: each run on one core, two runs at a time on this 2-core machine; effective clock {clock_ghz:.2} GHz when the report was written.\n\n"
+        "\nWall times: each run on one core, two runs at a time; effective clock {clock_ghz:.2} GHz when the report was written.\n\n"
     ));
     s.push_str("## Mass balance and the net fluid source (every run, over its whole length)\n\n");
-    s.push_str("Biomass produced is the cells' biomass at the end minus at the start plus what detached or left (growth.csv), against Y × the substrate consumed (growth.csv). The net source is Σ s hx hy over the box against the largest node's |s| hx hy.\n\n| run | biomass produced (µm²) | Y × consumed (µm²) | difference | largest net source / peak |\n|---|---|---|---|---|\n");
+    s.push_str("Biomass produced is the cells' biomass at the end minus at the start plus what detached or left minus what the inflow brought (growth.csv), against Y × the substrate consumed (growth.csv: what growth took, ΔB/Y per cell and step, taken up from the field during the substrate's relaxation). This checks the bookkeeping through division, detachment and outflow; it is not a measure of the field's own depletion. The net source is Σ s hx hy over the box against the largest node's |s| hx hy.\n\n| run | biomass produced (µm²) | Y × consumed (µm²) | difference | largest net source / peak |\n|---|---|---|---|---|\n");
     for r in runs {
         let (Some(a), Some(e)) = (r.rows.first(), r.rows.last()) else {
             continue;
         };
-        let produced = e[col::BIOMASS] - a[col::BIOMASS] + e[col::LOST];
+        let produced = e[col::BIOMASS] - a[col::BIOMASS] + e[col::LOST] - e[col::INSERTED];
         let y = r.yield_coefficient;
         let net = r
             .rows

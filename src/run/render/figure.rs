@@ -404,7 +404,7 @@ pub fn growth(csv: &str) -> Image {
                 .map(|x| x.parse().unwrap_or(f64::NAN))
                 .collect()
         })
-        .filter(|r: &Vec<f64>| r.len() >= 18)
+        .filter(|r: &Vec<f64>| r.len() >= 19)
         .collect();
     let (w, h) = (1100u32, 1000u32);
     let mut img = Image::new(w as usize, h as usize);
