@@ -65,9 +65,11 @@ pub fn single_cell(nx: usize, ny: usize, shape: GrowthShape, hours: f64) -> Sing
         .iter()
         .map(|l| l.1)
         .fold(f64::INFINITY, f64::min);
-    let relax = sc.growth.clock.relax_s;
+    // (a whole number of steps per source interval, which divides the
+    // relaxation)
+    let every = sc.growth.clock.source_interval_s;
     let dt = sc.time.dt_s.min(0.8 * limit);
-    sc.time.dt_s = relax / (relax / dt).ceil();
+    sc.time.dt_s = every / (every / dt).ceil();
     let bio_steps = (hours * 60.0 / sc.growth.clock.step_min).round() as u64;
     sc.time.end_s = bio_steps as f64 * sc.growth.clock.relax_s;
     sc.validate().expect("valid");
