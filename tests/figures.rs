@@ -15,6 +15,7 @@ fn linear_frame() -> Frame {
     }
     Frame {
         time: 0.125,
+        bio_time_h: None,
         size: [80.0, 40.0],
         nx,
         ny,

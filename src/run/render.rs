@@ -20,6 +20,8 @@ pub mod figure;
 pub struct Frame {
     /// Time (s).
     pub time: f64,
+    /// Biological time (h), for runs with growth.
+    pub bio_time_h: Option<f64>,
     /// Box (µm).
     pub size: [f64; 2],
     /// Grid.
@@ -229,6 +231,7 @@ impl Frame {
         }
         Frame {
             time: model.time(),
+            bio_time_h: model.growth_report().map(|r| r.bio_time_h),
             size: [g.lx / UM, g.ly / UM],
             nx: g.nx,
             ny: g.ny,
@@ -291,6 +294,7 @@ impl Frame {
         }
         Ok(Frame {
             time,
+            bio_time_h: None,
             size: [nx as f64 * sp[0], ny as f64 * sp[1]],
             nx,
             ny,

@@ -410,7 +410,7 @@ pub fn split_markdown(runs: &[SplitRun], cells: &[(String, SingleCell)], clock_g
         "## growth-channel over {end_h} h of biological time, and the split of time scales\n\n"
     ));
     s.push_str("Each run goes to the same biological time. Cells and footprint (the area within 1 µm of a cell's centroid) at half time and at the end, against the base run:\n\n");
-    s.push_str("| run | Δt_bio (min) | relaxation (s) | steps | cells, half time | cells, end | vs base | footprint, end (µm²) | vs base | flux start → end (µm²/s) | speed through the colony, end (µm/s) | detached (µm²) | divisions | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| run | Δt_bio (min) | relaxation (s) | steps | cells, half time | cells, end | vs base | footprint, end (µm²) | vs base | flux start → half time → end (µm²/s) | speed through the colony, end (µm/s) | detached (µm²) | divisions | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let half = 0.5 * end_h;
     let b_end = base.rows.last().cloned().unwrap_or_default();
     for r in runs {
@@ -419,7 +419,7 @@ pub fn split_markdown(runs: &[SplitRun], cells: &[(String, SingleCell)], clock_g
         };
         let first_flux = r.rows.get(1).map_or(f64::NAN, |x| x[col::FLUX]);
         s.push_str(&format!(
-            "| {} ({}) | {} | {} | {} | {} | {} | {:+.1} % | {:.1} | {:+.1} % | {:.0} → {:.0} | {:.2} | {:.3} | {} | {:.0} |\n",
+            "| {} ({}) | {} | {} | {} | {} | {} | {:+.1} % | {:.1} | {:+.1} % | {:.0} → {:.0} → {:.0} | {:.2} | {:.3} | {} | {:.0} |\n",
             r.name,
             r.what,
             r.step_min,
@@ -431,6 +431,7 @@ pub fn split_markdown(runs: &[SplitRun], cells: &[(String, SingleCell)], clock_g
             e[col::FOOTPRINT],
             100.0 * rel(e[col::FOOTPRINT], b_end[col::FOOTPRINT]),
             first_flux,
+            hf[col::FLUX],
             e[col::FLUX],
             e[col::COLONY_SPEED],
             e[col::LOST],

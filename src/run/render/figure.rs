@@ -219,7 +219,14 @@ fn draw_frame(
     // the time in the corner and the scale arrow above the plot
     let (xr, yr) = chart.plotting_area().get_pixel_range();
     main.draw(&Text::new(
-        format!("t = {} s", time_text(f.time)),
+        match f.bio_time_h {
+            Some(h) => format!(
+                "{} h of biological time (t = {} s)",
+                number((h * 100.0).round() / 100.0),
+                time_text(f.time)
+            ),
+            None => format!("t = {} s", time_text(f.time)),
+        },
         (xr.start, 10),
         (FAMILY, 20).into_font().color(&BLACK),
     ))?;
