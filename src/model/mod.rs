@@ -719,6 +719,17 @@ impl Model {
 
     /// Step 7 (SPEC §6).
     fn update_substrate(&mut self) {
+        let dt = self.params.dt;
+        self.advance_substrate(|sub, c, u, v, footprints| sub.step(c, u, v, footprints, dt));
+    }
+
+    /// Hands the substrate solver, the fields and the cells' footprints
+    /// (computed now, at the current centroids) to `advance`; nothing
+    /// without substrate.
+    fn advance_substrate(
+        &mut self,
+        advance: impl FnOnce(&mut SubstrateSolver, &mut [f64], &[f64], &[f64], Footprints),
+    ) {
         if self.work.substrate.is_none() {
             return;
         }
@@ -729,12 +740,12 @@ impl Model {
             Some(_) => Footprints::Blob(&w.centroid_blob),
         };
         if let Some(sub) = &mut w.substrate {
-            sub.step(
+            advance(
+                sub,
                 &mut self.state.c,
                 &self.state.u,
                 &self.state.v,
                 footprints,
-                self.params.dt,
             );
         }
     }
@@ -824,17 +835,7 @@ impl Model {
                     let before = self.state.links.len();
                     self.state.links.retain(|l| !l.touches_cell(cell.id));
                     if self.state.links.len() != before {
-                        let (swim, remotile) =
-                            (self.params.swim.enabled, self.params.remotile_after_unlink);
-                        for other in &mut self.state.cells {
-                            let n = self
-                                .state
-                                .links
-                                .iter()
-                                .filter(|l| l.touches_cell(other.id))
-                                .count() as u32;
-                            other.set_links(n, remotile, swim);
-                        }
+                        self.recount_links();
                     }
                     self.events.push(Event {
                         step,
@@ -1091,22 +1092,10 @@ impl Model {
         }
         // The substrate on its own clock, in the relaxed flow.
         if gp.fixed_concentration.is_none() && gp.substrate_relax > 0.0 {
-            self.centroid_weights();
-            let w = &mut self.work;
-            let footprints = match &self.params.fixed_delta {
-                None => Footprints::Kernel(&w.centroid_weights),
-                Some(_) => Footprints::Blob(&w.centroid_blob),
-            };
-            if let Some(sub) = &mut w.substrate {
-                sub.relax(
-                    &mut self.state.c,
-                    &self.state.u,
-                    &self.state.v,
-                    footprints,
-                    &gw.rates,
-                    gp.substrate_relax,
-                );
-            }
+            let (rates, time) = (&gw.rates, gp.substrate_relax);
+            self.advance_substrate(|sub, c, u, v, footprints| {
+                sub.relax(c, u, v, footprints, rates, time)
+            });
         }
         self.state.bio_steps += 1;
         self.work.growth = Some(gw);

@@ -242,15 +242,7 @@ impl SubstrateSolver {
         }
         let h = dt / n as f64;
         for _ in 0..n {
-            self.advect_diffuse(c, u, v, h);
-            for &(k0, len) in &self.runs {
-                let r = k0 as usize..(k0 + len) as usize;
-                c[r.clone()].copy_from_slice(&self.next[r]);
-            }
-            for &t in &self.others {
-                let k = self.nodes[t as usize] as usize;
-                c[k] = self.next[k];
-            }
+            self.substep(c, u, v, h);
         }
         match centroids {
             Footprints::Kernel(w) => self.uptake(c, w, dt),
@@ -308,15 +300,7 @@ impl SubstrateSolver {
         }
         touched.retain(|&k| self.in_region[k]);
         for _ in 0..n {
-            self.advect_diffuse(c, u, v, h);
-            for &(k0, len) in &self.runs {
-                let r = k0 as usize..(k0 + len) as usize;
-                c[r.clone()].copy_from_slice(&self.next[r]);
-            }
-            for &t in &self.others {
-                let k = self.nodes[t as usize] as usize;
-                c[k] = self.next[k];
-            }
+            self.substep(c, u, v, h);
             for &k in &touched {
                 c[k] = (c[k] - h * self.rate[k]).max(0.0);
             }
@@ -326,6 +310,19 @@ impl SubstrateSolver {
             *r = 0.0;
         }
         self.touched = touched;
+    }
+
+    /// One explicit advection–diffusion sub-step of `h` (s) into `c`.
+    fn substep(&mut self, c: &mut [f64], u: &[f64], v: &[f64], h: f64) {
+        self.advect_diffuse(c, u, v, h);
+        for &(k0, len) in &self.runs {
+            let r = k0 as usize..(k0 + len) as usize;
+            c[r.clone()].copy_from_slice(&self.next[r]);
+        }
+        for &t in &self.others {
+            let k = self.nodes[t as usize] as usize;
+            c[k] = self.next[k];
+        }
     }
 
     fn advect_diffuse(&mut self, c: &[f64], u: &[f64], v: &[f64], dt: f64) -> &mut Self {

@@ -177,6 +177,21 @@ pub fn diagnostics_rows(csv: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The rows of a `growth.csv` ([`GROWTH_HEADER`]) as numbers; rows with
+/// fewer columns than the header are left out.
+pub fn growth_rows(csv: &str) -> Vec<Vec<f64>> {
+    let columns = GROWTH_HEADER.split(',').count();
+    csv.lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .filter(|r: &Vec<f64>| r.len() >= columns)
+        .collect()
+}
+
 /// The volume flux of a run (µm²/s) from its diagnostics rows:
 /// `(flux at the first row after t = 0, mean flux over the last 5 % of the
 /// run)`; NaN where there are no such rows. Their ratio is the occlusion

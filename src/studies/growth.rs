@@ -242,16 +242,7 @@ pub mod col {
 /// Reads a `growth.csv` into rows of numbers.
 pub fn read_growth_csv(path: &std::path::Path) -> std::io::Result<Vec<Vec<f64>>> {
     let text = std::fs::read_to_string(path)?;
-    Ok(text
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .filter(|r: &Vec<f64>| r.len() > col::INSERTED)
-        .collect())
+    Ok(crate::run::output::growth_rows(&text))
 }
 
 /// The time-split study: `preset` as it is, with Δt_bio halved, with the

@@ -403,16 +403,7 @@ fn draw_diagnostics(
 /// biological time.
 pub fn growth(csv: &str) -> Image {
     register_font();
-    let rows: Vec<Vec<f64>> = csv
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .filter(|r: &Vec<f64>| r.len() >= 19)
-        .collect();
+    let rows = crate::run::output::growth_rows(csv);
     let (w, h) = (1100u32, 1000u32);
     let mut img = Image::new(w as usize, h as usize);
     let panels = [
