@@ -101,8 +101,18 @@ enum Command {
         /// Also write a markdown report (the sweep file, the summary table,
         /// the plots copied beside it, wall time by jobs count), e.g.
         /// docs/SWEEP.md.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "shard")]
         doc: Option<PathBuf>,
+        /// Run only the K-th of N disjoint shares of the runs (e.g. `3/8`,
+        /// one per task of a Slurm job array; docs/CLUSTER.md); writes the
+        /// runs' files, not the tables: `--merge` builds those.
+        #[arg(long, value_name = "K/N", conflicts_with = "merge")]
+        shard: Option<String>,
+        /// Run nothing: build results.csv, summary.csv and the plots from
+        /// the runs already in --out (the shards'); exit 1 if some are
+        /// missing.
+        #[arg(long)]
+        merge: bool,
     },
     /// List the built-in presets.
     Presets,
@@ -458,7 +468,16 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             force,
             quiet,
             doc,
-        } => sweep(&file, &out, jobs, force, quiet, doc.as_deref()),
+            shard,
+            merge,
+        } => {
+            let part = match (shard, merge) {
+                (Some(s), _) => parse_shard(&s)?,
+                (None, true) => biofilm_ib::studies::sweep::Part::Merge,
+                (None, false) => biofilm_ib::studies::sweep::Part::All,
+            };
+            sweep(&file, &out, jobs, force, quiet, doc.as_deref(), part)
+        }
         Command::Presets => {
             for p in PRESETS {
                 let sc = Scenario::from_toml(p.toml, p.name, &[])?;
@@ -1492,6 +1511,24 @@ fn bench(
     Ok(0)
 }
 
+/// `--shard K/N`: 1 ≤ K ≤ N.
+fn parse_shard(s: &str) -> Result<biofilm_ib::studies::sweep::Part, InputError> {
+    let bad = || {
+        InputError(format!(
+            "--shard {s}: give K/N with 1 ≤ K ≤ N, e.g. 3/8 (the third of eight shares)"
+        ))
+    };
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if k == 0 || k > n {
+        return Err(bad());
+    }
+    Ok(biofilm_ib::studies::sweep::Part::Shard { k, n })
+}
+
 fn sweep(
     file: &std::path::Path,
     out: &std::path::Path,
@@ -1499,6 +1536,7 @@ fn sweep(
     force: bool,
     quiet: bool,
     doc: Option<&std::path::Path>,
+    part: biofilm_ib::studies::sweep::Part,
 ) -> anyhow::Result<i32> {
     use biofilm_ib::studies::sweep;
     let sw = sweep::Sweep::load(file).map_err(|e| InputError(e.to_string()))?;
@@ -1514,9 +1552,16 @@ fn sweep(
         ))
         .into());
     }
+    // (a shard starting beside another may find only its sweep.toml being
+    // written, or the runs/ folder)
+    let ours = |name: &std::ffi::OsStr| {
+        let n = name.to_string_lossy();
+        n == "runs" || n.starts_with("sweep.toml")
+    };
     let foreign = out.is_dir()
         && !out.join("sweep.toml").exists()
-        && std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some());
+        && std::fs::read_dir(out)
+            .is_ok_and(|d| d.filter_map(|e| e.ok()).any(|e| !ours(&e.file_name())));
     if foreign && !force {
         return Err(InputError(format!(
             "--out {}: the directory is not empty and holds no sweep (use --force to write into it)",
@@ -1556,6 +1601,7 @@ fn sweep(
     let failed = std::sync::atomic::AtomicUsize::new(0);
     let opts = sweep::Options {
         jobs,
+        part,
         force,
         stop: stop.clone(),
     };
@@ -1634,6 +1680,25 @@ fn sweep(
         let text = sweep::markdown(&sw, &report, &command, &cpu, &image, previous.as_deref());
         write_doc(doc, &text)?;
         println!("wrote {}", dest.display());
+    }
+    if part == sweep::Part::Merge && report.interrupted {
+        let missing: Vec<String> = report
+            .records
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.is_none())
+            .map(|(i, _)| {
+                let (p, s) = (i / sw.seeds.len(), sw.seeds[i % sw.seeds.len()]);
+                sweep::Sweep::run_dir_name(p, s)
+            })
+            .collect();
+        eprintln!(
+            "merged {} of {} runs; missing (pending in results.csv): {} — run their shards, then --merge again",
+            report.total - missing.len(),
+            report.total,
+            missing.join(", ")
+        );
+        return Ok(1);
     }
     if report.interrupted {
         eprintln!(

@@ -32,6 +32,7 @@ fn load(text: &str) -> Sweep {
 fn opts(jobs: usize) -> Options {
     Options {
         jobs,
+        part: sweep::Part::All,
         force: false,
         stop: Arc::new(AtomicBool::new(false)),
     }
@@ -329,4 +330,79 @@ values = [100, -5]
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("seeds"), "{stderr}");
+}
+
+/// Slurm job arrays without Python (issue 21): shares 1/3, 2/3 and 3/3 run
+/// as separate processes into one directory, then `--merge`, give the
+/// unsharded sweep's results.csv and summary.csv (apart from wall time); a
+/// merge with a share missing says which runs and exits 1; bad shares are
+/// refused with exit 2.
+#[test]
+fn shards_run_apart_and_merged_equal_the_whole_sweep() {
+    let exe = env!("CARGO_BIN_EXE_biofilm-ib");
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let sweep = |out: &Path, extra: &[&str]| {
+        std::process::Command::new(exe)
+            .args([
+                "sweep",
+                file.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--quiet", "--jobs", "1"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let whole = tmp.path().join("whole");
+    assert!(sweep(&whole, &[]).status.success());
+    let sharded = tmp.path().join("sharded");
+    let children: Vec<_> = ["1/3", "2/3", "3/3"]
+        .iter()
+        .map(|k| {
+            std::process::Command::new(exe)
+                .args(["sweep", file.to_str().unwrap(), "--out"])
+                .arg(&sharded)
+                .args(["--quiet", "--jobs", "1", "--shard", k])
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for mut c in children {
+        assert!(c.wait().unwrap().success());
+    }
+    assert!(
+        !sharded.join("results.csv").exists(),
+        "a shard writes no tables"
+    );
+    let o = sweep(&sharded, &["--merge"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        without_wall(&read(&sharded.join("results.csv"))),
+        without_wall(&read(&whole.join("results.csv")))
+    );
+    assert_eq!(
+        read(&sharded.join("summary.csv")),
+        read(&whole.join("summary.csv"))
+    );
+    // a share missing: the merge names the runs and fails
+    let partial = tmp.path().join("partial");
+    for k in ["1/3", "3/3"] {
+        assert!(sweep(&partial, &["--shard", k]).status.success());
+    }
+    let o = sweep(&partial, &["--merge"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("merged 5 of 8") && err.contains("p000_s2"),
+        "{err}"
+    );
+    for bad in ["0/3", "4/3", "two/3", "3"] {
+        let o = sweep(&partial, &["--shard", bad]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("--shard"), "{err}");
+    }
 }

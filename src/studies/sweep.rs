@@ -513,11 +513,34 @@ pub struct RunRecord {
     pub wall_s: f64,
 }
 
+/// Which of a sweep's runs an invocation does (for job arrays on a
+/// cluster, docs/CLUSTER.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Part {
+    /// Every run, then the tables and plots.
+    #[default]
+    All,
+    /// The `k`-th of `n` disjoint shares (1-based): the runs whose index in
+    /// (point, seed) order is `k − 1` modulo `n`. Writes the runs' own
+    /// files only, so shares can run at once into one output directory.
+    Shard {
+        /// Which share, 1 to `n`.
+        k: usize,
+        /// How many shares.
+        n: usize,
+    },
+    /// No run: the tables and plots from the runs already in the output
+    /// directory (the shards'); runs not there are `pending`.
+    Merge,
+}
+
 /// How to run a sweep.
 #[derive(Clone, Debug)]
 pub struct Options {
     /// Worker threads.
     pub jobs: usize,
+    /// Which runs.
+    pub part: Part,
     /// Rerun every run, even finished ones.
     pub force: bool,
     /// Set (Ctrl-C, or a test) to stop: in-flight runs are abandoned without
@@ -738,9 +761,18 @@ pub fn run(
         let p = p.to_path_buf();
         move |e| OutputError { path: p, source: e }
     };
+    // sweep.toml first: shards starting together into one directory see a
+    // sweep there, not a foreign directory
+    std::fs::create_dir_all(out).map_err(oerr(out))?;
+    let written = out.join("sweep.toml");
+    if std::fs::read_to_string(&written).ok().as_deref() != Some(sweep.text.as_str()) {
+        // a temporary name of this process's own: shards write it at once
+        let tmp = out.join(format!("sweep.toml.{}.tmp", std::process::id()));
+        std::fs::write(&tmp, sweep.text.as_bytes()).map_err(oerr(&tmp))?;
+        std::fs::rename(&tmp, &written).map_err(oerr(&written))?;
+    }
     let runs_dir = out.join("runs");
     std::fs::create_dir_all(&runs_dir).map_err(oerr(&runs_dir))?;
-    write_atomic(&out.join("sweep.toml"), sweep.text.as_bytes())?;
     let jobs_list: Vec<(usize, u64)> = (0..sweep.points.len())
         .flat_map(|p| sweep.seeds.iter().map(move |&s| (p, s)))
         .collect();
@@ -761,6 +793,17 @@ pub fn run(
         }
     }
     let skipped = jobs_list.len() - pending.len();
+    match opts.part {
+        Part::All => {}
+        Part::Shard { k, n } => pending.retain(|&i| i % n == k - 1),
+        Part::Merge => pending.clear(),
+    }
+    let share = match opts.part {
+        Part::Shard { k, n } => (0..jobs_list.len()).filter(|i| i % n == k - 1).count(),
+        _ => jobs_list.len(),
+    };
+    // the share's runs already finished before this invocation
+    let reused_share = share - pending.len().min(share);
     progress(None, skipped);
     let results = Mutex::new(records);
     let next = AtomicUsize::new(0);
@@ -805,6 +848,30 @@ pub fn run(
         .flatten()
         .filter(|r| r.status != "completed")
         .count();
+    if let Part::Shard { k, n } = opts.part {
+        // the share's runs only: the tables are the merge's
+        let mine = |i: &usize| i % n == k - 1;
+        let done_here = (0..records.len())
+            .filter(mine)
+            .filter(|&i| records[i].is_some())
+            .count();
+        return Ok(Report {
+            total: share,
+            skipped: reused_share,
+            ran: done_here - reused_share,
+            failed: (0..records.len())
+                .filter(mine)
+                .filter_map(|i| records[i].as_ref())
+                .filter(|r| r.status != "completed")
+                .count(),
+            interrupted: done_here < share,
+            wall_s: t0.elapsed().as_secs_f64(),
+            jobs,
+            load_at_start,
+            records,
+            plots: Vec::new(),
+        });
+    }
     write_atomic(
         &out.join("results.csv"),
         results_csv(sweep, &records).as_bytes(),
