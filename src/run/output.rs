@@ -166,21 +166,18 @@ pub const DIAGNOSTICS_HEADER: &str = "step,time_s,n_cells,n_motile,n_wall_linked
 /// unreadable number is NaN). Columns as the header: 1 `time_s`,
 /// 2 `n_cells`, 4 `n_wall_linked`, 12 `flow_rate_um2_s`, …
 pub fn diagnostics_rows(csv: &str) -> Vec<Vec<f64>> {
-    csv.lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .filter(|r: &Vec<f64>| r.len() >= 15)
-        .collect()
+    numeric_rows(csv, 15)
 }
 
 /// The rows of a `growth.csv` ([`GROWTH_HEADER`]) as numbers; rows with
 /// fewer columns than the header are left out.
 pub fn growth_rows(csv: &str) -> Vec<Vec<f64>> {
-    let columns = GROWTH_HEADER.split(',').count();
+    numeric_rows(csv, GROWTH_HEADER.split(',').count())
+}
+
+/// A CSV text's rows after the header as numbers (an unreadable one is
+/// NaN), keeping the rows of at least `columns` fields.
+fn numeric_rows(csv: &str, columns: usize) -> Vec<Vec<f64>> {
     csv.lines()
         .skip(1)
         .map(|l| {
