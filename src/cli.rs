@@ -594,24 +594,18 @@ fn run(
             tracing::warn!("{msg}");
         }
     }
-    if out.is_dir()
-        && !force
-        && std::fs::read_dir(&out)
-            .map(|mut d| d.next().is_some())
-            .unwrap_or(false)
-    {
-        return Err(InputError(format!(
-            "--out {}: the directory exists and is not empty (use --force to write into it, or `biofilm-ib resume` to continue a run)",
-            out.display()
-        ))
-        .into());
-    }
-    if out.exists() && !out.is_dir() {
-        return Err(InputError(format!(
-            "--out {}: exists and is not a directory",
-            out.display()
-        ))
-        .into());
+    match biofilm_ib::run::output::check_out_dir(&out) {
+        Err(biofilm_ib::run::output::OutDirRefusal::NotEmpty) if !force => {
+            return Err(InputError(format!(
+                "--out {}: the directory exists and is not empty (use --force to write into it, or `biofilm-ib resume` to continue a run)",
+                out.display()
+            ))
+            .into())
+        }
+        Err(r @ biofilm_ib::run::output::OutDirRefusal::NotADirectory) => {
+            return Err(InputError(format!("--out {}: {r}", out.display())).into())
+        }
+        _ => {}
     }
     // The run writes its resolved scenario.toml into --out: never over the
     // scenario file it was started from.

@@ -89,6 +89,17 @@ pub fn resolved_toml(model: &Model, scenario: &Scenario) -> String {
     out
 }
 
+/// What [`Simulation::advance`] did.
+#[derive(Debug)]
+pub enum Advance {
+    /// Stopped at the step asked for, before the end: the invocation goes
+    /// on with the next call.
+    Paused,
+    /// The invocation ended (completed, or interrupted by `stop`); its
+    /// summary.
+    Finished(Box<Summary>),
+}
+
 /// A model with its output schedule and files: the run loop.
 pub struct Simulation {
     /// The model.
@@ -108,6 +119,13 @@ pub struct Simulation {
     /// Set (e.g. by Ctrl-C) to stop the run after the current step with a
     /// checkpoint.
     pub stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// The invocation in progress (paused between [`Simulation::advance`]
+    /// calls): its first step and when it started.
+    invocation: Option<(u64, Instant)>,
+    /// Whether the start (the row at t = 0) has been written.
+    started: bool,
+    /// The output directory, if any.
+    dir: Option<std::path::PathBuf>,
 }
 
 impl Simulation {
@@ -151,6 +169,7 @@ impl Simulation {
     ) -> Self {
         let [rows, checkpoints, frames, pictures] = schedules(&scenario);
         let mut writers: Vec<Box<dyn Writer>> = Vec::new();
+        let dir = outputs.as_ref().map(|o| o.dir().to_path_buf());
         if let Some(o) = outputs {
             let dir = o.dir().to_path_buf();
             writers.push(Box::new(writer::Tables::new(o, checkpoints.clone())));
@@ -173,6 +192,9 @@ impl Simulation {
             checkpoints,
             last: Default::default(),
             stop: Default::default(),
+            invocation: None,
+            started: false,
+            dir,
         }
     }
 
@@ -230,6 +252,72 @@ impl Simulation {
         Ok(Self::assemble(model, scenario, outputs, vtk))
     }
 
+    /// The output directory, if the run writes one.
+    pub fn dir(&self) -> Option<&std::path::Path> {
+        self.dir.as_deref()
+    }
+
+    /// Whether an invocation is paused between [`Simulation::advance`]
+    /// calls (started and neither finished nor stopped).
+    pub fn is_paused(&self) -> bool {
+        self.invocation.is_some()
+    }
+
+    /// Moves the end of the run to `end_s` (s), later than now: the
+    /// scenario's `time.end_s`, and its `scenario.toml` in the output
+    /// directory, as `resume --end-s` does.
+    pub fn set_end(&mut self, end_s: f64) -> Result<(), RunError> {
+        let now = self.model.time();
+        if !(end_s.is_finite() && end_s > now) {
+            return Err(ScenarioError::Invalid {
+                key: "time.end_s".into(),
+                value: format!("{end_s}"),
+                reason: format!("the run is already at t = {now} s: the end must be later"),
+            }
+            .into());
+        }
+        self.scenario.time.end_s = end_s;
+        if let Some(d) = &self.dir {
+            crate::run::output::write_atomic(
+                &d.join("scenario.toml"),
+                resolved_toml(&self.model, &self.scenario).as_bytes(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Writes the state as `checkpoint.json` into `dir`, with what
+    /// [`Simulation::resume`] needs beside it: into the run's own output
+    /// directory as its periodic checkpoints are written (events flushed
+    /// first); elsewhere into a new or empty directory, with the resolved
+    /// scenario and empty tables, so that a run resumed there continues
+    /// this one from this step (never over an existing directory's files).
+    pub fn checkpoint_into(&mut self, dir: &std::path::Path) -> Result<(), RunError> {
+        let own = match (&self.dir, dir.canonicalize()) {
+            (Some(d), Ok(c)) => d.canonicalize().is_ok_and(|d| d == c),
+            _ => false,
+        };
+        if own {
+            for w in &mut self.writers {
+                w.write(&mut self.model, Moment::Paused, None)?;
+            }
+        } else {
+            crate::run::output::check_out_dir(dir).map_err(|reason| {
+                crate::run::output::OutputError {
+                    path: dir.to_path_buf(),
+                    source: std::io::Error::other(reason.to_string()),
+                }
+            })?;
+            crate::run::output::Outputs::create(
+                dir,
+                &resolved_toml(&self.model, &self.scenario),
+                self.model.params.growth.is_some(),
+            )?;
+        }
+        crate::run::output::write_checkpoint(dir, &self.model.state)?;
+        Ok(())
+    }
+
     /// Steps between output rows.
     pub fn output_every(&self) -> u64 {
         self.rows.period().unwrap_or(1)
@@ -265,49 +353,82 @@ impl Simulation {
         end_step: u64,
         progress: &mut dyn FnMut(&Model),
     ) -> Result<Summary, RunError> {
-        let start = Instant::now();
-        let first = self.model.state.step;
-        let mut failure = None;
-        if first == 0 {
-            match self.write_all(Moment::Start, true) {
-                Err(RunError::BlowUp(b)) => failure = Some(b),
-                other => other?,
+        match self.advance(end_step, end_step, progress)? {
+            Advance::Finished(s) => Ok(*s),
+            Advance::Paused => unreachable!("a run to its end step finishes"),
+        }
+    }
+
+    /// Steps towards `end_step`, the end of the run, but stops at `until`
+    /// (≤ `end_step`) if that comes first: then [`Advance::Paused`] (event
+    /// rows flushed, nothing else written) and a later call goes on as if
+    /// there had been no pause — the same rows, the same bits. Reaching
+    /// `end_step`, a stop (`stop`) or a blow-up finishes the invocation as
+    /// [`Simulation::run_until`] does (summary written; the blow-up
+    /// returned as the error). A call after a finished invocation starts a
+    /// new one from the current step, as `resume` would.
+    pub fn advance(
+        &mut self,
+        end_step: u64,
+        until: u64,
+        progress: &mut dyn FnMut(&Model),
+    ) -> Result<Advance, RunError> {
+        let until = until.min(end_step);
+        if self.invocation.is_none() {
+            self.invocation = Some((self.model.state.step, Instant::now()));
+            if self.model.state.step == 0 && !self.started {
+                self.started = true;
+                match self.write_all(Moment::Start, true) {
+                    Err(RunError::BlowUp(b)) => return self.finish(end_step, Some(b)),
+                    other => other?,
+                }
             }
         }
-        while failure.is_none() && self.model.state.step < end_step {
+        while self.model.state.step < until {
             let stepped = self.model.step();
             for w in &mut self.writers {
                 w.stepped(&self.model)?;
             }
             if let Err(e) = stepped {
-                failure = Some(e);
-                break;
+                return self.finish(end_step, Some(e));
             }
             let step = self.model.state.step;
             let row = self.rows.due(step) || step == end_step;
             match self.write_all(Moment::Step, row) {
-                Err(RunError::BlowUp(b)) => {
-                    failure = Some(b);
-                    break;
-                }
+                Err(RunError::BlowUp(b)) => return self.finish(end_step, Some(b)),
                 other => other?,
             }
             progress(&self.model);
             if self.stop.load(std::sync::atomic::Ordering::Relaxed) {
-                match self.write_all(Moment::Interrupted, false) {
-                    Err(RunError::BlowUp(b)) => failure = Some(b),
-                    other => other?,
-                }
-                break;
+                return match self.write_all(Moment::Interrupted, false) {
+                    Err(RunError::BlowUp(b)) => self.finish(end_step, Some(b)),
+                    other => {
+                        other?;
+                        self.finish(end_step, None)
+                    }
+                };
             }
         }
+        if self.model.state.step < end_step {
+            self.write_all(Moment::Paused, false)?;
+            return Ok(Advance::Paused);
+        }
+        match self.write_all(Moment::End, false) {
+            Err(RunError::BlowUp(b)) => self.finish(end_step, Some(b)),
+            other => {
+                other?;
+                self.finish(end_step, None)
+            }
+        }
+    }
+
+    /// Ends the invocation: the summary, handed to every writer.
+    fn finish(&mut self, end_step: u64, failure: Option<BlowUp>) -> Result<Advance, RunError> {
+        let (first, start) = self
+            .invocation
+            .take()
+            .unwrap_or((self.model.state.step, Instant::now()));
         let interrupted = failure.is_none() && self.model.state.step < end_step;
-        if failure.is_none() && !interrupted {
-            match self.write_all(Moment::End, false) {
-                Err(RunError::BlowUp(b)) => failure = Some(b),
-                other => other?,
-            }
-        }
         let steps = self.model.state.step - first;
         let wall = start.elapsed().as_secs_f64();
         let summary = Summary {
@@ -348,7 +469,7 @@ impl Simulation {
         }
         match failure {
             Some(f) => Err(RunError::BlowUp(f)),
-            None => Ok(summary),
+            None => Ok(Advance::Finished(Box::new(summary))),
         }
     }
 }

@@ -127,6 +127,38 @@ pub fn clear_run_outputs(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
     Ok(kept)
 }
 
+/// Why a directory cannot take a new run's outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutDirRefusal {
+    /// It exists and holds files (a run, or the user's own).
+    NotEmpty,
+    /// It exists and is a file, not a directory.
+    NotADirectory,
+}
+
+impl std::fmt::Display for OutDirRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            OutDirRefusal::NotEmpty => "the directory exists and is not empty",
+            OutDirRefusal::NotADirectory => "exists and is not a directory",
+        })
+    }
+}
+
+/// Whether `dir` can take a new run's outputs without touching anything
+/// there: it does not exist, or is an empty directory. Every front end
+/// (`run`, the Python package) asks this before a file is written.
+pub fn check_out_dir(dir: &Path) -> Result<(), OutDirRefusal> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutDirRefusal::NotADirectory);
+    }
+    let empty = std::fs::read_dir(dir).map_or(true, |mut d| d.next().is_none());
+    if dir.is_dir() && !empty {
+        return Err(OutDirRefusal::NotEmpty);
+    }
+    Ok(())
+}
+
 /// A CSV file written row by row.
 pub struct CsvWriter {
     path: PathBuf,
@@ -295,6 +327,50 @@ fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
 
 /// Header of `cells.csv` (SPEC §9).
 pub const CELLS_HEADER: &str = "step,time_s,id,x_um,y_um,motile,n_links,wall_links";
+
+/// One cell as a row of `cells.csv` ([`CELLS_HEADER`], less the step and
+/// time).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellRow {
+    /// The cell's identity.
+    pub id: u64,
+    /// Centroid x (µm), wrapped into the box.
+    pub x_um: f64,
+    /// Centroid y (µm), wrapped into the box.
+    pub y_um: f64,
+    /// Whether it swims.
+    pub motile: bool,
+    /// Its links (to cells and walls).
+    pub n_links: u32,
+    /// Its links to a wall.
+    pub wall_links: usize,
+}
+
+/// The rows of `cells.csv` for the model's cells now, in the model's order.
+pub fn cell_rows(model: &Model) -> Vec<CellRow> {
+    let g = &model.params.grid;
+    model
+        .state
+        .cells
+        .iter()
+        .map(|cell| {
+            let c = g.wrap(cell.ring.centroid());
+            CellRow {
+                id: cell.id,
+                x_um: c[0] / UM,
+                y_um: c[1] / UM,
+                motile: cell.motility.motile,
+                n_links: cell.n_links,
+                wall_links: model
+                    .state
+                    .links
+                    .iter()
+                    .filter(|l| l.cell == cell.id && l.is_wall())
+                    .count(),
+            }
+        })
+        .collect()
+}
 
 /// One row of `diagnostics.csv`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -632,24 +708,17 @@ impl Outputs {
     pub fn record(&mut self, model: &Model, diag: &Diagnostics) -> Result<(), OutputError> {
         self.events.flush()?;
         self.diagnostics.line(&diag.csv())?;
-        let g = &model.params.grid;
-        for cell in &model.state.cells {
-            let c = g.wrap(cell.ring.centroid());
+        for r in cell_rows(model) {
             self.cells.line(&format!(
                 "{},{:.9e},{},{:.9e},{:.9e},{},{},{}",
                 model.state.step,
                 model.time(),
-                cell.id,
-                c[0] / UM,
-                c[1] / UM,
-                u8::from(cell.motility.motile),
-                cell.n_links,
-                model
-                    .state
-                    .links
-                    .iter()
-                    .filter(|l| l.cell == cell.id && l.is_wall())
-                    .count()
+                r.id,
+                r.x_um,
+                r.y_um,
+                u8::from(r.motile),
+                r.n_links,
+                r.wall_links
             ))?;
         }
         self.cells.flush()?;

@@ -19,6 +19,10 @@ pub enum Moment {
     Step,
     /// After the step at which the run was interrupted (Ctrl-C).
     Interrupted,
+    /// The caller stopped stepping before the end and will go on (the Python
+    /// package's `run(end_s=…)` short of the end, or a callback): event
+    /// rows so far are flushed, nothing else is written.
+    Paused,
     /// After the last step of a run that completed.
     End,
 }
@@ -29,7 +33,7 @@ impl Moment {
     /// before the first step.
     pub fn checkpoint_due(self, when: &Schedule, step: u64) -> bool {
         match self {
-            Moment::Start => false,
+            Moment::Start | Moment::Paused => false,
             Moment::Step => when.due(step),
             Moment::Interrupted | Moment::End => true,
         }
@@ -37,7 +41,7 @@ impl Moment {
 }
 
 /// An output of a run.
-pub trait Writer {
+pub trait Writer: Send {
     /// After every step, also the one that blew up: what the step itself
     /// produced (its events).
     fn stepped(&mut self, _model: &Model) -> Result<(), OutputError> {
@@ -95,7 +99,7 @@ impl Writer for Tables {
             self.files.record(model, d)?;
         }
         let checkpoint = moment.checkpoint_due(&self.checkpoints, model.state.step);
-        if checkpoint {
+        if checkpoint || moment == Moment::Paused {
             self.files.flush_events()?;
         }
         Ok(())

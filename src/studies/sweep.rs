@@ -744,6 +744,38 @@ fn read_record(path: &Path) -> Option<RunRecord> {
     serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
 
+/// The (point, seed) pairs of `sweep` in run order: the run with index
+/// `i` is `runs()[i]`.
+fn runs_of(sweep: &Sweep) -> Vec<(usize, u64)> {
+    (0..sweep.points.len())
+        .flat_map(|p| sweep.seeds.iter().map(move |&s| (p, s)))
+        .collect()
+}
+
+/// The records of the runs of `sweep` already finished in `out` (by run
+/// index; None where a run is not there, did not complete, or was run
+/// with other settings): what an invocation reuses.
+pub fn finished_records(sweep: &Sweep, out: &Path) -> Vec<Option<RunRecord>> {
+    let runs_dir = out.join("runs");
+    runs_of(sweep)
+        .into_iter()
+        .map(|(p, s)| {
+            let path = runs_dir.join(Sweep::run_dir_name(p, s)).join("result.json");
+            read_record(&path).filter(|r| {
+                r.status == "completed" && r.sets == sweep.sets(p, s) && r.base == sweep.file.base
+            })
+        })
+        .collect()
+}
+
+/// The run indices of `sweep` not yet finished in `out`, in run order.
+pub fn pending(sweep: &Sweep, out: &Path) -> Vec<usize> {
+    let records = finished_records(sweep, out);
+    (0..records.len())
+        .filter(|&i| records[i].is_none())
+        .collect()
+}
+
 /// Runs every point and seed of `sweep` into `out` on `opts.jobs` threads,
 /// reusing finished runs; calls `progress(None, reused)` once before the
 /// first run and `progress(Some(record), finished)` after each run (from the
@@ -773,25 +805,14 @@ pub fn run(
     }
     let runs_dir = out.join("runs");
     std::fs::create_dir_all(&runs_dir).map_err(oerr(&runs_dir))?;
-    let jobs_list: Vec<(usize, u64)> = (0..sweep.points.len())
-        .flat_map(|p| sweep.seeds.iter().map(move |&s| (p, s)))
-        .collect();
-    let mut records: Vec<Option<RunRecord>> = vec![None; jobs_list.len()];
-    let mut pending = Vec::new();
-    for (i, &(p, s)) in jobs_list.iter().enumerate() {
-        let path = runs_dir.join(Sweep::run_dir_name(p, s)).join("result.json");
-        match read_record(&path) {
-            Some(r)
-                if !opts.force
-                    && r.status == "completed"
-                    && r.sets == sweep.sets(p, s)
-                    && r.base == sweep.file.base =>
-            {
-                records[i] = Some(r)
-            }
-            _ => pending.push(i),
-        }
+    let jobs_list = runs_of(sweep);
+    let mut records = finished_records(sweep, out);
+    if opts.force {
+        records.iter_mut().for_each(|r| *r = None);
     }
+    let mut pending: Vec<usize> = (0..records.len())
+        .filter(|&i| records[i].is_none())
+        .collect();
     let skipped = jobs_list.len() - pending.len();
     match opts.part {
         Part::All => {}
