@@ -1,0 +1,126 @@
+"""Sweeps from Python: each run a task on a Dask cluster, or all in-process.
+
+A task is the library's ``sweep --shard K/N`` with N the number of runs, so
+task K is exactly run K−1 and writes only its own directory
+(``runs/pNNN_sS/``); the tables are then built by ``sweep --merge``. The
+results are the CLI's, apart from wall times. A run whose worker dies is
+resubmitted by Dask (``distributed.scheduler.allowed-failures``, default
+3) and starts afresh in a clean directory; a run that raises is retried
+``retries`` times.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Optional, Union
+
+from . import _core
+
+
+def _sweep_source(spec) -> tuple:
+    """(text, origin, directory its paths are relative to) of a sweep given
+    as a file path, TOML text or a dict."""
+    if isinstance(spec, dict):
+        return _core.toml_from_json(json.dumps(spec)), "<dict>", os.getcwd()
+    spec = os.fspath(spec)
+    if "\n" not in spec and (spec.endswith(".toml") or Path(spec).is_file()):
+        p = Path(spec)
+        return p.read_text(), spec, str(p.resolve().parent)
+    return spec, "<string>", os.getcwd()
+
+
+def load_sweep(path) -> dict:
+    """A sweep file as a dict (to change before :func:`sweep`)."""
+    import tomllib  # Python 3.11+; on 3.9–3.10 use the `tomli` package
+
+    return tomllib.loads(Path(os.fspath(path)).read_text())
+
+
+def _run_share(text: str, origin: str, base: str, out: str, k: int, n: int, force: bool):
+    """One Dask task: share k of n (here one run)."""
+    from biofilm_ib import _core as core
+
+    return core.sweep_shard(text, origin, base, out, k, n, force, 1)
+
+
+class SweepResult:
+    """What a sweep left in ``out``: ``results`` and ``summary`` as pandas
+    DataFrames (results.csv, summary.csv), and the counts."""
+
+    def __init__(self, out: Path, total: int, finished: int, failed: int, ran: int):
+        self.out, self.total, self.finished, self.failed, self.ran = out, total, finished, failed, ran
+
+    @property
+    def results(self):
+        import pandas as pd
+
+        return pd.read_csv(self.out / "results.csv")
+
+    @property
+    def summary(self):
+        import pandas as pd
+
+        return pd.read_csv(self.out / "summary.csv")
+
+    def __repr__(self) -> str:
+        return (
+            f"SweepResult({self.out}: {self.finished} of {self.total} runs finished, "
+            f"{self.ran} run now, {self.failed} failed)"
+        )
+
+
+def sweep(
+    spec: Union[str, "os.PathLike[str]", dict],
+    out: Union[str, "os.PathLike[str]"],
+    client=None,
+    *,
+    force: bool = False,
+    jobs: Optional[int] = None,
+    retries: int = 2,
+) -> SweepResult:
+    """Runs a sweep (a sweep file, its TOML text, or a dict of the same
+    keys: docs/SWEEP_FORMAT.md) into ``out``.
+
+    With ``client`` (a ``dask.distributed.Client`` — a ``LocalCluster``'s,
+    or a ``dask_jobqueue.SLURMCluster``'s) every unfinished run is a task;
+    without, the runs go on ``jobs`` threads here (default: every core).
+    Finished runs are reused (``force=True`` reruns them). ``results.csv``
+    and ``summary.csv`` are those of ``biofilm-ib sweep`` on the same file.
+    """
+    text, origin, base = _sweep_source(spec)
+    n = _core.sweep_runs(text, origin, base)
+    out = Path(os.fspath(out))
+    if out.exists() and not out.is_dir():
+        raise _core.OutputError(f"out={out}: exists and is not a directory")
+    if out.is_dir() and not (out / "sweep.toml").exists() and not force:
+        foreign = [e for e in out.iterdir() if e.name != "runs" and not e.name.startswith("sweep.toml")]
+        if foreign:
+            raise _core.OutputError(
+                f"out={out}: the directory is not empty and holds no sweep (use force=True to write into it)"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "runs").mkdir(exist_ok=True)
+    written = out / "sweep.toml"
+    if not written.is_file() or written.read_text() != text:
+        tmp = out / f"sweep.toml.{os.getpid()}.tmp"
+        tmp.write_text(text)
+        os.replace(tmp, written)
+    todo = list(range(n)) if force else _core.sweep_pending(text, origin, base, str(out))
+    if client is None:
+        jobs = jobs or os.cpu_count() or 1
+        _core.sweep_shard(text, origin, base, str(out), 1, 1, force, jobs)
+    elif todo:
+        futures = [
+            client.submit(
+                _run_share, text, origin, base, str(out), i + 1, n, force,
+                key=f"biofilm-ib-run-{i}-{os.getpid()}-{id(out)}",
+                pure=False,
+                retries=retries,
+            )
+            for i in todo
+        ]
+        client.gather(futures)
+    total, finished, failed = _core.sweep_merge(text, origin, base, str(out))
+    return SweepResult(out, total, finished, failed, len(todo))
