@@ -117,8 +117,8 @@ class _Progress:
 
     def update(self, step: int, n_cells: int) -> None:
         if self.bar is not None:
+            self.bar.set_postfix_str(f"t = {step * self.dt:.6g} s, {n_cells} cells", refresh=False)
             self.bar.update(step - self.shown)
-            self.bar.set_postfix_str(f"t = {step * self.dt:.6g} s, {n_cells} cells")
         else:
             rate = (step - self.first) / max(_time.monotonic() - self.start, 1e-9)
             pct = 100 * (step - self.first) / self.total

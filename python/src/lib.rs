@@ -740,6 +740,14 @@ fn sweep_merge(
     Ok((r.total, finished, r.failed))
 }
 
+/// The core's effective clock (GHz), read as the benchmarks read it
+/// (`biofilm_ib::studies::bench::effective_clock_ghz`), to print beside a
+/// wall time.
+#[pyfunction]
+fn effective_clock_ghz() -> f64 {
+    biofilm_ib::studies::bench::effective_clock_ghz(20_000_000)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -754,6 +762,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_shard, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_pending, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(effective_clock_ghz, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
