@@ -602,9 +602,10 @@ fn run(
             ))
             .into())
         }
-        Err(r @ biofilm_ib::run::output::OutDirRefusal::NotADirectory) => {
-            return Err(InputError(format!("--out {}: {r}", out.display())).into())
-        }
+        Err(
+            r @ (biofilm_ib::run::output::OutDirRefusal::NotADirectory
+            | biofilm_ib::run::output::OutDirRefusal::Unreadable),
+        ) => return Err(InputError(format!("--out {}: {r}", out.display())).into()),
         _ => {}
     }
     // The run writes its resolved scenario.toml into --out: never over the

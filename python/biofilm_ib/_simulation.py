@@ -32,6 +32,15 @@ def preset_descriptions() -> dict:
     return dict(_core.presets())
 
 
+def _plain(value):
+    """numpy scalars (and lists of them) as Python's own values."""
+    if type(value).__module__ == "numpy" and hasattr(value, "item"):
+        return value.item() if getattr(value, "ndim", 0) == 0 else value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
 class Scenario:
     """A scenario: a preset or a TOML file/text, with overrides.
 
@@ -54,8 +63,9 @@ class Scenario:
 
     def set(self, key: str, value: Any) -> "Scenario":
         """Sets ``key`` (``section.key``) to ``value`` (bool, int, float, str
-        or a list of them) and returns the scenario, so that sets chain."""
-        self._core = self._core.with_value(key, value)
+        or a list of them; numpy scalars are taken as their Python values)
+        and returns the scenario, so that sets chain."""
+        self._core = self._core.with_value(key, _plain(value))
         return self
 
     def copy(self) -> "Scenario":
@@ -222,6 +232,11 @@ class Simulation:
                     bar.update(self.iteration, self._core.n_cells)
                 if period and self.iteration % period == 0 and callback is not None:
                     callback(self)
+        except KeyboardInterrupt:
+            # Ctrl-C between two pieces of the run (in the progress bar or a
+            # callback): stop here as the CLI stops — checkpoint, summary
+            self._core.stop_here()
+            raise
         finally:
             if bar is not None:
                 bar.close()
@@ -336,7 +351,10 @@ class Simulation:
         return self._core.substrate()
 
     def pressure(self) -> np.ndarray:
-        """The pressure (dyn/cm², mean zero), shape (ny, nx)."""
+        """The pressure (dyn/cm², mean zero), shape (ny, nx), recovered from
+        the last step as the ParaView frames' pressure is: zero before the
+        first step and right after a resume (the checkpoint holds no
+        pressure), until one step has been taken."""
         return self._core.pressure()
 
     def diagnostics(self) -> dict:

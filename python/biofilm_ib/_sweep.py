@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import uuid
 from pathlib import Path
 from typing import Optional, Union
 
@@ -32,10 +33,18 @@ def _sweep_source(spec) -> tuple:
 
 
 def load_sweep(path) -> dict:
-    """A sweep file as a dict (to change before :func:`sweep`)."""
-    import tomllib  # Python 3.11+; on 3.9–3.10 use the `tomli` package
+    """A sweep file as a dict (to change before :func:`sweep`). A scenario
+    file named by its ``base`` stays relative to the sweep file's folder
+    only when the file itself is passed to :func:`sweep`; from a dict it is
+    relative to the working directory."""
+    p = os.fspath(path)
+    return json.loads(_core.json_from_toml(Path(p).read_text(), p))
 
-    return tomllib.loads(Path(os.fspath(path)).read_text())
+
+def task_key(run: int, tag: str) -> str:
+    """The Dask key of run ``run`` (its index in (point, seed) order) in
+    the sweep call tagged ``tag``."""
+    return f"biofilm-ib-run-{run}-{tag}"
 
 
 def _run_share(text: str, origin: str, base: str, out: str, k: int, n: int, force: bool):
@@ -112,10 +121,14 @@ def sweep(
         jobs = jobs or os.cpu_count() or 1
         _core.sweep_shard(text, origin, base, str(out), 1, 1, force, jobs)
     elif todo:
+        # workers may start elsewhere: the directory as an absolute path;
+        # keys unique to this call, so a rerun is never a cached result
+        where = str(out.resolve())
+        tag = uuid.uuid4().hex[:12]
         futures = [
             client.submit(
-                _run_share, text, origin, base, str(out), i + 1, n, force,
-                key=f"biofilm-ib-run-{i}-{os.getpid()}-{id(out)}",
+                _run_share, text, origin, base, where, i + 1, n, force,
+                key=task_key(i, tag),
                 pure=False,
                 retries=retries,
             )

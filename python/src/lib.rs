@@ -13,7 +13,7 @@ use biofilm_ib::scenario::{self, Scenario, ScenarioError, UM};
 use biofilm_ib::studies::sweep::{self as sweeps, Part, Sweep};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::create_exception;
-use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::path::{Path, PathBuf};
@@ -78,6 +78,15 @@ fn value_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
     if v.is_instance_of::<PyString>() {
         return v.extract::<String>();
     }
+    // numpy scalars and other numbers: integers by `__index__`, reals by
+    // `__float__`
+    if v.hasattr("__index__")? {
+        return Ok(v.call_method0("__index__")?.extract::<i64>()?.to_string());
+    }
+    if v.hasattr("__float__")? && !v.hasattr("__len__")? {
+        let f = v.call_method0("__float__")?;
+        return value_text(&f);
+    }
     if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
         let mut parts = Vec::new();
         for item in v.try_iter()? {
@@ -109,6 +118,8 @@ struct PyScenario {
     sets: Vec<String>,
     /// The scenario with the overrides applied.
     inner: Scenario,
+    /// The file it was read from, if any (a run never writes over it).
+    path: Option<PathBuf>,
 }
 
 impl PyScenario {
@@ -119,6 +130,7 @@ impl PyScenario {
             origin,
             sets,
             inner,
+            path: None,
         })
     }
 }
@@ -148,6 +160,7 @@ impl PyScenario {
                 origin: source.into(),
                 sets: Vec::new(),
                 inner,
+                path: Some(path.to_path_buf()),
             })
         } else {
             Self::build(source.into(), "<string>".into(), Vec::new())
@@ -157,9 +170,16 @@ impl PyScenario {
     /// A copy with `key` set to `value` (checked now: a bad key or value
     /// raises `ScenarioError` with the CLI's message).
     fn with_value(&self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let text = value_text(value).map_err(|e| {
+            Python::attach(|py| {
+                ScenarioInputError::new_err(format!("invalid value for `{key}`: {}", e.value(py)))
+            })
+        })?;
         let mut sets = self.sets.clone();
-        sets.push(format!("{key}={}", value_text(value)?));
-        Self::build(self.text.clone(), self.origin.clone(), sets)
+        sets.push(format!("{key}={text}"));
+        let mut next = Self::build(self.text.clone(), self.origin.clone(), sets)?;
+        next.path = self.path.clone();
+        Ok(next)
     }
 
     /// The overrides so far, as `--set` takes them.
@@ -204,13 +224,17 @@ impl PyScenario {
 }
 
 /// A model with its outputs: the library's `Simulation`.
-#[pyclass(name = "Simulation", module = "biofilm_ib._core", unsendable)]
+#[pyclass(name = "Simulation", module = "biofilm_ib._core")]
 struct PySimulation {
     sim: Simulation,
     /// The fluid-step threads asked for (None: the CLI's automatic choice).
     threads: Option<usize>,
     /// Whether the last invocation finished (its summary is written).
     finished: bool,
+    /// Why the run cannot go on (it blew up, or an output failed).
+    dead: Option<String>,
+    /// When Ctrl-C was last looked for.
+    signals_checked: Instant,
 }
 
 fn cores() -> usize {
@@ -233,6 +257,17 @@ fn set_threads(sim: &mut Simulation, threads: Option<usize>) -> PyResult<()> {
 }
 
 impl PySimulation {
+    /// Refuses to go on from a state that blew up (or whose outputs
+    /// failed): that state is not worth stepping or saving.
+    fn alive(&self) -> PyResult<()> {
+        match &self.dead {
+            None => Ok(()),
+            Some(why) => Err(PyRuntimeError::new_err(format!(
+                "this simulation stopped ({why}); it cannot go on from that state: Simulation.resume(dir) continues from the run's last checkpoint"
+            ))),
+        }
+    }
+
     fn end_step(&self) -> u64 {
         self.sim.scenario.end_step()
     }
@@ -292,10 +327,36 @@ impl PySimulation {
                 )?;
             }
         }
+        if let (Some(d), Some(p)) = (&out, &scenario.path) {
+            // the run writes its resolved scenario.toml into out: never over
+            // the file the scenario was read from
+            if let (Ok(a), Ok(b)) = (p.canonicalize(), d.join("scenario.toml").canonicalize()) {
+                if a == b {
+                    return Err(OutputError::new_err(format!(
+                        "out={}: the run writes its resolved scenario.toml there, over the scenario file {} it was read from; choose another output directory",
+                        d.display(),
+                        p.display()
+                    )));
+                }
+            }
+        }
         if let Some(d) = &out {
             match output::check_out_dir(d) {
                 Err(OutDirRefusal::NotEmpty) if force => {
-                    output::clear_run_outputs(d).map_err(|e| OutputError::new_err(e.to_string()))?;
+                    let kept = output::clear_run_outputs(d)
+                        .map_err(|e| OutputError::new_err(e.to_string()))?;
+                    if !kept.is_empty() {
+                        let names: Vec<String> =
+                            kept.iter().take(3).map(|p| p.display().to_string()).collect();
+                        let msg = format!(
+                            "force=True: the earlier run's outputs in {} were removed; {} other entries left as they are ({})",
+                            d.display(),
+                            kept.len(),
+                            names.join(", ")
+                        );
+                        let warning = py.get_type::<pyo3::exceptions::PyUserWarning>();
+                        PyErr::warn(py, &warning, &std::ffi::CString::new(msg).expect("no NUL"), 2)?;
+                    }
                 }
                 Err(OutDirRefusal::NotEmpty) => {
                     return Err(OutputError::new_err(format!(
@@ -313,6 +374,8 @@ impl PySimulation {
             sim,
             threads,
             finished: false,
+            dead: None,
+            signals_checked: Instant::now(),
         })
     }
 
@@ -331,6 +394,8 @@ impl PySimulation {
             sim,
             threads,
             finished: false,
+            dead: None,
+            signals_checked: Instant::now(),
         })
     }
 
@@ -342,6 +407,7 @@ impl PySimulation {
     /// continued from its checkpoint as `resume --end-s` would).
     #[pyo3(signature = (end_s=None, steps=None, keep_end=false))]
     fn prepare(&mut self, end_s: Option<f64>, steps: Option<u64>, keep_end: bool) -> PyResult<u64> {
+        self.alive()?;
         let dt = self.sim.model.params.dt;
         let now = self.sim.model.state.step;
         if let Some(t) = end_s {
@@ -404,20 +470,19 @@ impl PySimulation {
     /// `KeyboardInterrupt`. Returns "paused" or "completed"; a blow-up
     /// raises `BlowUpError` (outputs kept).
     fn advance(&mut self, py: Python<'_>, until: u64) -> PyResult<&'static str> {
+        self.alive()?;
         let end = self.end_step();
         let sim = &mut self.sim;
-        let interrupted = Arc::new(AtomicBool::new(false));
-        let flag = interrupted.clone();
+        let mut signal: Option<PyErr> = None;
         let stop = sim.stop.clone();
         stop.store(false, Ordering::Relaxed);
+        let checked = &mut self.signals_checked;
         let result = py.detach(|| {
-            let mut last = Instant::now();
-            sim.advance(end, until, &mut |m| {
-                if m.state.step.is_multiple_of(64) && last.elapsed() > Duration::from_millis(100) {
-                    last = Instant::now();
-                    let signal = Python::attach(|py| py.check_signals());
-                    if signal.is_err() {
-                        flag.store(true, Ordering::Relaxed);
+            sim.advance(end, until, &mut |_| {
+                if signal.is_none() && checked.elapsed() > Duration::from_millis(100) {
+                    *checked = Instant::now();
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        signal = Some(e);
                         stop.store(true, Ordering::Relaxed);
                     }
                 }
@@ -426,26 +491,38 @@ impl PySimulation {
         self.sim.stop.store(false, Ordering::Relaxed);
         match result {
             Ok(Advance::Paused) => Ok("paused"),
-            Ok(Advance::Finished(s)) => {
-                self.finished = true;
-                if interrupted.load(Ordering::Relaxed) {
-                    self.finished = false;
-                    Err(PyKeyboardInterrupt::new_err(format!(
-                        "interrupted at step {} (t = {} s); the state is intact and run() goes on from here",
-                        s.final_step,
-                        output::format_time(s.simulated_time_s, self.sim.model.params.dt)
-                    )))
-                } else {
+            Ok(Advance::Finished(s)) => match signal {
+                // stopped as the CLI's Ctrl-C stops: the state is intact and
+                // a later run goes on from it
+                Some(e) => Err(e),
+                None => {
+                    self.finished = true;
                     Ok(if s.status == "completed" {
                         "completed"
                     } else {
                         "interrupted"
                     })
                 }
-            }
+            },
             Err(e) => {
-                self.finished = true;
-                Err(run_err(e))
+                let err = run_err(e);
+                self.dead = Some(err.to_string());
+                Err(err)
+            }
+        }
+    }
+
+    /// After an interruption between `advance` calls (Ctrl-C in Python
+    /// code, a callback): what the CLI's Ctrl-C writes — a checkpoint, the
+    /// summary `interrupted`. Nothing when no invocation is in progress.
+    fn stop_here(&mut self) -> PyResult<bool> {
+        self.alive()?;
+        match self.sim.stop_here() {
+            Ok(s) => Ok(s.is_some()),
+            Err(e) => {
+                let err = run_err(e);
+                self.dead = Some(err.to_string());
+                Err(err)
             }
         }
     }
@@ -455,6 +532,7 @@ impl PySimulation {
     /// continue from it bit for bit.
     #[pyo3(signature = (dir=None))]
     fn checkpoint(&mut self, dir: Option<PathBuf>) -> PyResult<PathBuf> {
+        self.alive()?;
         let d = match dir.or_else(|| self.sim.dir().map(Path::to_path_buf)) {
             Some(d) => d,
             None => {
@@ -657,6 +735,16 @@ fn presets() -> PyResult<Vec<(String, String)>> {
         .collect()
 }
 
+/// JSON text of TOML text (a sweep file read into a dict, on every
+/// Python ≥ 3.9, which `tomllib` is not).
+#[pyfunction]
+fn json_from_toml(text: &str, origin: &str) -> PyResult<String> {
+    let v: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ScenarioInputError::new_err(format!("{origin}: {e}")))?;
+    serde_json::to_string(&v).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
 /// TOML text of a JSON object (a sweep given as a dict).
 #[pyfunction]
 fn toml_from_json(json: &str) -> PyResult<String> {
@@ -702,9 +790,29 @@ fn sweep_shard(
         force,
         stop: Arc::new(AtomicBool::new(false)),
     };
+    let mut signal = None;
     let r = py
-        .detach(|| sweeps::run(&sw, &out, &opts, &|_, _| {}))
+        .detach(|| {
+            std::thread::scope(|scope| {
+                let runs = scope.spawn(|| sweeps::run(&sw, &out, &opts, &|_, _| {}));
+                // Ctrl-C: the runs in flight are abandoned (redone next
+                // time), as the CLI's sweep does
+                while !runs.is_finished() {
+                    std::thread::sleep(Duration::from_millis(100));
+                    if signal.is_none() {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            signal = Some(e);
+                            opts.stop.store(true, Ordering::Relaxed);
+                        }
+                    }
+                }
+                runs.join().expect("the sweep's thread does not panic")
+            })
+        })
         .map_err(|e| OutputError::new_err(e.to_string()))?;
+    if let Some(e) = signal {
+        return Err(e);
+    }
     Ok((r.total, r.skipped, r.ran, r.failed))
 }
 
@@ -751,6 +859,17 @@ fn effective_clock_ghz() -> f64 {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // The library's warnings (e.g. a picture time past the end) on stderr,
+    // as the CLI prints them; BIOFILM_LOG sets the level as for the CLI.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("BIOFILM_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .with_target(false)
+        .try_init();
     m.add("ScenarioError", py.get_type::<ScenarioInputError>())?;
     m.add("BlowUpError", py.get_type::<BlowUpError>())?;
     m.add("OutputError", py.get_type::<OutputError>())?;
@@ -758,6 +877,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySimulation>()?;
     m.add_function(wrap_pyfunction!(presets, m)?)?;
     m.add_function(wrap_pyfunction!(toml_from_json, m)?)?;
+    m.add_function(wrap_pyfunction!(json_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_runs, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_shard, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_pending, m)?)?;

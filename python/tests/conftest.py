@@ -27,6 +27,17 @@ def cli() -> str:
     return str(exe)
 
 
+def need(module: str):
+    """The module, or the test skipped without it, unless the package's
+    extras are required (scripts/test sets BIOFILM_REQUIRE_PY_EXTRAS=1,
+    having installed them): then a missing one fails."""
+    if os.environ.get("BIOFILM_REQUIRE_PY_EXTRAS"):
+        import importlib
+
+        return importlib.import_module(module)
+    return pytest.importorskip(module)
+
+
 def run_cli(cli, *args, check=True):
     return subprocess.run([cli, *map(str, args)], capture_output=True, text=True, check=check)
 

@@ -13,9 +13,9 @@ import pytest
 
 import biofilm_ib as bf
 from biofilm_ib import _core
-from conftest import ROOT, run_cli
+from conftest import ROOT, need, run_cli
 
-distributed = pytest.importorskip("distributed")
+distributed = need("distributed")
 
 
 @pytest.fixture(scope="module")
@@ -89,13 +89,22 @@ def test_a_worker_killed_mid_sweep_does_not_stop_it(tmp_path, cli, client):
         for d in sorted((out / "runs").glob("p*")) if (out / "runs").is_dir() else []:
             if (d / "diagnostics.csv").is_file() and not (d / "result.json").exists():
                 rows = (d / "diagnostics.csv").read_text().count("\n")
-                if rows >= 3:  # well into the run
-                    in_progress = d.name
-                    victim = sorted(pids.values())[0]
+                if rows < 3:
+                    continue  # not yet well into the run
+                # the worker running this very run (one seed: run = point)
+                run = int(d.name[1:4])
+                prefix = f"biofilm-ib-run-{run}-"
+                busy = client.processing()
+                worker = next(
+                    (w for w, keys in busy.items() if any(str(k).startswith(prefix) for k in keys)),
+                    None,
+                )
+                if worker is not None and worker in pids:
+                    in_progress, victim = d.name, pids[worker]
                     os.kill(victim, signal.SIGKILL)
                     break
         time.sleep(0.05)
-    assert victim is not None, "no run was seen in progress to kill a worker under"
+    assert victim is not None, "no run was seen in progress to kill its worker"
     t.join(timeout=300)
     assert not t.is_alive()
     assert "error" not in done, done.get("error")

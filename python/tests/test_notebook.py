@@ -5,10 +5,10 @@ import time
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, need
 
-nbclient = pytest.importorskip("nbclient")
-nbformat = pytest.importorskip("nbformat")
+nbclient = need("nbclient")
+nbformat = need("nbformat")
 
 
 def test_quickstart_notebook_runs_top_to_bottom():

@@ -125,15 +125,21 @@ def test_checkpoint_and_resume_are_bit_for_bit_with_the_cli(tmp_path, cli):
     assert (tmp_path / "py2" / "checkpoint.json").read_bytes() == final
 
 
-def test_ctrl_c_stops_at_a_step_boundary_and_the_run_goes_on(tmp_path, cli):
+@pytest.mark.parametrize("how", ["quiet", "progress bar", "callback"])
+def test_ctrl_c_stops_at_a_step_boundary_and_the_run_goes_on(tmp_path, cli, how):
     sc = bf.Scenario.from_preset(FIG2).set("domain.nx", 64).set("domain.ny", 32)
     run_cli(cli, "run", FIG2, "--set", "domain.nx=64", "--set", "domain.ny=32",
             "--end-s", "0.1", "--out", tmp_path / "cli", "--quiet")
     sim = bf.Simulation(sc, out=tmp_path / "py")
+    kw = {
+        "quiet": dict(progress=False),
+        "progress bar": dict(progress=True),
+        "callback": dict(progress=False, callback=lambda s: None, every_steps=10),
+    }[how]
     timer = threading.Timer(0.3, _thread.interrupt_main)  # as Ctrl-C does
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        sim.run(end_s=0.1, progress=False)  # 80 000 steps, about 2 s
+        sim.run(end_s=0.1, **kw)  # 80 000 steps, about 2 s
     timer.join()
     stopped = sim.iteration
     assert 0 < stopped < 80000
@@ -153,7 +159,8 @@ def test_refusals_before_anything_is_written(tmp_path):
         bf.Simulation(bf.Scenario.from_preset(FIG2), out=out)
     assert [p.name for p in out.iterdir()] == ["mine.txt"]
     # force removes an earlier run's outputs only
-    sim = bf.Simulation(bf.Scenario.from_preset("lone-swimmer"), out=out, force=True)
+    with pytest.warns(UserWarning, match="mine.txt"):
+        sim = bf.Simulation(bf.Scenario.from_preset("lone-swimmer"), out=out, force=True)
     assert (out / "mine.txt").read_text() == "a user's file"
     with pytest.raises(ValueError, match="end_s"):
         sim.run(end_s=-1.0)
@@ -168,11 +175,58 @@ def test_refusals_before_anything_is_written(tmp_path):
 
 
 def test_a_blow_up_raises_with_when_and_where_and_keeps_the_outputs(tmp_path):
-    sc = bf.Scenario.from_preset(FIG2).set("time.dt_s", 1e-5).set("domain.nx", 64).set("domain.ny", 32)
+    sc = (
+        bf.Scenario.from_preset(FIG2).set("time.dt_s", 1e-5).set("domain.nx", 64)
+        .set("domain.ny", 32).set("output.interval_s", 1e-5)
+        .set("output.checkpoint_interval_s", 2e-5)
+    )
     with pytest.warns(RuntimeWarning):
         sim = bf.Simulation(sc, out=tmp_path / "b")
     with pytest.raises(bf.BlowUpError, match="step"):
         sim.run(end_s=0.05, progress=False)
-    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
-    assert summary["status"] == "blew_up"
+    summary = (tmp_path / "b" / "summary.json").read_text()
+    assert json.loads(summary)["status"] == "blew_up"
     assert (tmp_path / "b" / "diagnostics.csv").read_text().count("\n") >= 2
+    # nothing goes on from the blown-up state, nor overwrites the last good
+    # checkpoint or the summary that says where it blew up
+    good = (tmp_path / "b" / "checkpoint.json").read_bytes()
+    for attempt in (lambda: sim.run(progress=False), sim.step, sim.checkpoint,
+                    lambda: sim.run(end_s=0.1, progress=False)):
+        with pytest.raises(RuntimeError, match="cannot go on"):
+            attempt()
+    assert (tmp_path / "b" / "checkpoint.json").read_bytes() == good
+    assert (tmp_path / "b" / "summary.json").read_text() == summary
+    assert bf.Simulation.resume(tmp_path / "b").iteration == json.loads(good)["state"]["step"]
+
+
+def test_force_never_writes_over_the_scenario_file_it_reads(tmp_path, cli):
+    run = tmp_path / "run"
+    run_cli(cli, "run", "lone-swimmer", "--steps", "10", "--out", run, "--quiet")
+    (run / "scenario.toml").write_text((run / "scenario.toml").read_text() + "# my notes\n")
+    before = (run / "scenario.toml").read_text()
+    sc = bf.Scenario.from_toml(run / "scenario.toml")
+    with pytest.raises(bf.OutputError, match="over the scenario file"):
+        bf.Simulation(sc, out=run, force=True)
+    assert (run / "scenario.toml").read_text() == before
+    # force keeps a user's own files and says so
+    (run / "mine.txt").write_text("mine")
+    with pytest.warns(UserWarning, match="mine.txt"):
+        bf.Simulation(bf.Scenario.from_preset("lone-swimmer"), out=run, force=True)
+    assert (run / "mine.txt").read_text() == "mine"
+
+
+def test_an_end_before_one_step_is_refused_naming_the_key(tmp_path):
+    sim = bf.Simulation(bf.Scenario.from_preset("lone-swimmer"), out=tmp_path / "r")
+    toml = (tmp_path / "r" / "scenario.toml").read_text()
+    with pytest.raises(bf.ScenarioError, match="time.end_s"):
+        sim.run(end_s=1e-9)
+    assert (tmp_path / "r" / "scenario.toml").read_text() == toml
+
+
+def test_a_simulation_runs_in_another_thread(tmp_path):
+    sim = bf.Simulation(bf.Scenario.from_preset("lone-swimmer"))
+    done = []
+    t = threading.Thread(target=lambda: done.append(sim.run(steps=200, progress=False)))
+    t.start()
+    t.join()
+    assert done == ["completed"] and sim.iteration == 200

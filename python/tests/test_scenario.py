@@ -67,3 +67,28 @@ def test_from_toml_reads_files_and_text(tmp_path, cli):
         bf.Scenario.from_toml(empty)
     with pytest.raises(bf.ScenarioError, match="unknown preset"):
         bf.Scenario.from_preset("fig99")
+
+
+def test_numpy_numbers_are_values_like_pythons():
+    import numpy as np
+
+    a = bf.Scenario.from_preset("lone-swimmer").set("domain.nx", np.int64(64)).set(
+        "time.dt_s", np.float32(2.5e-6)
+    )
+    b = bf.Scenario.from_preset("lone-swimmer").set("domain.nx", 64).set(
+        "time.dt_s", float(np.float32(2.5e-6))
+    )
+    assert a.to_toml() == b.to_toml()
+    with pytest.raises(ValueError, match="bool, int, float, str"):
+        bf.Scenario.from_preset("lone-swimmer").set("domain.nx", {"a": 1})
+
+
+def test_a_sweep_file_reads_into_a_dict():
+    from conftest import ROOT
+
+    spec = bf.load_sweep(ROOT / "sweeps" / "links-x-motility.toml")
+    assert spec["base"] == "fig2-motile-strong"
+    assert [p["key"] for p in spec["parameter"]] == [
+        "links.stiffness_dyn_per_cm2",
+        "motility.swimming",
+    ]

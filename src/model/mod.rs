@@ -293,6 +293,15 @@ impl StageTimers {
         now
     }
 
+    /// The time accumulated since `earlier` (a copy taken before).
+    pub fn since(&self, earlier: &StageTimers) -> StageTimers {
+        let mut d = self.clone();
+        for (t, e) in d.total.iter_mut().zip(earlier.total.iter()) {
+            *t = t.saturating_sub(*e);
+        }
+        d
+    }
+
     /// Microseconds per step of each stage over `steps` steps.
     pub fn per_step_us(&self, steps: u64) -> Vec<(&'static str, f64)> {
         let n = steps.max(1) as f64;

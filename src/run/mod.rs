@@ -100,6 +100,16 @@ pub enum Advance {
     Finished(Box<Summary>),
 }
 
+/// An invocation of the loop in progress: where it started, the time spent
+/// stepping (pauses between [`Simulation::advance`] calls are not counted),
+/// and the stage timers at its start.
+#[derive(Clone, Debug)]
+struct Invocation {
+    first: u64,
+    active: std::time::Duration,
+    timers: crate::model::StageTimers,
+}
+
 /// A model with its output schedule and files: the run loop.
 pub struct Simulation {
     /// The model.
@@ -120,10 +130,13 @@ pub struct Simulation {
     /// checkpoint.
     pub stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
     /// The invocation in progress (paused between [`Simulation::advance`]
-    /// calls): its first step and when it started.
-    invocation: Option<(u64, Instant)>,
+    /// calls).
+    invocation: Option<Invocation>,
     /// Whether the start (the row at t = 0) has been written.
     started: bool,
+    /// When the current [`Simulation::advance`] (or [`Simulation::stop_here`])
+    /// call began: its time counts towards the invocation's wall time.
+    call_started: Instant,
     /// The output directory, if any.
     dir: Option<std::path::PathBuf>,
 }
@@ -194,6 +207,7 @@ impl Simulation {
             stop: Default::default(),
             invocation: None,
             started: false,
+            call_started: Instant::now(),
             dir,
         }
     }
@@ -240,7 +254,8 @@ impl Simulation {
             rows.period().unwrap_or(1),
         )?);
         if !sets.is_empty() {
-            crate::run::output::write_atomic(&path, scenario.to_toml().as_bytes())?;
+            // as the run wrote it (and as `set_end` writes it)
+            crate::run::output::write_atomic(&path, resolved_toml(&model, &scenario).as_bytes())?;
         }
         let vtk = match scenario.output.vtk_interval_s {
             Some(_) => Some(crate::run::output::VtkWriter::new(
@@ -276,7 +291,10 @@ impl Simulation {
             }
             .into());
         }
-        self.scenario.time.end_s = end_s;
+        let mut sc = self.scenario.clone();
+        sc.time.end_s = end_s;
+        sc.validate()?;
+        self.scenario = sc;
         if let Some(d) = &self.dir {
             crate::run::output::write_atomic(
                 &d.join("scenario.toml"),
@@ -293,6 +311,8 @@ impl Simulation {
     /// scenario and empty tables, so that a run resumed there continues
     /// this one from this step (never over an existing directory's files).
     pub fn checkpoint_into(&mut self, dir: &std::path::Path) -> Result<(), RunError> {
+        // never a state that has blown up (as every checkpoint of the loop)
+        self.model.check_fluid()?;
         let own = match (&self.dir, dir.canonicalize()) {
             (Some(d), Ok(c)) => d.canonicalize().is_ok_and(|d| d == c),
             _ => false,
@@ -373,9 +393,31 @@ impl Simulation {
         until: u64,
         progress: &mut dyn FnMut(&Model),
     ) -> Result<Advance, RunError> {
-        let until = until.min(end_step);
+        self.call_started = Instant::now();
+        let result = self.advance_inner(end_step, until.min(end_step), progress);
+        if let Some(inv) = &mut self.invocation {
+            inv.active += self.call_started.elapsed();
+        }
+        if result.is_err() {
+            // an output error: this invocation is over (a blow-up has
+            // already finished it)
+            self.invocation = None;
+        }
+        result
+    }
+
+    fn advance_inner(
+        &mut self,
+        end_step: u64,
+        until: u64,
+        progress: &mut dyn FnMut(&Model),
+    ) -> Result<Advance, RunError> {
         if self.invocation.is_none() {
-            self.invocation = Some((self.model.state.step, Instant::now()));
+            self.invocation = Some(Invocation {
+                first: self.model.state.step,
+                active: std::time::Duration::ZERO,
+                timers: self.model.work.timers.clone(),
+            });
             if self.model.state.step == 0 && !self.started {
                 self.started = true;
                 match self.write_all(Moment::Start, true) {
@@ -400,13 +442,7 @@ impl Simulation {
             }
             progress(&self.model);
             if self.stop.load(std::sync::atomic::Ordering::Relaxed) {
-                return match self.write_all(Moment::Interrupted, false) {
-                    Err(RunError::BlowUp(b)) => self.finish(end_step, Some(b)),
-                    other => {
-                        other?;
-                        self.finish(end_step, None)
-                    }
-                };
+                return self.interrupt(end_step);
             }
         }
         if self.model.state.step < end_step {
@@ -422,15 +458,47 @@ impl Simulation {
         }
     }
 
+    /// Stops the paused invocation here as Ctrl-C stops it (a checkpoint,
+    /// the summary with status `interrupted`), for a caller that was
+    /// interrupted between [`Simulation::advance`] calls. Without an
+    /// invocation in progress, nothing is written and None returned.
+    pub fn stop_here(&mut self) -> Result<Option<Summary>, RunError> {
+        if self.invocation.is_none() {
+            return Ok(None);
+        }
+        self.call_started = Instant::now();
+        let end = self.scenario.end_step();
+        match self.interrupt(end)? {
+            Advance::Finished(s) => Ok(Some(*s)),
+            Advance::Paused => unreachable!("interrupt finishes the invocation"),
+        }
+    }
+
+    /// The Ctrl-C moment: the checkpoint (after the blow-up check), then the
+    /// end of the invocation.
+    fn interrupt(&mut self, end_step: u64) -> Result<Advance, RunError> {
+        match self.write_all(Moment::Interrupted, false) {
+            Err(RunError::BlowUp(b)) => self.finish(end_step, Some(b)),
+            other => {
+                other?;
+                self.finish(end_step, None)
+            }
+        }
+    }
+
     /// Ends the invocation: the summary, handed to every writer.
     fn finish(&mut self, end_step: u64, failure: Option<BlowUp>) -> Result<Advance, RunError> {
-        let (first, start) = self
-            .invocation
-            .take()
-            .unwrap_or((self.model.state.step, Instant::now()));
+        let inv = self.invocation.take().unwrap_or_else(|| Invocation {
+            first: self.model.state.step,
+            active: std::time::Duration::ZERO,
+            timers: self.model.work.timers.clone(),
+        });
+        let first = inv.first;
         let interrupted = failure.is_none() && self.model.state.step < end_step;
         let steps = self.model.state.step - first;
-        let wall = start.elapsed().as_secs_f64();
+        // (the time of the call that finishes is added by `advance` after
+        // this returns: counted here from the call's own start)
+        let wall = (inv.active + self.call_started.elapsed()).as_secs_f64();
         let summary = Summary {
             status: if failure.is_some() {
                 "blew_up"
@@ -459,6 +527,7 @@ impl Simulation {
                 .model
                 .work
                 .timers
+                .since(&inv.timers)
                 .per_step_us(steps)
                 .into_iter()
                 .map(|(k, v)| (k.to_string(), v))

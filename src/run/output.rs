@@ -134,6 +134,8 @@ pub enum OutDirRefusal {
     NotEmpty,
     /// It exists and is a file, not a directory.
     NotADirectory,
+    /// It exists but cannot be listed: what is in it is unknown.
+    Unreadable,
 }
 
 impl std::fmt::Display for OutDirRefusal {
@@ -141,6 +143,7 @@ impl std::fmt::Display for OutDirRefusal {
         f.write_str(match self {
             OutDirRefusal::NotEmpty => "the directory exists and is not empty",
             OutDirRefusal::NotADirectory => "exists and is not a directory",
+            OutDirRefusal::Unreadable => "the directory exists but cannot be listed",
         })
     }
 }
@@ -152,11 +155,14 @@ pub fn check_out_dir(dir: &Path) -> Result<(), OutDirRefusal> {
     if dir.exists() && !dir.is_dir() {
         return Err(OutDirRefusal::NotADirectory);
     }
-    let empty = std::fs::read_dir(dir).map_or(true, |mut d| d.next().is_none());
-    if dir.is_dir() && !empty {
-        return Err(OutDirRefusal::NotEmpty);
+    if !dir.is_dir() {
+        return Ok(());
     }
-    Ok(())
+    match std::fs::read_dir(dir).map(|mut d| d.next().is_none()) {
+        Err(_) => Err(OutDirRefusal::Unreadable),
+        Ok(false) => Err(OutDirRefusal::NotEmpty),
+        Ok(true) => Ok(()),
+    }
 }
 
 /// A CSV file written row by row.

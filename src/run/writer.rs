@@ -41,7 +41,7 @@ impl Moment {
 }
 
 /// An output of a run.
-pub trait Writer: Send {
+pub trait Writer: Send + Sync {
     /// After every step, also the one that blew up: what the step itself
     /// produced (its events).
     fn stepped(&mut self, _model: &Model) -> Result<(), OutputError> {
