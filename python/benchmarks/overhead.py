@@ -9,7 +9,10 @@ machine's drift falls on both alike.
 What is timed:
 - CLI: the `biofilm-ib run` process, start to exit (model build, run, files).
 - Python: `Simulation(scenario, out)` plus `sim.run()`, in this process
-  (interpreter and imports already up, as in a notebook).
+  (interpreter and imports already up, as in a notebook), without and with
+  the progress bar;
+- Python process: the same in a fresh `python -c` process, start to exit
+  (the interpreter and `import biofilm_ib`, with numpy, counted).
 Both write the same files. Each summary.json's loop time (`wall_s`) is
 reported beside them. The core's effective clock (the benchmarks' multiply
 chain) is read before and after.
@@ -44,18 +47,27 @@ def main():
     ap.add_argument("--cli", default=os.environ.get("BIOFILM_IB_BIN", str(ROOT / "target/release/biofilm-ib")))
     a = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bf-overhead-"))
-    times = {"cli": [], "python": [], "python+bar": []}
+    times = {"cli": [], "python": [], "python+bar": [], "python process": []}
     loops = {k: [] for k in times}
     clock = [mhz()]
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     for r in range(a.rounds):
-        order = ["cli", "python", "python+bar"] if r % 2 == 0 else ["python+bar", "python", "cli"]
+        order = ["cli", "python", "python+bar", "python process"]
+        if r % 2:
+            order.reverse()
         for kind in order:
             out = tmp / f"{kind}-{r}"
             t0 = time.perf_counter()
             if kind == "cli":
                 subprocess.run([a.cli, "run", "fig2-motile-strong", "--end-s", repr(a.end_s),
                                 "--out", str(out), "--quiet"], check=True)
+            elif kind == "python process":
+                code = (
+                    "import biofilm_ib as bf; "
+                    f"bf.Simulation(bf.Scenario.from_preset('fig2-motile-strong'), out={str(out)!r})"
+                    f".run(end_s={a.end_s!r}, progress=False)"
+                )
+                subprocess.run([sys.executable, "-c", code], check=True)
             else:
                 sim = bf.Simulation(bf.Scenario.from_preset("fig2-motile-strong"), out=out)
                 sim.run(end_s=a.end_s, progress=(kind == "python+bar"))
@@ -80,7 +92,8 @@ def main():
     ]
     names = {"cli": "`biofilm-ib run … --quiet` (the process)",
              "python": "`Simulation(...).run(progress=False)`",
-             "python+bar": "`Simulation(...).run()` with its progress bar"}
+             "python+bar": "`Simulation(...).run()` with its progress bar",
+             "python process": "the same in a fresh `python -c` process (interpreter and imports counted)"}
     for k in times:
         lines.append(f"| {names[k]} | {med[k]:.3f} | {ratio[k]:.4f} | {statistics.median(loops[k]):.3f} |")
     lines += [

@@ -257,6 +257,18 @@ fn set_threads(sim: &mut Simulation, threads: Option<usize>) -> PyResult<()> {
 }
 
 impl PySimulation {
+    /// A new or resumed simulation, on `threads` fluid-step threads.
+    fn wrap(mut sim: Simulation, threads: Option<usize>) -> PyResult<Self> {
+        set_threads(&mut sim, threads)?;
+        Ok(PySimulation {
+            sim,
+            threads,
+            finished: false,
+            dead: None,
+            signals_checked: Instant::now(),
+        })
+    }
+
     /// Refuses to go on from a state that blew up (or whose outputs
     /// failed): that state is not worth stepping or saving.
     fn alive(&self) -> PyResult<()> {
@@ -368,15 +380,8 @@ impl PySimulation {
                 Ok(()) => {}
             }
         }
-        let mut sim = Simulation::from_model(model, sc, out.as_deref()).map_err(run_err)?;
-        set_threads(&mut sim, threads)?;
-        Ok(PySimulation {
-            sim,
-            threads,
-            finished: false,
-            dead: None,
-            signals_checked: Instant::now(),
-        })
+        let sim = Simulation::from_model(model, sc, out.as_deref()).map_err(run_err)?;
+        Self::wrap(sim, threads)
     }
 
     /// `Simulation.resume(dir, end_s=None)`: the run in `dir` continued from
@@ -388,15 +393,8 @@ impl PySimulation {
             .map(|t| format!("time.end_s={t:e}"))
             .into_iter()
             .collect();
-        let mut sim = Simulation::resume(&dir, &sets).map_err(run_err)?;
-        set_threads(&mut sim, threads)?;
-        Ok(PySimulation {
-            sim,
-            threads,
-            finished: false,
-            dead: None,
-            signals_checked: Instant::now(),
-        })
+        let sim = Simulation::resume(&dir, &sets).map_err(run_err)?;
+        Self::wrap(sim, threads)
     }
 
     /// The step the next `advance` runs to, for a run to `end_s` (s) or
