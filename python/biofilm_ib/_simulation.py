@@ -41,6 +41,17 @@ def _plain(value):
     return value
 
 
+def _dotted(tree: dict, prefix: str = "") -> list:
+    """Every dotted key of a nested dict."""
+    keys = []
+    for k, v in tree.items():
+        name = f"{prefix}{k}"
+        keys.append(name)
+        if isinstance(v, dict):
+            keys.extend(_dotted(v, name + "."))
+    return keys
+
+
 class Scenario:
     """A scenario: a preset or a TOML file/text, with overrides.
 
@@ -80,10 +91,15 @@ class Scenario:
         return json.loads(self._core.to_json())
 
     def __getitem__(self, key: str) -> Any:
-        node: Any = self.to_dict()
+        tree = self.to_dict()
+        node: Any = tree
         for part in key.split("."):
             if not isinstance(node, dict) or part not in node:
-                raise KeyError(key)
+                import difflib
+
+                near = difflib.get_close_matches(key, _dotted(tree), n=3)
+                hint = f"; did you mean {' or '.join(near)}?" if near else ""
+                raise KeyError(f"no scenario key {key!r}{hint}")
             node = node[part]
         return node
 
@@ -109,6 +125,16 @@ class Scenario:
         return f"Scenario({self._core.origin}{' with ' + sets if sets else ''})"
 
 
+def _cells(n: int) -> str:
+    return f"{n} cell{'' if n == 1 else 's'}"
+
+
+def _clock(seconds: float) -> str:
+    """h:mm:ss."""
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
 class _Progress:
     """A progress bar: tqdm's where it is installed, else one line on stderr."""
 
@@ -124,17 +150,29 @@ class _Progress:
         except ImportError:
             self.bar = None
         self.shown = first
+        self.last_pct = -1.0
 
     def update(self, step: int, n_cells: int) -> None:
         if self.bar is not None:
-            self.bar.set_postfix_str(f"t = {step * self.dt:.6g} s, {n_cells} cells", refresh=False)
+            self.bar.set_postfix_str(f"t = {step * self.dt:.6g} s, {_cells(n_cells)}", refresh=False)
             self.bar.update(step - self.shown)
         else:
-            rate = (step - self.first) / max(_time.monotonic() - self.start, 1e-9)
-            pct = 100 * (step - self.first) / self.total
+            done = step - self.first
+            elapsed = _time.monotonic() - self.start
+            rate = done / max(elapsed, 1e-9)
+            pct = 100 * done / self.total
+            # on a terminal every update, redrawn; to a file or pipe a line
+            # every tenth of the run
+            tty = sys.stderr.isatty()
+            if not tty and int(pct // 10) == int(self.last_pct // 10) and step < self.target:
+                self.shown = step
+                return
+            self.last_pct = pct
+            left = (self.target - step) / max(rate, 1e-9)
             sys.stderr.write(
-                f"\r{pct:5.1f}%  t = {step * self.dt:.6g} of {self.target * self.dt:.6g} s, "
-                f"{n_cells} cells, {rate:.0f} steps/s"
+                f"{chr(13) if tty else ''}{pct:5.1f}%  t = {step * self.dt:.6g} of "
+                f"{self.target * self.dt:.6g} s, {_cells(n_cells)}, {rate:.0f} steps/s, "
+                f"{_clock(elapsed)} elapsed, {_clock(left)} left{'' if tty else chr(10)}"
             )
             sys.stderr.flush()
         self.shown = step
@@ -142,7 +180,7 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
-        else:
+        elif sys.stderr.isatty():
             sys.stderr.write("\n")
             sys.stderr.flush()
 
@@ -368,5 +406,5 @@ class Simulation:
     def __repr__(self) -> str:
         return (
             f"Simulation(t = {self.time:.6g} s of {self.end_s:.6g} s, step {self.iteration}, "
-            f"{self._core.n_cells} cells, out={self.out})"
+            f"{_cells(self._core.n_cells)}, out={self.out})"
         )

@@ -75,8 +75,8 @@ class SweepResult:
 
     def __repr__(self) -> str:
         return (
-            f"SweepResult({self.out}: {self.finished} of {self.total} runs finished, "
-            f"{self.ran} run now, {self.failed} failed)"
+            f"SweepResult({self.out}: {self.finished} of {self.total} runs finished "
+            f"({self.ran} by this call), {self.failed} failed)"
         )
 
 

@@ -9,7 +9,7 @@
 use biofilm_ib::model::Model;
 use biofilm_ib::run::output::{self, OutDirRefusal};
 use biofilm_ib::run::{Advance, RunError, Simulation};
-use biofilm_ib::scenario::{self, Scenario, ScenarioError, UM};
+use biofilm_ib::scenario::{self, Scenario, ScenarioError as LibScenarioError, UM};
 use biofilm_ib::studies::sweep::{self as sweeps, Part, Sweep};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::create_exception;
@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 
 create_exception!(
     _core,
-    ScenarioInputError,
+    ScenarioError,
     PyValueError,
     "A scenario key, value or file the library refuses; the message names the key, the value and why (the CLI's message)."
 );
@@ -40,8 +40,8 @@ create_exception!(
     "An output directory or file cannot be written (or would overwrite a user's files)."
 );
 
-fn scenario_err(e: ScenarioError) -> PyErr {
-    ScenarioInputError::new_err(e.to_string())
+fn scenario_err(e: LibScenarioError) -> PyErr {
+    ScenarioError::new_err(e.to_string())
 }
 
 fn run_err(e: RunError) -> PyErr {
@@ -154,7 +154,7 @@ impl PyScenario {
             // the CLI's loader: its messages and its refusal of an empty file
             let inner = Scenario::load(source, &[]).map_err(scenario_err)?;
             let text = std::fs::read_to_string(path)
-                .map_err(|e| scenario_err(ScenarioError::Io(source.into(), e)))?;
+                .map_err(|e| scenario_err(LibScenarioError::Io(source.into(), e)))?;
             Ok(PyScenario {
                 text,
                 origin: source.into(),
@@ -172,7 +172,7 @@ impl PyScenario {
     fn with_value(&self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<Self> {
         let text = value_text(value).map_err(|e| {
             Python::attach(|py| {
-                ScenarioInputError::new_err(format!("invalid value for `{key}`: {}", e.value(py)))
+                ScenarioError::new_err(format!("invalid value for `{key}`: {}", e.value(py)))
             })
         })?;
         let mut sets = self.sets.clone();
@@ -361,9 +361,10 @@ impl PySimulation {
                         let names: Vec<String> =
                             kept.iter().take(3).map(|p| p.display().to_string()).collect();
                         let msg = format!(
-                            "force=True: the earlier run's outputs in {} were removed; {} other entries left as they are ({})",
+                            "force=True: the earlier run's outputs in {} were removed; {} left as {} ({})",
                             d.display(),
-                            kept.len(),
+                            output::plural(kept.len(), "other entry").replace("entrys", "entries"),
+                            if kept.len() == 1 { "it is" } else { "they are" },
                             names.join(", ")
                         );
                         let warning = py.get_type::<pyo3::exceptions::PyUserWarning>();
@@ -739,7 +740,7 @@ fn presets() -> PyResult<Vec<(String, String)>> {
 fn json_from_toml(text: &str, origin: &str) -> PyResult<String> {
     let v: toml::Table = text
         .parse()
-        .map_err(|e: toml::de::Error| ScenarioInputError::new_err(format!("{origin}: {e}")))?;
+        .map_err(|e: toml::de::Error| ScenarioError::new_err(format!("{origin}: {e}")))?;
     serde_json::to_string(&v).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
@@ -752,7 +753,7 @@ fn toml_from_json(json: &str) -> PyResult<String> {
 }
 
 fn load_sweep(text: &str, origin: &str, dir: &Path) -> PyResult<Sweep> {
-    Sweep::from_toml(text, origin, dir).map_err(|e| ScenarioInputError::new_err(e.to_string()))
+    Sweep::from_toml(text, origin, dir).map_err(|e| ScenarioError::new_err(e.to_string()))
 }
 
 /// Runs in the sweep: points × seeds.
@@ -868,7 +869,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .with_ansi(false)
         .with_target(false)
         .try_init();
-    m.add("ScenarioError", py.get_type::<ScenarioInputError>())?;
+    m.add("ScenarioError", py.get_type::<ScenarioError>())?;
     m.add("BlowUpError", py.get_type::<BlowUpError>())?;
     m.add("OutputError", py.get_type::<OutputError>())?;
     m.add_class::<PyScenario>()?;

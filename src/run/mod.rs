@@ -42,17 +42,27 @@ pub enum RunError {
     },
 }
 
-/// The output schedules of a scenario: diagnostics and cell rows,
-/// checkpoints, ParaView frames, pictures (`output.png_interval_s` and the
-/// explicit `output.png_times_s`, with a warning for times past the end).
-fn schedules(scenario: &Scenario) -> [Schedule; 4] {
-    let (o, dt) = (&scenario.output, scenario.time.dt_s);
-    if let Some(t) = o.png_times_s.iter().find(|&&t| t > scenario.time.end_s) {
+/// Warns of a picture time past the end (it is not drawn).
+fn warn_late_pictures(scenario: &Scenario) {
+    if let Some(t) = scenario
+        .output
+        .png_times_s
+        .iter()
+        .find(|&&t| t > scenario.time.end_s)
+    {
         tracing::warn!(
             "output.png_times_s: {t} s lies beyond time.end_s = {} s and is not drawn",
             scenario.time.end_s
         );
     }
+}
+
+/// The output schedules of a scenario: diagnostics and cell rows,
+/// checkpoints, ParaView frames, pictures (`output.png_interval_s` and the
+/// explicit `output.png_times_s`, with a warning for times past the end).
+fn schedules(scenario: &Scenario) -> [Schedule; 4] {
+    let (o, dt) = (&scenario.output, scenario.time.dt_s);
+    warn_late_pictures(scenario);
     [
         Schedule::every(o.interval_s, dt),
         Schedule::every_opt(o.checkpoint_interval_s, dt),
@@ -294,6 +304,7 @@ impl Simulation {
         let mut sc = self.scenario.clone();
         sc.time.end_s = end_s;
         sc.validate()?;
+        warn_late_pictures(&sc);
         self.scenario = sc;
         if let Some(d) = &self.dir {
             crate::run::output::write_atomic(
