@@ -188,7 +188,8 @@ class _Progress:
 class Simulation:
     """A model with its outputs (the library's ``Simulation``).
 
-    ``Simulation(scenario, out=None)`` builds the model; with ``out`` the run's
+    ``Simulation(scenario, out=None)`` builds the model of a :class:`Scenario`
+    (or a preset name or scenario file, as ``biofilm-ib run`` takes them); with ``out`` the run's
     files go there — a new or empty directory, unless ``force=True`` (then
     an earlier run's outputs are removed and anything else is kept, as
     ``run --force`` does). ``threads`` is the fluid step's threads (default:
@@ -198,15 +199,18 @@ class Simulation:
 
     def __init__(
         self,
-        scenario: Union[Scenario, str],
+        scenario: Union[Scenario, str, "os.PathLike[str]"],
         out: Optional[PathLike] = None,
         *,
         force: bool = False,
         threads: Optional[int] = None,
         strict: bool = False,
     ):
-        if isinstance(scenario, str):
-            scenario = Scenario.from_preset(scenario)
+        if isinstance(scenario, (str, os.PathLike)):
+            # a preset name, or a scenario file, as `biofilm-ib run` takes them
+            name = os.fspath(scenario)
+            is_file = name.endswith(".toml") or os.path.isfile(name)
+            scenario = Scenario.from_toml(name) if is_file else Scenario.from_preset(name)
         self._core = _core.Simulation(
             scenario._core,
             out=None if out is None else os.fspath(out),

@@ -92,3 +92,13 @@ def test_a_sweep_file_reads_into_a_dict():
         "links.stiffness_dyn_per_cm2",
         "motility.swimming",
     ]
+
+
+def test_a_simulation_takes_a_preset_name_or_a_file(tmp_path, cli):
+    path = tmp_path / "s.toml"
+    path.write_text(run_cli(cli, "show", "lone-swimmer").stdout)
+    a = bf.Simulation("lone-swimmer")
+    b = bf.Simulation(path)
+    assert a.scenario_toml == b.scenario_toml
+    with pytest.raises(bf.ScenarioError, match="unknown preset"):
+        bf.Simulation("lone-swimer")
