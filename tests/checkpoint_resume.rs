@@ -120,15 +120,7 @@ fn ctrl_c_leaves_a_checkpoint_and_complete_rows() {
             assert_eq!(l.split(',').count(), cols, "{f}: complete row {l}");
         }
     }
-    let last: u64 = read(&out, "diagnostics.csv")
-        .lines()
-        .last()
-        .unwrap()
-        .split(',')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let last = common::last_row_step(&read(&out, "diagnostics.csv"));
     assert!(last <= step, "no row beyond the checkpoint");
     // and it resumes
     let st = bin()

@@ -63,8 +63,10 @@ fn biomass_produced_is_yield_times_substrate_consumed() {
         let produced = e[5] - a[5] + e[11] - e[18];
         let consumed = e[10];
         assert!(e[12] >= 6.0, "{preset}: divisions {}", e[12]);
+        // growth.csv carries 10 significant digits; the bookkeeping itself
+        // balances to round-off (≤ 2.1e-10 relative in the growth study)
         assert!(
-            (produced - y * consumed).abs() <= 0.01 * produced,
+            (produced - y * consumed).abs() <= 1e-7 * produced,
             "{preset}: produced {produced} against Y × consumed {}",
             y * consumed
         );
@@ -84,14 +86,7 @@ fn biomass_produced_is_yield_times_substrate_consumed() {
         let divided = ev.lines().filter(|l| l.contains(",divided,")).count();
         assert_eq!(divided as f64, 2.0 * e[12], "{preset}: division rows");
         let cells = std::fs::read_to_string(d.path().join("cells.csv")).unwrap();
-        let last_step = cells
-            .lines()
-            .last()
-            .unwrap()
-            .split(',')
-            .next()
-            .unwrap()
-            .to_string();
+        let last_step = common::last_row_step(&cells).to_string();
         let mut ids: Vec<&str> = cells
             .lines()
             .filter(|l| l.split(',').next() == Some(last_step.as_str()))

@@ -5,33 +5,43 @@
 use biofilm_ib::model::growth::GrowthShape;
 use biofilm_ib::studies::growth::single_cell;
 
+/// The doubling time (a least-squares fit of ln A over the biological
+/// steps) within 0.5 % of ln 2/μ, the daughters within 0.5 % of half the
+/// parent's biomass, and the inert neighbour's area within 0.1 %. Measured
+/// at 64×32 (`validate`): −0.14 % (rod −0.12 %), 0.027 %, 0.008 %; the
+/// first, uniform sink drained the neighbour by 0.31 %, which the 0.1 %
+/// bound catches.
+fn assert_doubles_and_halves(s: &biofilm_ib::studies::growth::SingleCell) {
+    eprintln!("{s:?}");
+    let err = (s.doubling_h - s.expected_h).abs() / s.expected_h;
+    assert!(
+        err < 0.005,
+        "doubling {} h against {} h",
+        s.doubling_h,
+        s.expected_h
+    );
+    assert!(
+        s.daughters_error < 0.005,
+        "daughters off by {}",
+        s.daughters_error
+    );
+    assert!(
+        s.neighbour_drift < 0.001,
+        "neighbour drift {}",
+        s.neighbour_drift
+    );
+}
+
 #[test]
 fn a_lone_cell_doubles_in_ln2_over_mu_and_divides_into_halves() {
     // 0.6 h: the first division (at 30 min of a 30 min doubling, resolved
     // to the 3 min biological step) and one relaxation after it
     let s = single_cell(64, 32, GrowthShape::Isotropic, 0.6);
-    eprintln!("{s:?}");
-    let err = (s.doubling_h - s.expected_h).abs() / s.expected_h;
-    assert!(
-        err < 0.02,
-        "doubling {} h against {} h",
-        s.doubling_h,
-        s.expected_h
-    );
+    assert_doubles_and_halves(&s);
     // divided at the first biological step whose growth reached 2× birth
     assert!(
         s.threshold_before < 1.0 && s.threshold_after >= 1.0,
         "{s:?}"
-    );
-    assert!(
-        s.daughters_error < 0.02,
-        "daughters off by {}",
-        s.daughters_error
-    );
-    assert!(
-        s.neighbour_drift < 0.005,
-        "neighbour drift {}",
-        s.neighbour_drift
     );
     // Σ s over the box against one node's |s|: round-off of a sum of 2048
     assert!(
@@ -44,24 +54,7 @@ fn a_lone_cell_doubles_in_ln2_over_mu_and_divides_into_halves() {
 #[test]
 fn a_rod_shaped_cell_also_doubles_in_ln2_over_mu() {
     let s = single_cell(64, 32, GrowthShape::Rod, 0.6);
-    eprintln!("{s:?}");
-    let err = (s.doubling_h - s.expected_h).abs() / s.expected_h;
-    assert!(
-        err < 0.02,
-        "doubling {} h against {} h",
-        s.doubling_h,
-        s.expected_h
-    );
-    assert!(
-        s.daughters_error < 0.02,
-        "daughters off by {}",
-        s.daughters_error
-    );
-    assert!(
-        s.neighbour_drift < 0.005,
-        "neighbour drift {}",
-        s.neighbour_drift
-    );
+    assert_doubles_and_halves(&s);
 }
 
 #[test]

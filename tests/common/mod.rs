@@ -55,3 +55,13 @@ pub fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
+
+/// The step (first column) of the last row of a run's CSV text.
+#[allow(dead_code)]
+pub fn last_row_step(csv: &str) -> u64 {
+    csv.lines()
+        .last()
+        .and_then(|l| l.split(',').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no step in the last row of {:?}", csv.lines().last()))
+}
