@@ -324,6 +324,37 @@ pub fn add_forces(
     }
 }
 
+/// Every link's ends as flat point indices (walls' points first, then the
+/// rings', as the force buffer): `(cell index of the first end, its flat
+/// point, the cell index of the other end or `None` for a wall, its flat
+/// point)`, into `out` (cleared).
+pub fn ends(
+    cells: &[Cell],
+    walls: &[Wall],
+    links: &[Link],
+    ws: &mut LinkWorkspace,
+    out: &mut Vec<(usize, usize, Option<usize>, usize)>,
+) {
+    out.clear();
+    if links.is_empty() {
+        return;
+    }
+    ws.offsets(cells, walls);
+    for l in links {
+        let ca = ws.cell_at(cells, l.cell);
+        let a = ws.cell_off[ca] + l.point as usize;
+        out.push(match l.target {
+            Target::Cell { cell, point } => {
+                let cb = ws.cell_at(cells, cell);
+                (ca, a, Some(cb), ws.cell_off[cb] + point as usize)
+            }
+            Target::Wall { wall, point } => {
+                (ca, a, None, ws.wall_off[wall as usize] + point as usize)
+            }
+        });
+    }
+}
+
 fn dist2(grid: &Grid, a: [f64; 2], b: [f64; 2]) -> f64 {
     let d = grid.min_image(a, b);
     d[0] * d[0] + d[1] * d[1]

@@ -12,6 +12,7 @@
 
 pub mod cell;
 pub mod growth;
+pub mod implicit;
 pub mod links;
 pub mod microbe;
 pub mod structure;
@@ -49,6 +50,9 @@ pub struct Params {
     pub grid: Grid,
     /// Time step (s).
     pub dt: f64,
+    /// How the points are advanced: every force explicit, or the walls' and
+    /// rings' elastic forces implicit against a local drag.
+    pub integrator: implicit::Integrator,
     /// Density (g/cm³).
     pub rho: f64,
     /// Viscosity (g/(cm·s)).
@@ -235,6 +239,9 @@ pub enum Stage {
     Fluid,
     /// Interpolation to the points (step 6).
     Interpolate,
+    /// The semi-implicit integrator's velocities (step 6, with
+    /// `time.integrator = "semi-implicit"`).
+    Implicit,
     /// Moving the points (step 6).
     Move,
     /// Substrate advection, diffusion and uptake (step 7).
@@ -245,7 +252,7 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 11] = [
+    pub const ALL: [Stage; 12] = [
         Stage::Events,
         Stage::Growth,
         Stage::Elastic,
@@ -254,6 +261,7 @@ impl Stage {
         Stage::Spread,
         Stage::Fluid,
         Stage::Interpolate,
+        Stage::Implicit,
         Stage::Move,
         Stage::Substrate,
         Stage::Output,
@@ -271,6 +279,7 @@ impl Stage {
             Stage::Spread => "spread",
             Stage::Fluid => "fluid",
             Stage::Interpolate => "interpolate",
+            Stage::Implicit => "implicit",
             Stage::Move => "move",
             Stage::Output => "output",
         }
@@ -281,7 +290,7 @@ impl Stage {
 #[derive(Clone, Debug, Default)]
 pub struct StageTimers {
     /// Time per stage, indexed like [`Stage::ALL`].
-    pub total: [Duration; 11],
+    pub total: [Duration; 12],
 }
 
 impl StageTimers {
@@ -358,6 +367,8 @@ pub struct Workspace {
     /// Sources and their flow of growing cells (`None`
     /// without growth).
     growth: Option<GrowthWork>,
+    /// The semi-implicit integrator's drag and structure matrices.
+    implicit: implicit::ImplicitWork,
     /// Per-stage wall time.
     pub timers: StageTimers,
 }
@@ -460,6 +471,7 @@ impl Model {
                 rates: Vec::with_capacity(1024),
                 divisions: Vec::new(),
             }),
+            implicit: implicit::ImplicitWork::default(),
             timers: StageTimers::default(),
         };
         let mut model = Model {
@@ -470,7 +482,91 @@ impl Model {
             events: Vec::with_capacity(1024),
         };
         model.source_flow_from_state();
+        model.calibrate_semi_implicit();
         model
+    }
+
+    /// With the semi-implicit integrator, the ring drag's calibration
+    /// ([`implicit::calibrate_ring`]): a lone ring of the scenario's cells
+    /// at the box centre, on a fluid of its own (the run's is not touched),
+    /// so that the result depends on the parameters alone and a resumed run
+    /// gets the same drag bit for bit. About 40 fluid steps, once.
+    fn calibrate_semi_implicit(&mut self) {
+        if self.params.integrator != implicit::Integrator::SemiImplicit {
+            return;
+        }
+        let p = &self.params;
+        let grid = p.grid;
+        let ring = make_ring(p, [0.5 * grid.lx, 0.5 * grid.ly], 1.0, 0.0);
+        let x = &ring.points;
+        let n = x.len();
+        let mut fluid = FluidSolver::with_backend(grid, p.rho, p.mu, p.dt, p.backend);
+        fluid.set_advection(false);
+        let mut kernel = Vec::new();
+        let mut blob = BlobWeights::default();
+        let weigh =
+            |x: &[[f64; 2]], kernel: &mut Vec<KernelWeights>, blob: &mut BlobWeights| match &p
+                .fixed_delta
+            {
+                None => {
+                    kernel.resize(x.len(), KernelWeights::default());
+                    ib::compute_weights(p.kernel, &grid, x, kernel);
+                }
+                Some(b) => {
+                    blob.fit(b, x.len());
+                    b.compute(x, 0, blob);
+                }
+            };
+        let (mut u, mut v) = (vec![0.0; grid.len()], vec![0.0; grid.len()]);
+        let mut density = vec![[0.0; 2]; grid.len()];
+        let inv_area = 1.0 / grid.cell_area();
+        // One fluid step from rest under the point forces f at the weighed
+        // points, interpolated back to them.
+        let mut mobility =
+            |kernel: &[KernelWeights], blob: &BlobWeights, f: &[[f64; 2]], out: &mut [[f64; 2]]| {
+                u.fill(0.0);
+                v.fill(0.0);
+                density.fill([0.0; 2]);
+                match &p.fixed_delta {
+                    None => ib::spread(&grid, kernel, f, &mut density),
+                    Some(_) => blob.spread(0, f, &mut density, inv_area),
+                }
+                fluid.step(&mut u, &mut v, &density);
+                let (uv, stride) = (fluid.packed_velocity(), fluid.row_stride());
+                match &p.fixed_delta {
+                    None => ib::interpolate(&grid, kernel, uv, stride, out),
+                    Some(_) => blob.interpolate(0, uv, stride, out),
+                }
+            };
+        let mut wall_modes = Vec::with_capacity(self.state.walls.len());
+        for wall in &self.state.walls {
+            weigh(&wall.anchors, &mut kernel, &mut blob);
+            let modes = implicit::Modes::wall(wall, |f, out| mobility(&kernel, &blob, f, out));
+            wall_modes.push(modes);
+        }
+        weigh(x, &mut kernel, &mut blob);
+        let weights = match &p.fixed_delta {
+            None => implicit::Weights::Kernel(&kernel),
+            Some(_) => implicit::Weights::Blob(&blob),
+        };
+        let mut scratch = implicit::ImplicitWork::default();
+        let gram = scratch.gram_rows(&grid, weights, n);
+        let gram = gram.iter().sum::<f64>() / n as f64;
+        let calibration =
+            implicit::calibrate_ring(x, gram, |f, out| mobility(&kernel, &blob, f, out));
+        self.work.implicit.wall_modes = wall_modes;
+        self.work.implicit.rigid = Some(implicit::calibrate_rigid(x, |f, out| {
+            mobility(&kernel, &blob, f, out)
+        }));
+        let ring_modes = implicit::Modes::ring(&ring, |f, out| mobility(&kernel, &blob, f, out));
+        self.work.implicit.ring_inverse = ring_modes.inverse_blocks();
+        self.work.implicit.ring_modes = Some(ring_modes);
+        tracing::debug!(
+            "semi-implicit ring drag: shape mobility {:.4e} cm/s per dyn/cm, D_ref {:.4e} /cm²",
+            calibration.shape,
+            calibration.gram
+        );
+        self.work.implicit.ring = Some(calibration);
     }
 
     /// Puts `state` (e.g. a checkpoint's) in place of the model's and
@@ -553,6 +649,25 @@ impl Model {
     /// `u Δt/h < 1/2` with u the channel's Poiseuille estimate. Estimates,
     /// not guarantees.
     pub fn stability_limits(&self) -> Vec<(&'static str, f64)> {
+        self.stability_limits_for(self.params.integrator)
+    }
+
+    /// [`Model::stability_limits`] of the mechanisms that stay explicit
+    /// under `integrator`: with the semi-implicit one, the walls' and rings'
+    /// elastic forces are implicit ([`implicit`]) and drop out.
+    pub fn stability_limits_for(
+        &self,
+        integrator: implicit::Integrator,
+    ) -> Vec<(&'static str, f64)> {
+        let semi = integrator == implicit::Integrator::SemiImplicit;
+        let mut out = self.explicit_limits();
+        if semi {
+            out.retain(|(what, _)| what.starts_with("links") || what.starts_with("advection"));
+        }
+        out
+    }
+
+    fn explicit_limits(&self) -> Vec<(&'static str, f64)> {
         let p = &self.params;
         let mu = p.mu;
         let mut out = Vec::new();
@@ -669,6 +784,10 @@ impl Model {
         self.interpolate_velocity();
         self.interpolate_source_flow();
         let t6 = self.work.timers.lap(Stage::Interpolate, t5);
+        // (semi-implicit) the points' velocities with the walls' and rings'
+        // elastic forces implicit against their drag: (ζ + ΔtH)V = ζU.
+        self.semi_implicit_velocity()?;
+        let t6 = self.work.timers.lap(Stage::Implicit, t6);
         self.move_points()?;
         let t7 = self.work.timers.lap(Stage::Move, t6);
         // 7. Substrate: advect–diffuse with uⁿ⁺¹, uptake at the new centroids
@@ -1446,6 +1565,52 @@ impl Model {
         let np = w.vel.len();
         let pairs = &w.pairs[..np];
         ib::interpolate_divergence_free(&self.params.grid, pairs, uv, stride, &mut w.vel);
+    }
+
+    /// With `time.integrator = "semi-implicit"`, replaces `U` by the
+    /// velocities `V` of `(ζ + ΔtH)V = ζU` ([`implicit`]); nothing with the
+    /// explicit integrator.
+    fn semi_implicit_velocity(&mut self) -> Result<(), BlowUp> {
+        if self.params.integrator != implicit::Integrator::SemiImplicit {
+            return Ok(());
+        }
+        let p = &self.params;
+        let w = &mut self.work;
+        let weights = match &p.fixed_delta {
+            None => implicit::Weights::Kernel(&w.weights),
+            Some(_) => implicit::Weights::Blob(&w.blob_weights),
+        };
+        let rings = self.state.cells.iter().map(|c| &c.ring);
+        let np = w.vel.len();
+        let prepared =
+            w.implicit
+                .prepare(&p.grid, p.rho, p.dt, weights, &self.state.walls, rings, np);
+        if let Err(e) = prepared {
+            return Err(BlowUp {
+                step: self.state.step,
+                time_s: self.state.step as f64 * p.dt,
+                what: format!(
+                    "the semi-implicit matrix of the structure from Lagrangian point {} ({}) is not positive definite (NaN positions?)",
+                    e.first_point,
+                    self.describe_point(e.first_point)
+                ),
+            });
+        }
+        let si = &mut w.implicit;
+        si.solve(&w.vel);
+        // The links' implicit part, in the cells' rigid motions.
+        let nw: usize = self.state.walls.iter().map(|w| w.len()).sum();
+        links::ends(
+            &self.state.cells,
+            &self.state.walls,
+            &self.state.links,
+            &mut w.links,
+            &mut si.link_ends,
+        );
+        let rings = self.state.cells.iter().map(|c| &c.ring);
+        si.link_correction(p.dt, p.links.stiffness, rings, nw);
+        w.vel.copy_from_slice(&si.v);
+        Ok(())
     }
 
     /// Step 6: `Xⁿ⁺¹ = Xⁿ + Δt U`, with the blow-up check on `U`.

@@ -377,7 +377,7 @@ impl Wall {
         }
     }
 
-    fn segment_of(p: &[[f64; 2]], closing: Option<[f64; 2]>, m: usize) -> [f64; 2] {
+    pub(crate) fn segment_of(p: &[[f64; 2]], closing: Option<[f64; 2]>, m: usize) -> [f64; 2] {
         let n = p.len();
         if m + 1 < n {
             sub(p[m + 1], p[m])

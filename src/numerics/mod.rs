@@ -2,6 +2,7 @@
 //! kernels that spread and interpolate, the thread pool, the SIMD switch,
 //! units. It knows nothing of cells.
 
+pub mod chain;
 pub mod delta;
 pub mod fft;
 pub mod fluid;

@@ -92,6 +92,7 @@ impl Model {
         let params = Params {
             grid,
             dt,
+            integrator: sc.time.integrator,
             rho: sc.fluid.density_g_cm3,
             mu: sc.fluid.viscosity_g_cm_s,
             body_force: sc.fluid.body_force_dyn_per_cm3,

@@ -5,6 +5,7 @@
 //! `Model::from_scenario`, and nowhere else. Unknown keys are rejected.
 //! See `docs/SCENARIO.md` for every key, its unit, default and meaning.
 
+use crate::model::implicit::Integrator;
 use crate::numerics::delta::{DeltaKernel, Scheme};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -83,13 +84,49 @@ impl Default for DomainSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimeSection {
-    /// Time step (s).
+    /// Time step (s), or `"auto"`: chosen when the scenario is read from
+    /// the integrator's remaining explicit limits and the advective CFL
+    /// ([`Scenario::choose_dt`]), and written as the number it chose.
+    #[serde(deserialize_with = "seconds_or_auto")]
     pub dt_s: f64,
     /// Simulated time at which the run ends (s).
     pub end_s: f64,
     /// Blow-up bound: the run stops when a speed exceeds `max_cfl · h/Δt`.
     pub max_cfl: f64,
+    /// `"explicit"` (every force explicit, the paper's scheme) or
+    /// `"semi-implicit"` (the walls' and rings' elastic forces implicit
+    /// against a local drag, stable at much larger Δt; docs/NUMERICS.md,
+    /// "The semi-implicit integrator").
+    pub integrator: Integrator,
 }
+
+/// `time.dt_s`: a number of seconds, or `"auto"` (read as NaN until
+/// [`Scenario::choose_dt`] replaces it).
+fn seconds_or_auto<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum V {
+        N(f64),
+        S(String),
+    }
+    match V::deserialize(d)? {
+        V::N(x) => Ok(x),
+        V::S(s) if s == "auto" => Ok(f64::NAN),
+        V::S(s) => Err(serde::de::Error::custom(format!(
+            "time.dt_s = \"{s}\": a time step in seconds, or \"auto\""
+        ))),
+    }
+}
+
+/// The fraction of the tightest remaining explicit limit that
+/// `time.dt_s = "auto"` takes: 1/3, which on the paper's Fig. 2 gives the
+/// paper's Δt = 1.25 µs from the tethers' estimate of 3.75 µs (the explicit
+/// run blows up at 2.5 µs: the estimates are optimistic by up to 1.5×).
+pub const AUTO_DT_FRACTION: f64 = 1.0 / 3.0;
+
+/// At most this fraction of the flagellar period per step with swimming on
+/// (`time.dt_s = "auto"`), so that the beat is resolved (100 steps a beat).
+pub const AUTO_DT_PER_BEAT: f64 = 0.01;
 
 impl Default for TimeSection {
     fn default() -> Self {
@@ -97,6 +134,7 @@ impl Default for TimeSection {
             dt_s: 1.25e-6,
             end_s: 0.01,
             max_cfl: 0.5,
+            integrator: Integrator::Explicit,
         }
     }
 }
@@ -1137,8 +1175,73 @@ impl Scenario {
         };
         let mut sc = sc;
         sc.resolve_biological_end();
+        let auto = sc.time.dt_s.is_nan();
+        if auto {
+            // Provisional, for the checks and the limits; replaced below.
+            sc.time.dt_s = TimeSection::default().dt_s;
+        }
         sc.validate()?;
+        if auto {
+            sc.choose_dt()?;
+            sc.validate()?;
+        }
         Ok(sc)
+    }
+
+    /// `time.dt_s = "auto"`: the step from the limits that still bind with
+    /// `time.integrator` ([`crate::model::Model::stability_limits`]: for the
+    /// semi-implicit integrator the links and the advective CFL; for the
+    /// explicit one every elastic force too), times [`AUTO_DT_FRACTION`],
+    /// at most [`AUTO_DT_PER_BEAT`] of the flagellar period when cells swim,
+    /// then lowered so that the link interval (else the insertion interval)
+    /// is a whole number of steps. Logs the choice and its bound.
+    pub fn choose_dt(&mut self) -> Result<(), ScenarioError> {
+        let mut probe = self.clone();
+        probe.time.integrator = Integrator::Explicit; // no calibration needed
+        let model = crate::model::Model::from_scenario(&probe)?;
+        let mut limits = model.stability_limits_for(self.time.integrator);
+        for l in limits.iter_mut() {
+            l.1 *= AUTO_DT_FRACTION;
+        }
+        let swims =
+            self.motility.swimming && (!self.initial_cells.is_empty() || self.inflow.enabled);
+        if swims {
+            limits.push((
+                "flagellar beat (motility.flagellar_period_s / 100)",
+                AUTO_DT_PER_BEAT * self.motility.flagellar_period_s,
+            ));
+        }
+        let (what, bound) = limits
+            .iter()
+            .copied()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or(("the run's length", self.time.end_s));
+        let links_on = self.links.cell_cell || self.links.cell_wall;
+        let clock = if links_on {
+            Some(("links.interval_s", self.links.interval_s))
+        } else if self.inflow.enabled {
+            Some(("inflow.interval_s", self.inflow.interval_s))
+        } else {
+            None
+        };
+        let dt = match clock {
+            Some((_, t)) if t > 0.0 => t / (t / bound - 1e-9).ceil().max(1.0),
+            _ => bound,
+        };
+        tracing::info!(
+            "time.dt_s = \"auto\" (time.integrator = \"{}\"): {dt:.4e} s, {:.1}× the paper's 1.25e-6 s; bound: {} at {:.4e} s ({} of its estimate){}",
+            match self.time.integrator {
+                Integrator::Explicit => "explicit",
+                Integrator::SemiImplicit => "semi-implicit",
+            },
+            dt / 1.25e-6,
+            what,
+            bound,
+            if what.starts_with("flagellar") { "all" } else { "1/3" },
+            clock.map_or(String::new(), |(k, t)| format!(", then {} steps per {k} = {t} s", (t / dt).round()))
+        );
+        self.time.dt_s = dt;
+        Ok(())
     }
 
     /// Loads a preset by name or, if the argument names a `.toml` file or an
@@ -1212,6 +1315,13 @@ impl Scenario {
         }
         if self.fluid.scheme == Scheme::DivergenceFree {
             self.divergence_free_scheme()?;
+            if self.time.integrator == Integrator::SemiImplicit {
+                return Err(invalid(
+                    "time.integrator",
+                    "semi-implicit",
+                    "has no divergence-free form yet (its drag is built from the standard kernel's weights): set fluid.scheme = \"standard\" or time.integrator = \"explicit\"",
+                ));
+            }
         }
         if c.points != 0 && c.points < 3 {
             return Err(invalid(

@@ -1,0 +1,1300 @@
+//! The semi-implicit integrator (`time.integrator = "semi-implicit"`):
+//! the stiff forces — wall tethers and stretching, ring stretching and
+//! bending, and the links in the cells' rigid motions — taken implicitly
+//! against an approximate one-step mobility, so that the time step is no
+//! longer capped by them (docs/NUMERICS.md, "The semi-implicit
+//! integrator").
+//!
+//! The fluid step is the explicit scheme's: it receives `F(Xⁿ)` and gives
+//! `uⁿ⁺¹`, interpolated to `U = J uⁿ⁺¹`. The points then move with `V`
+//! instead of `U`: the velocity they would have if the fluid also felt the
+//! increment of the stiff forces over the step, linearised at `Xⁿ`, with
+//! the fluid's response to that increment taken from `M̃`, an approximation
+//! of one fluid step's point mobility `M = (Δt/ρ) J E S`:
+//!
+//! ```text
+//! V = U + M̃ (−Δt H V),   i.e.   (M̃⁻¹ + Δt H) V = M̃⁻¹ U,     Xⁿ⁺¹ = Xⁿ + Δt V
+//! ```
+//!
+//! `H` is the elastic energy's Hessian at `Xⁿ` per structure: tethers
+//! exactly (`K I`), stretching springs exactly but with the transverse part
+//! of a compressed spring dropped (`S [ttᵀ + max(0, 1 − L₀/ℓ)(I − ttᵀ)]`),
+//! ring bending by its Gauss–Newton part (`S_b ∇c ∇cᵀ`). All of these vanish
+//! on rigid motions, so a cell is carried by the flow as in the explicit
+//! scheme. The next step's `F(Xⁿ⁺¹)` gives the fluid the increment.
+//!
+//! **Stability.** For the linearised stiff forces a mode's amplification is
+//! `1 − μ`, `μ` an eigenvalue of `(M̃⁻¹ + ΔtH)⁻¹ M̃⁻¹ Δt M H`, and
+//! `μ < ‖M̃^{-1/2} M M̃^{-1/2}‖` on the range of `H`: the scheme is stable at
+//! every Δt when `M ≤ 2M̃` there (and damps a stiff mode by `m/m̃` of its
+//! way per step, all of it when `M̃ = M`). Since `M ≤ 2 blockdiag(M)` for
+//! any positive semidefinite `M`, the structure-by-structure `M̃` below,
+//! with its margin [`MODE_MARGIN`], keeps `μ < 4/3`. Soft modes
+//! (`ΔtH M̃ ≪ 1`) move with `V = U + O(Δt)`: first order like the explicit
+//! scheme, which it becomes as `Δt → 0`; equilibria are the explicit
+//! scheme's exactly (`V = 0` needs `U = 0`).
+//!
+//! **The mobility `M̃`**, measured once at the start (fluid steps from rest
+//! on a fluid of its own):
+//!
+//! - a straight, uniform, closed wall: mode by mode along it ([`Modes::wall`]);
+//! - a ring of the scenario's point count: mode by mode in its radial and
+//!   tangential frames ([`Modes::ring`]); near its rest shape with the rest
+//!   Hessian (one 2×2 solve per Fourier mode), else with its own Hessian in
+//!   a dense `2N × 2N` matrix ([`near_rest`], [`MODES_MAX_STRAIN`]);
+//! - any other wall: the diagonal bound `(Δt/ρ)Dₖ`, `Dₖ = Σₓ wₖ(x) ρ(x)` the
+//!   Gram row sum of the kernel weights (`J S ≤ diag(D)`, `E ≤ I`);
+//! - any other ring: a scalar, its largest shape mobility ([`calibrate_ring`]).
+//!
+//! A single drag for a ring would have to be the most mobile shape mode's,
+//! which over-damps the others by up to 10⁴ (a ring narrower than the kernel
+//! changes its area only through the discrete divergence) and lets the
+//! fluid through it: measured, +2.5 % flux past five attached cells at the
+//! paper's Δt, against 0.3 % mode by mode.
+//!
+//! **Links** couple the cells: after the structures, the cells' rigid
+//! velocities take the links implicitly ([`ImplicitWork::link_correction`]);
+//! a clump of cells linked many times over is otherwise the stiffest thing
+//! in Fig. 2 (six to twelve links a cell), and blew up at 20×.
+//!
+//! Cost: no FFT per step. One scalar spreading and interpolation for `D`
+//! (used where the diagonal bound is), per structure an `O(N log N)` mode
+//! solve or a banded or small dense Cholesky, and a conjugate-gradient solve
+//! of three unknowns per cell for the links.
+
+// The linear algebra reads as its formulas, with indices.
+#![allow(clippy::needless_range_loop)]
+
+use crate::numerics::chain::{ChainMatrix, DenseSpd, NotPositive};
+use crate::numerics::delta::{BlobWeights, KernelWeights};
+use crate::numerics::grid::Grid;
+use serde::{Deserialize, Serialize};
+
+use super::structure::{Ring, Wall};
+
+/// How the points are advanced (scenario key `time.integrator`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// Every force explicit: `Xⁿ⁺¹ = Xⁿ + Δt U` (paper §3, step 6).
+    #[default]
+    Explicit,
+    /// The walls' and rings' elastic forces implicit against a local drag
+    /// (this module).
+    SemiImplicit,
+}
+
+/// Workspace of the semi-implicit stage.
+#[derive(Debug, Default)]
+pub struct ImplicitWork {
+    /// Spread point density `ρ(x)` (1/cm², grid order).
+    density: Vec<f64>,
+    /// `Dₖ` of every structure point (1/cm²).
+    gram: Vec<f64>,
+    /// The factored matrix `ζ + ΔtH` of every structure of the step.
+    mats: Vec<ChainMatrix>,
+    /// Each structure's first flat point, its point count, and how it is
+    /// solved.
+    ranges: Vec<(usize, usize, Kind)>,
+    /// Chain matrices in use this step.
+    chains: usize,
+    /// Δt of the prepared matrices (s).
+    dt: f64,
+    /// The drag `ζₖ` of every structure point (dyn·s/cm²).
+    zeta: Vec<f64>,
+    /// `E`: the implicit force the fluid has received beyond `F(Xⁿ)` this
+    /// step (dyn/cm per point).
+    excess: Vec<[f64; 2]>,
+    /// Right-hand side, then the solution (`2N`, `x` and `y` interleaved).
+    rhs: Vec<f64>,
+    /// Structures solved since the start (for the summary).
+    pub solves: u64,
+    /// The ring drag's calibration ([`RingMobility`]); `None`: not yet.
+    pub ring: Option<RingMobility>,
+    /// The solved velocities `V` of every structure point (cm/s).
+    pub v: Vec<[f64; 2]>,
+    /// The implicit force increment `−ΔtHV` of every structure point
+    /// (dyn/cm): what the elastic forces change by over the step, to first
+    /// order, which the next step's `F(Xⁿ⁺¹)` gives the fluid.
+    pub increment: Vec<[f64; 2]>,
+    /// Per wall, its mode-by-mode solve when it is straight, uniform and
+    /// closed across the seam ([`Modes::wall`]); `None`: the diagonal drag.
+    pub wall_modes: Vec<Option<Modes>>,
+    /// The mode-by-mode solve of the scenario's rings ([`Modes::ring`]),
+    /// for every ring of its point count; `None`: the scalar drag.
+    pub ring_modes: Option<Modes>,
+    /// The rings' rigid mobility, for the links' implicit part; `None`:
+    /// links explicit.
+    pub rigid: Option<RigidMobility>,
+    /// Link ends of the step ([`crate::model::links::ends`]).
+    pub link_ends: Vec<(usize, usize, Option<usize>, usize)>,
+    /// Per cell: centroid, rigid correction, right-hand side, CG vectors and
+    /// the block-Jacobi preconditioner.
+    rigid_work: RigidWork,
+    /// The blocks of the rings' inverse mobility ([`Modes::inverse_blocks`]).
+    pub ring_inverse: Vec<[f64; 4]>,
+    /// The factored dense matrices of the rings away from rest.
+    dense: Vec<DenseSpd>,
+    denses: usize,
+    /// Scratch of the rings' frames and their frame components.
+    frames: Vec<[f64; 2]>,
+    local: [Vec<[f64; 2]>; 3],
+}
+
+/// The mobility of a lone ring's deformation, for rings solved by their
+/// banded matrix (a point count other than the scenario's): the largest
+/// eigenvalue `m_d` of one fluid step's point mobility `M` restricted to the
+/// ring's shape changes (the rigid motions projected out), and the mean
+/// `D_ref` of its points' `Dₖ`. A ring point's drag is then
+/// `ζₖ = 1/(m_d · max(1, Dₖ/D_ref))`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RingMobility {
+    /// `m_d` (cm/s per dyn/cm).
+    pub shape: f64,
+    /// `D_ref` (1/cm²).
+    pub gram: f64,
+}
+
+/// A lone ring's rigid-body mobility, for the links' implicit part: the
+/// Galerkin projection `M_R = (RᵀR)⁻¹ RᵀMR (RᵀR)⁻¹` of one fluid step's
+/// point mobility onto the ring's rigid motions `R` (translations, and the
+/// rotation about the centroid), times [`MODE_MARGIN`]; held as `M_R⁻¹`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidMobility {
+    /// `(β M_R)⁻¹`, row-major 3×3 (dyn/cm per cm/s; the rotation's row and
+    /// column in dyn per rad/s).
+    pub inv: [f64; 9],
+}
+
+/// [`RigidMobility`] of the ring with points `x` (three fluid steps).
+pub fn calibrate_rigid(
+    x: &[[f64; 2]],
+    mut mobility: impl FnMut(&[[f64; 2]], &mut [[f64; 2]]),
+) -> RigidMobility {
+    let n = x.len();
+    let c = super::structure::centroid(x);
+    let modes: [Vec<[f64; 2]>; 3] = [
+        vec![[1.0, 0.0]; n],
+        vec![[0.0, 1.0]; n],
+        x.iter().map(|p| [-(p[1] - c[1]), p[0] - c[0]]).collect(),
+    ];
+    let mut u = vec![[0.0; 2]; n];
+    let mut rmr = [0.0; 9];
+    for (j, mj) in modes.iter().enumerate() {
+        mobility(mj, &mut u);
+        for (i, mi) in modes.iter().enumerate() {
+            rmr[i * 3 + j] = mi
+                .iter()
+                .zip(&u)
+                .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
+                .sum();
+        }
+    }
+    let rr = [
+        n as f64,
+        n as f64,
+        modes[2].iter().map(|r| r[0] * r[0] + r[1] * r[1]).sum(),
+    ];
+    let mut m = [0.0; 9];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[i * 3 + j] = MODE_MARGIN * 0.5 * (rmr[i * 3 + j] + rmr[j * 3 + i]) / (rr[i] * rr[j]);
+        }
+    }
+    RigidMobility { inv: inverse3(&m) }
+}
+
+/// `W + Ω r^⊥` of the rigid velocity `(W, Ω)` at lever `r`.
+fn rigid_velocity(d: &[f64; 3], r: [f64; 2]) -> [f64; 2] {
+    [d[0] - d[2] * r[1], d[1] + d[2] * r[0]]
+}
+
+/// Adds `sign · (f, r × f)` to a cell's generalised force.
+fn add_wrench(out: &mut [f64; 3], r: [f64; 2], f: [f64; 2], sign: f64) {
+    out[0] += sign * f[0];
+    out[1] += sign * f[1];
+    out[2] += sign * (r[0] * f[1] - r[1] * f[0]);
+}
+
+/// Adds `c gᵀg` to a 3×3 block, `g = [I | r^⊥]` the rigid map at lever `r`.
+fn add_block(m: &mut [f64; 9], r: [f64; 2], c: f64) {
+    let (x, y) = (r[0], r[1]);
+    let g = [[1.0, 0.0, -y], [0.0, 1.0, x], [-y, x, x * x + y * y]];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[i * 3 + j] += c * g[i][j];
+        }
+    }
+}
+
+fn mul3(m: &[f64; 9], v: &[f64; 3]) -> [f64; 3] {
+    [
+        m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
+        m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+        m[6] * v[0] + m[7] * v[1] + m[8] * v[2],
+    ]
+}
+
+/// Inverse of a 3×3 matrix (row-major) by cofactors.
+fn inverse3(m: &[f64; 9]) -> [f64; 9] {
+    let [a, b, c, d, e, f, g, h, i] = *m;
+    let co = [
+        e * i - f * h,
+        c * h - b * i,
+        b * f - c * e,
+        f * g - d * i,
+        a * i - c * g,
+        c * d - a * f,
+        d * h - e * g,
+        b * g - a * h,
+        a * e - b * d,
+    ];
+    let det = a * co[0] + b * co[3] + c * co[6];
+    co.map(|x| x / det)
+}
+
+/// Power iterations of [`calibrate_ring`].
+const POWER_ITERATIONS: usize = 40;
+
+/// [`RingMobility`] of the ring with points `x`, by power iteration on
+/// `P M P` (`P` removes the translations and the rotation about the
+/// centroid). `mobility(f, u)` applies one fluid step's `M`: spreads the
+/// point forces `f` (dyn/cm) onto a fluid at rest, steps it, interpolates
+/// the velocities `u` (cm/s) back. `gram` is the ring's mean `Dₖ`.
+pub fn calibrate_ring(
+    x: &[[f64; 2]],
+    gram: f64,
+    mut mobility: impl FnMut(&[[f64; 2]], &mut [[f64; 2]]),
+) -> RingMobility {
+    let n = x.len();
+    let c = super::structure::centroid(x);
+    let rot: Vec<[f64; 2]> = x.iter().map(|p| [-(p[1] - c[1]), p[0] - c[0]]).collect();
+    let rot2: f64 = rot.iter().map(|r| r[0] * r[0] + r[1] * r[1]).sum();
+    let project = |v: &mut [[f64; 2]]| {
+        let (mx, my) = v.iter().fold((0.0, 0.0), |(a, b), q| (a + q[0], b + q[1]));
+        let (mx, my) = (mx / n as f64, my / n as f64);
+        for q in v.iter_mut() {
+            q[0] -= mx;
+            q[1] -= my;
+        }
+        if rot2 > 0.0 {
+            let w: f64 = v
+                .iter()
+                .zip(&rot)
+                .map(|(q, r)| q[0] * r[0] + q[1] * r[1])
+                .sum::<f64>()
+                / rot2;
+            for (q, r) in v.iter_mut().zip(&rot) {
+                q[0] -= w * r[0];
+                q[1] -= w * r[1];
+            }
+        }
+    };
+    let norm = |v: &[[f64; 2]]| {
+        v.iter()
+            .map(|q| q[0] * q[0] + q[1] * q[1])
+            .sum::<f64>()
+            .sqrt()
+    };
+    // A start with every shape mode in it (fixed, so the result is too).
+    let mut v: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let t = k as f64 * 2.399_963_229_728_653; // golden angle
+            [
+                t.cos() + 0.3 * (3.0 * t).sin(),
+                t.sin() - 0.2 * (2.0 * t).cos(),
+            ]
+        })
+        .collect();
+    let mut u = vec![[0.0; 2]; n];
+    let mut lambda = 0.0;
+    project(&mut v);
+    for _ in 0..POWER_ITERATIONS {
+        let nv = norm(&v);
+        if nv == 0.0 {
+            break;
+        }
+        for q in v.iter_mut() {
+            q[0] /= nv;
+            q[1] /= nv;
+        }
+        mobility(&v, &mut u);
+        project(&mut u);
+        lambda = u
+            .iter()
+            .zip(&v)
+            .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
+            .sum::<f64>();
+        std::mem::swap(&mut u, &mut v);
+    }
+    RingMobility {
+        shape: lambda.max(f64::MIN_POSITIVE),
+        gram,
+    }
+}
+
+/// Margin of a structure's measured mobility: the drag uses `β M̂(θ)`.
+/// The stability bound needs `β ≥ ½` for the structure alone and `β ≥ 1`
+/// with its neighbours (`M ≤ 2 blockdiag(M)` for any PSD `M`); 1.5 leaves
+/// room for the circulant approximation (below), and a stiff mode still
+/// relaxes by 1/β ≈ 2/3 of its way per step.
+pub const MODE_MARGIN: f64 = 1.5;
+
+type C64 = num_complex::Complex64;
+
+/// A planned transform of the modes' length.
+type Plan = std::sync::Arc<dyn rustfft::Fft<f64>>;
+
+/// A structure solved mode by mode: a chain of `n` points whose one-step
+/// point mobility `M` and rest Hessian `H₀` are (nearly) circulant in the
+/// point index, in a frame attached to each point — the fixed `(x, y)`
+/// frame for a straight wall, the radial–tangential frame `(r̂ₖ, t̂ₖ)` about
+/// the centroid for a ring. In Fourier modes `θ = 2πm/n` the system is one
+/// 2×2 complex one per mode:
+///
+/// ```text
+/// (I + Δt M̂(θ) Ĥ₀(θ)) V̂ = Û − M̂(θ) Ê,     Ê ← −Δt Ĥ₀(θ) V̂
+/// ```
+///
+/// `M̂` is measured once, by one fluid step from rest under a unit force at
+/// each probe point along each axis of its frame, averaged over the probes
+/// (the kernel's weights depend a little on the sub-grid position), times
+/// [`MODE_MARGIN`]; `Ĥ₀` by differentiating the elastic forces at rest.
+/// Every mode then gets its own drag: the few the fluid moves well (a
+/// wall's long waves, a ring's strain), and the many it barely moves (a
+/// ring narrower than the kernel changes its area or its high modes only
+/// through the discrete divergence of the interpolated velocity), which a
+/// single drag would have to treat as mobile as the most mobile one and so
+/// relax tens of times too slowly, letting the fluid through the ring.
+pub struct Modes {
+    n: usize,
+    /// `β M̂(θ_m)` per mode, row-major 2×2 (cm/s per dyn/cm).
+    mobility: Vec<[C64; 4]>,
+    /// `Ĥ₀(θ_m)` per mode, row-major 2×2 (dyn/cm²).
+    hessian: Vec<[C64; 4]>,
+    fwd: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    inv: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    /// Scratch: the transforms of U's and E's components.
+    buf: [Vec<C64>; 4],
+    scratch: Vec<C64>,
+}
+
+impl std::fmt::Debug for Modes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Modes")
+            .field("n", &self.n)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Circulant symbols `Σⱼ C(j) e^{−2πijm/n}` of 2×2 blocks given by
+/// `column(p, d)`: the response (in the frame of each point) to a unit
+/// force along axis `d` of point `p`'s frame, averaged over `probes`.
+fn symbols(
+    n: usize,
+    probes: &[usize],
+    fwd: &dyn rustfft::Fft<f64>,
+    scratch: &mut [C64],
+    mut column: impl FnMut(usize, usize, &mut [[f64; 2]]),
+) -> Vec<[C64; 4]> {
+    let mut sym = vec![[C64::new(0.0, 0.0); 4]; n];
+    let mut out = vec![[0.0; 2]; n];
+    let mut col = vec![C64::new(0.0, 0.0); n];
+    let w = 1.0 / probes.len() as f64;
+    for &p in probes {
+        for d in 0..2 {
+            column(p, d, &mut out);
+            for comp in 0..2 {
+                for (j, c) in col.iter_mut().enumerate() {
+                    *c = C64::new(out[(j + p) % n][comp], 0.0);
+                }
+                fwd.process_with_scratch(&mut col, scratch);
+                for (m, c) in col.iter().enumerate() {
+                    sym[m][comp * 2 + d] += w * c;
+                }
+            }
+        }
+    }
+    // Exactly Hermitian per mode (up to round-off and the sub-grid
+    // dependence it already is).
+    for m in sym.iter_mut() {
+        let off = 0.5 * (m[1] + m[2].conj());
+        *m = [
+            C64::new(m[0].re, 0.0),
+            off,
+            off.conj(),
+            C64::new(m[3].re, 0.0),
+        ];
+    }
+    sym
+}
+
+impl Modes {
+    fn plan(n: usize) -> (Plan, Plan, Vec<C64>) {
+        let mut planner = rustfft::FftPlanner::new();
+        let fwd = planner.plan_fft_forward(n);
+        let inv = planner.plan_fft_inverse(n);
+        let len = fwd
+            .get_inplace_scratch_len()
+            .max(inv.get_inplace_scratch_len());
+        (fwd, inv, vec![C64::new(0.0, 0.0); len])
+    }
+
+    fn assemble(
+        n: usize,
+        mobility: Vec<[C64; 4]>,
+        hessian: Vec<[C64; 4]>,
+        fwd: std::sync::Arc<dyn rustfft::Fft<f64>>,
+        inv: std::sync::Arc<dyn rustfft::Fft<f64>>,
+        scratch: Vec<C64>,
+    ) -> Modes {
+        let mobility = mobility
+            .into_iter()
+            .map(|m| m.map(|c| MODE_MARGIN * c))
+            .collect();
+        Modes {
+            n,
+            mobility,
+            hessian,
+            fwd,
+            inv,
+            buf: std::array::from_fn(|_| vec![C64::new(0.0, 0.0); n]),
+            scratch,
+        }
+    }
+
+    /// The modes of `wall` if it is straight, uniform and closed (at least 8
+    /// points, anchors equally spaced on a line, one rest length), with
+    /// `probe(f, out)` the velocities (cm/s) of every wall point at its
+    /// anchor under the point forces `f` (dyn/cm) after one fluid step from
+    /// rest. Probes at points 0 and 1 (a spacing of h/2 puts every other
+    /// point on a node).
+    pub fn wall(wall: &Wall, mut probe: impl FnMut(&[[f64; 2]], &mut [[f64; 2]])) -> Option<Modes> {
+        let n = wall.len();
+        let offset = wall.closing?;
+        if n < 8 {
+            return None;
+        }
+        let a = &wall.anchors;
+        let step = [offset[0] / n as f64, offset[1] / n as f64];
+        let ds = (step[0] * step[0] + step[1] * step[1]).sqrt();
+        let straight = a.iter().enumerate().all(|(j, p)| {
+            let q = [a[0][0] + j as f64 * step[0], a[0][1] + j as f64 * step[1]];
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() <= 1e-6 * ds
+        });
+        let uniform = wall.rest_length.iter().all(|l| (l - ds).abs() <= 1e-6 * ds);
+        if !straight || !uniform || ds == 0.0 {
+            return None;
+        }
+        let t = [step[0] / ds, step[1] / ds];
+        let (fwd, inv, mut scratch) = Self::plan(n);
+        let mut f = vec![[0.0; 2]; n];
+        let mobility = symbols(n, &[0, 1], fwd.as_ref(), &mut scratch, |p, d, out| {
+            f.iter_mut().for_each(|x| *x = [0.0; 2]);
+            f[p][d] = 1.0;
+            probe(&f, out);
+        });
+        let hessian = (0..n)
+            .map(|m| {
+                let th = 2.0 * std::f64::consts::PI * m as f64 / n as f64;
+                let s = 2.0 * wall.stretch * (1.0 - th.cos());
+                let k = wall.tether;
+                [
+                    k + s * t[0] * t[0],
+                    s * t[0] * t[1],
+                    s * t[0] * t[1],
+                    k + s * t[1] * t[1],
+                ]
+                .map(|x| C64::new(x, 0.0))
+            })
+            .collect();
+        Some(Self::assemble(n, mobility, hessian, fwd, inv, scratch))
+    }
+
+    /// The modes of a ring of the scenario's cells: `ring` at its reference
+    /// shape (a circle), `probe(f, out)` as for [`Modes::wall`] at the
+    /// ring's points, every point a probe (in its radial–tangential frame).
+    pub fn ring(ring: &Ring, mut probe: impl FnMut(&[[f64; 2]], &mut [[f64; 2]])) -> Modes {
+        let n = ring.len();
+        let frames = radial_frames(&ring.points);
+        let (fwd, inv, mut scratch) = Self::plan(n);
+        let to_frames = |v: &[[f64; 2]], out: &mut [[f64; 2]]| {
+            for ((o, q), f) in out.iter_mut().zip(v).zip(&frames) {
+                *o = [q[0] * f[0] + q[1] * f[1], -q[0] * f[1] + q[1] * f[0]];
+            }
+        };
+        let mut f = vec![[0.0; 2]; n];
+        let mut xy = vec![[0.0; 2]; n];
+        let probes: Vec<usize> = (0..n).collect();
+        let mobility = symbols(n, &probes, fwd.as_ref(), &mut scratch, |p, d, out| {
+            f.iter_mut().for_each(|x| *x = [0.0; 2]);
+            let e = frames[p];
+            f[p] = if d == 0 { [e[0], e[1]] } else { [-e[1], e[0]] };
+            probe(&f, &mut xy);
+            to_frames(&xy, out);
+        });
+        // H₀ by central differences of the elastic forces at rest: the
+        // force change under a unit displacement of one point, in frames.
+        let eps = 1e-6 * structure_size(&ring.points);
+        let (mut fp, mut fm) = (vec![[0.0; 2]; n], vec![[0.0; 2]; n]);
+        let hessian = symbols(n, &probes, fwd.as_ref(), &mut scratch, |p, d, out| {
+            let e = frames[p];
+            let dir = if d == 0 { [e[0], e[1]] } else { [-e[1], e[0]] };
+            let mut moved = ring.clone();
+            moved.points[p][0] += eps * dir[0];
+            moved.points[p][1] += eps * dir[1];
+            moved.elastic_forces(&mut fp);
+            let mut moved = ring.clone();
+            moved.points[p][0] -= eps * dir[0];
+            moved.points[p][1] -= eps * dir[1];
+            moved.elastic_forces(&mut fm);
+            for (x, (a, b)) in xy.iter_mut().zip(fp.iter().zip(&fm)) {
+                // H e = −dF/dε
+                *x = [-(a[0] - b[0]) / (2.0 * eps), -(a[1] - b[1]) / (2.0 * eps)];
+            }
+            to_frames(&xy, out);
+        });
+        Self::assemble(n, mobility, hessian, fwd, inv, scratch)
+    }
+
+    /// Points of the structure.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// The blocks `B(d)` (row-major 2×2, frames) of the circulant inverse of
+    /// the mobility: `B(d) = (1/n) Σₘ M̂(θₘ)⁻¹ e^{2πimd/n}`.
+    pub fn inverse_blocks(&self) -> Vec<[f64; 4]> {
+        let n = self.n;
+        let inv: Vec<[C64; 4]> = self
+            .mobility
+            .iter()
+            .map(|c| {
+                let det = c[0] * c[3] - c[1] * c[2];
+                [c[3] / det, -c[1] / det, -c[2] / det, c[0] / det]
+            })
+            .collect();
+        (0..n)
+            .map(|d| {
+                let mut b = [0.0; 4];
+                for (m, ci) in inv.iter().enumerate() {
+                    let th = 2.0 * std::f64::consts::PI * (m * d % n) as f64 / n as f64;
+                    let e = C64::new(th.cos(), th.sin());
+                    for q in 0..4 {
+                        b[q] += (ci[q] * e).re / n as f64;
+                    }
+                }
+                b
+            })
+            .collect()
+    }
+
+    /// True for no points (never built).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Solves the modes for `V` (`v`) from `U` (`u`) and the excess `E`
+    /// (`e`, replaced by `−Δt H₀ V`), all in the structure's frames.
+    fn solve(&mut self, dt: f64, u: &[[f64; 2]], v: &mut [[f64; 2]], e: &mut [[f64; 2]]) {
+        let n = self.n;
+        let [bx, by, ex, ey] = &mut self.buf;
+        for j in 0..n {
+            bx[j] = C64::new(u[j][0], 0.0);
+            by[j] = C64::new(u[j][1], 0.0);
+            ex[j] = C64::new(e[j][0], 0.0);
+            ey[j] = C64::new(e[j][1], 0.0);
+        }
+        for b in [&mut *bx, &mut *by, &mut *ex, &mut *ey] {
+            self.fwd.process_with_scratch(b, &mut self.scratch);
+        }
+        let one = C64::new(1.0, 0.0);
+        for m in 0..n {
+            let c = &self.mobility[m];
+            let h = &self.hessian[m];
+            // rhs = Û − Ĉ Ê
+            let r0 = bx[m] - (c[0] * ex[m] + c[1] * ey[m]);
+            let r1 = by[m] - (c[2] * ex[m] + c[3] * ey[m]);
+            // A = I + Δt Ĉ Ĥ
+            let a00 = one + dt * (c[0] * h[0] + c[1] * h[2]);
+            let a01 = dt * (c[0] * h[1] + c[1] * h[3]);
+            let a10 = dt * (c[2] * h[0] + c[3] * h[2]);
+            let a11 = one + dt * (c[2] * h[1] + c[3] * h[3]);
+            let det = a00 * a11 - a01 * a10;
+            let v0 = (a11 * r0 - a01 * r1) / det;
+            let v1 = (a00 * r1 - a10 * r0) / det;
+            bx[m] = v0;
+            by[m] = v1;
+            // Ê = −Δt Ĥ V̂
+            ex[m] = -dt * (h[0] * v0 + h[1] * v1);
+            ey[m] = -dt * (h[2] * v0 + h[3] * v1);
+        }
+        for b in [&mut *bx, &mut *by, &mut *ex, &mut *ey] {
+            self.inv.process_with_scratch(b, &mut self.scratch);
+        }
+        let inv_n = 1.0 / n as f64;
+        for j in 0..n {
+            v[j] = [bx[j].re * inv_n, by[j].re * inv_n];
+            e[j] = [ex[j].re * inv_n, ey[j].re * inv_n];
+        }
+    }
+}
+
+/// `(cos φₖ, sin φₖ)` of each point's angle about the centroid: the radial
+/// unit vector `r̂ₖ` (the tangential one is `t̂ₖ = (−sin φₖ, cos φₖ)`).
+fn radial_frames(x: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let c = super::structure::centroid(x);
+    x.iter()
+        .map(|p| {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            let r = dx.hypot(dy);
+            if r > 0.0 {
+                [dx / r, dy / r]
+            } else {
+                [1.0, 0.0]
+            }
+        })
+        .collect()
+}
+
+/// Largest relative change of a segment's length or a vertex's cross
+/// product from the reference, beyond which a ring is solved with its own
+/// Hessian (its banded matrix) instead of the rest Hessian of the modes.
+pub const MODES_MAX_STRAIN: f64 = 0.1;
+
+/// The ring is within [`MODES_MAX_STRAIN`] of its reference shape.
+fn near_rest(ring: &Ring) -> bool {
+    let p = &ring.points;
+    let n = p.len();
+    (0..n).all(|m| {
+        let mp = if m + 1 == n { 0 } else { m + 1 };
+        let mm = if m == 0 { n - 1 } else { m - 1 };
+        let b = [p[mp][0] - p[m][0], p[mp][1] - p[m][1]];
+        let a = [p[m][0] - p[mm][0], p[m][1] - p[mm][1]];
+        let l0 = ring.rest_length[m];
+        let c0 = ring.rest_cross[m];
+        let len_ok = l0 <= 0.0 || (b[0].hypot(b[1]) / l0 - 1.0).abs() <= MODES_MAX_STRAIN;
+        let cross_ok =
+            c0 == 0.0 || ((a[0] * b[1] - a[1] * b[0]) / c0 - 1.0).abs() <= MODES_MAX_STRAIN;
+        len_ok && cross_ok
+    })
+}
+
+fn structure_size(x: &[[f64; 2]]) -> f64 {
+    let c = super::structure::centroid(x);
+    x.iter()
+        .map(|p| (p[0] - c[0]).hypot(p[1] - c[1]))
+        .fold(0.0, f64::max)
+        .max(1e-12)
+}
+
+#[derive(Debug, Default)]
+struct RigidWork {
+    centroid: Vec<[f64; 2]>,
+    lens: Vec<usize>,
+    positions: Vec<[f64; 2]>,
+    x: Vec<[f64; 3]>,
+    r: Vec<[f64; 3]>,
+    z: Vec<[f64; 3]>,
+    p: Vec<[f64; 3]>,
+    q: Vec<[f64; 3]>,
+    pre: Vec<[f64; 9]>,
+    /// CG iterations of the last step.
+    iterations: usize,
+}
+
+/// Most CG iterations of the links' rigid solve.
+const RIGID_MAX_ITERATIONS: usize = 200;
+
+/// How one structure is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    /// Its banded matrix (the next of `mats`).
+    Chain,
+    /// Wall `i`'s modes.
+    Wall(usize),
+    /// The rings' modes (a ring near its rest shape).
+    Ring,
+    /// The rings' mode-by-mode mobility with the ring's own Hessian, in a
+    /// dense matrix (`dense[i]`; a ring away from its rest shape).
+    RingDense(usize),
+}
+
+/// Where the structure weights come from.
+pub enum Weights<'a> {
+    /// The grid kernel's weights of every point.
+    Kernel(&'a [KernelWeights]),
+    /// The fixed-width delta's weights (points `0..n`).
+    Blob(&'a BlobWeights),
+}
+
+/// A structure whose matrix was not positive definite: never for a finite
+/// configuration (the matrix is `ζ I` plus a positive semidefinite part),
+/// so a sign of NaN positions.
+#[derive(Clone, Debug)]
+pub struct Singular {
+    /// Flat index of the first point of the structure.
+    pub first_point: usize,
+}
+
+impl ImplicitWork {
+    /// `Dₖ = Σₓ wₖ(x) ρ(x)` for the `np` structure points (grid order,
+    /// `nx` nodes a row).
+    pub fn gram_rows(&mut self, grid: &Grid, weights: Weights, np: usize) -> &[f64] {
+        let nodes = grid.len();
+        self.density.clear();
+        self.density.resize(nodes, 0.0);
+        self.gram.clear();
+        self.gram.resize(np, 0.0);
+        let inv_area = 1.0 / grid.cell_area();
+        match weights {
+            Weights::Kernel(w) => {
+                let w = &w[..np];
+                self.rhs.clear();
+                self.rhs.resize(np, 1.0);
+                crate::numerics::delta::spread_scalar(grid, w, &self.rhs, &mut self.density);
+                for (g, wk) in self.gram.iter_mut().zip(w) {
+                    *g = crate::numerics::delta::interpolate_scalar(grid, wk, &self.density);
+                }
+            }
+            Weights::Blob(b) => {
+                let nx = grid.nx;
+                for q in 0..np {
+                    b.nodes(q, nx, |k, w| self.density[k] += w * inv_area);
+                }
+                for (q, g) in self.gram.iter_mut().enumerate() {
+                    let mut s = 0.0;
+                    b.nodes(q, nx, |k, w| s += w * self.density[k]);
+                    *g = s;
+                }
+            }
+        }
+        &self.gram
+    }
+
+    /// Builds and factors, structure by structure at the positions `Xⁿ`,
+    /// the matrices `ζ + ΔtH` of the `np` structure points (walls' points
+    /// first, then the rings', flat), with the drag `ζ` of every point.
+    #[allow(clippy::too_many_arguments)]
+    pub fn prepare<'r>(
+        &mut self,
+        grid: &Grid,
+        rho: f64,
+        dt: f64,
+        weights: Weights,
+        walls: &[Wall],
+        rings: impl Iterator<Item = &'r Ring>,
+        np: usize,
+    ) -> Result<(), Singular> {
+        self.gram_rows(grid, weights, np);
+        self.zeta.clear();
+        self.ranges.clear();
+        self.chains = 0;
+        self.denses = 0;
+        let scale = rho / dt;
+        let mut o = 0;
+        for (i, wall) in walls.iter().enumerate() {
+            let n = wall.len();
+            if self.wall_modes.get(i).is_some_and(|m| m.is_some()) {
+                self.zeta.extend(std::iter::repeat_n(0.0, n));
+                self.ranges.push((o, n, Kind::Wall(i)));
+            } else {
+                self.start(n, 1, wall.closing.is_some(), scale, None, o);
+                self.assemble_wall(wall, dt);
+                self.finish(o)?;
+            }
+            o += n;
+        }
+        let ring_mobility = self.ring;
+        self.frames.clear();
+        self.frames.resize(o, [1.0, 0.0]);
+        for ring in rings {
+            let n = ring.len();
+            let modes = self.ring_modes.as_ref().is_some_and(|m| m.len() == n);
+            if modes && near_rest(ring) {
+                self.zeta.extend(std::iter::repeat_n(0.0, n));
+                self.frames.extend(radial_frames(&ring.points));
+                self.ranges.push((o, n, Kind::Ring));
+            } else if modes {
+                // (R B Rᵀ + Δt H) with B the modes' inverse mobility.
+                self.zeta.extend(std::iter::repeat_n(0.0, n));
+                let frames = radial_frames(&ring.points);
+                let i = self.denses;
+                if self.dense.len() <= i {
+                    self.dense.push(DenseSpd::default());
+                }
+                self.denses += 1;
+                let d = &mut self.dense[i];
+                d.reset(2 * n);
+                for j in 0..n {
+                    let fj = frames[j];
+                    for k in 0..n {
+                        let fk = frames[k];
+                        let b = &self.ring_inverse[(j + n - k) % n];
+                        // R_j B R_kᵀ, R = [[c, −s], [s, c]]
+                        let rb = [
+                            fj[0] * b[0] - fj[1] * b[2],
+                            fj[0] * b[1] - fj[1] * b[3],
+                            fj[1] * b[0] + fj[0] * b[2],
+                            fj[1] * b[1] + fj[0] * b[3],
+                        ];
+                        let m = [
+                            rb[0] * fk[0] - rb[1] * fk[1],
+                            rb[0] * fk[1] + rb[1] * fk[0],
+                            rb[2] * fk[0] - rb[3] * fk[1],
+                            rb[2] * fk[1] + rb[3] * fk[0],
+                        ];
+                        for r in 0..2 {
+                            for c in 0..2 {
+                                d.add_one(2 * j + r, 2 * k + c, m[r * 2 + c]);
+                            }
+                        }
+                    }
+                }
+                ring_hessian(d, ring, dt);
+                d.factor().map_err(|_| Singular { first_point: o })?;
+                self.frames.extend(frames);
+                self.ranges.push((o, n, Kind::RingDense(i)));
+            } else {
+                self.frames.extend(std::iter::repeat_n([1.0, 0.0], n));
+                self.start(n, 2, true, scale, ring_mobility, o);
+                ring_hessian(self.current(), ring, dt);
+                self.finish(o)?;
+            }
+            o += n;
+        }
+        debug_assert_eq!(o, np);
+        self.dt = dt;
+        self.excess.clear();
+        self.excess.resize(np, [0.0; 2]);
+        Ok(())
+    }
+
+    /// The drag of every structure point (dyn·s/cm², after
+    /// [`ImplicitWork::prepare`]).
+    pub fn drag(&self) -> &[f64] {
+        &self.zeta
+    }
+
+    /// One solve of `(ζ + ΔtH) V = ζ U − E` for `V` (into `self.v`) given
+    /// the fluid's point velocities `u` and the implicit force `E` the fluid
+    /// has already received beyond `F(Xⁿ)`. Then `E` becomes `−ΔtHV =
+    /// ζ(V − U) + E`, and `self.increment` holds its change (dyn/cm), the
+    /// force still to give the fluid.
+    pub fn solve(&mut self, u: &[[f64; 2]]) {
+        let np = u.len();
+        self.v.resize(np, [0.0; 2]);
+        self.increment.resize(np, [0.0; 2]);
+        let (v, increment, excess) = (&mut self.v, &mut self.increment, &mut self.excess);
+        let mut chain = 0;
+        for &(o, n, kind) in &self.ranges {
+            let r = o..o + n;
+            increment[r.clone()].copy_from_slice(&excess[r.clone()]);
+            if let Kind::Wall(i) = kind {
+                let wm = self.wall_modes[i].as_mut().expect("a wall with modes");
+                wm.solve(
+                    self.dt,
+                    &u[r.clone()],
+                    &mut v[r.clone()],
+                    &mut excess[r.clone()],
+                );
+            } else if let Kind::RingDense(i) = kind {
+                // rhs = B U − E; V = A⁻¹ rhs; E ← B V − rhs (= −ΔtHV).
+                let [lu, lv, le] = &mut self.local;
+                let frames = &self.frames[r.clone()];
+                lv.resize(n, [0.0; 2]);
+                circulant_mul(frames, &self.ring_inverse, &u[r.clone()], le, lv);
+                self.rhs.clear();
+                for (k, b) in lv.iter().enumerate() {
+                    self.rhs.push(b[0] - excess[o + k][0]);
+                    self.rhs.push(b[1] - excess[o + k][1]);
+                }
+                lu.clear();
+                lu.extend(self.rhs.chunks(2).map(|c| [c[0], c[1]]));
+                self.dense[i].solve(&mut self.rhs);
+                for k in 0..n {
+                    v[o + k] = [self.rhs[2 * k], self.rhs[2 * k + 1]];
+                }
+                circulant_mul(frames, &self.ring_inverse, &v[r.clone()], le, lv);
+                for k in 0..n {
+                    excess[o + k] = [lv[k][0] - lu[k][0], lv[k][1] - lu[k][1]];
+                }
+            } else if kind == Kind::Ring {
+                // Into each point's radial–tangential frame and back.
+                let modes = self.ring_modes.as_mut().expect("ring modes");
+                let [lu, lv, le] = &mut self.local;
+                let frames = &self.frames[r.clone()];
+                let into = |q: [f64; 2], f: [f64; 2]| {
+                    [q[0] * f[0] + q[1] * f[1], -q[0] * f[1] + q[1] * f[0]]
+                };
+                let back = |q: [f64; 2], f: [f64; 2]| {
+                    [q[0] * f[0] - q[1] * f[1], q[0] * f[1] + q[1] * f[0]]
+                };
+                lu.clear();
+                le.clear();
+                lu.extend(u[r.clone()].iter().zip(frames).map(|(q, f)| into(*q, *f)));
+                le.extend(
+                    excess[r.clone()]
+                        .iter()
+                        .zip(frames)
+                        .map(|(q, f)| into(*q, *f)),
+                );
+                lv.resize(n, [0.0; 2]);
+                modes.solve(self.dt, lu, lv, le);
+                for (k, f) in r.clone().zip(frames) {
+                    v[k] = back(lv[k - o], *f);
+                    excess[k] = back(le[k - o], *f);
+                }
+            } else {
+                let m = &mut self.mats[chain];
+                chain += 1;
+                self.rhs.clear();
+                for k in r.clone() {
+                    let z = self.zeta[k];
+                    self.rhs.push(z * u[k][0] - excess[k][0]);
+                    self.rhs.push(z * u[k][1] - excess[k][1]);
+                }
+                m.solve(&mut self.rhs);
+                for k in r.clone() {
+                    let j = 2 * (k - o);
+                    v[k] = [self.rhs[j], self.rhs[j + 1]];
+                    // −ΔtHV = ζ(V − U) + E
+                    let z = self.zeta[k];
+                    for c in 0..2 {
+                        excess[k][c] += z * (v[k][c] - u[k][c]);
+                    }
+                }
+            }
+            for k in r {
+                for c in 0..2 {
+                    increment[k][c] = excess[k][c] - increment[k][c];
+                }
+            }
+        }
+        self.solves += 1;
+    }
+
+    /// The links' implicit part, in the cells' rigid motions: with `V⁰`
+    /// the solved velocities (`self.v`), adds `R δ` to every ring's points,
+    /// where the rigid velocities `δ = (W, Ω)` of all cells solve
+    ///
+    /// ```text
+    /// (M_R⁻¹ + Δt Rᵀ K_L R) δ = −Δt Rᵀ K_L V⁰
+    /// ```
+    ///
+    /// `K_L` the links' Hessian (`k (eₐ − e_b)(eₐ − e_b)ᵀ` per link, zero
+    /// rest length; a wall end holds still). A cell held by many links is
+    /// stiffer than one link by as many times, and a clump of cells linked
+    /// to each other moves in these rigid modes, which the fluid moves
+    /// easily; the links' force on the rings' shapes stays explicit (the
+    /// shapes are barely mobile). Solved by conjugate gradients with each
+    /// cell's 3×3 block as preconditioner, to 1e-10 of the right-hand side.
+    /// `rings` are the cells' rings in order, `first` the flat index of the
+    /// first ring point.
+    pub fn link_correction<'r>(
+        &mut self,
+        dt: f64,
+        k: f64,
+        rings: impl Iterator<Item = &'r Ring> + Clone,
+        first: usize,
+    ) {
+        let Some(rigid) = self.rigid else { return };
+        if self.link_ends.is_empty() || k <= 0.0 {
+            return;
+        }
+        let w = &mut self.rigid_work;
+        w.centroid.clear();
+        w.centroid.extend(rings.clone().map(|r| r.centroid()));
+        w.lens.clear();
+        w.lens.extend(rings.clone().map(|r| r.len()));
+        w.positions.clear();
+        w.positions
+            .extend(rings.flat_map(|r| r.points.iter().copied()));
+        let (positions, w) = (std::mem::take(&mut w.positions), w);
+        let nc = w.centroid.len();
+        for b in [&mut w.x, &mut w.r, &mut w.z, &mut w.p, &mut w.q] {
+            b.clear();
+            b.resize(nc, [0.0; 3]);
+        }
+        w.pre.clear();
+        w.pre.resize(nc, rigid.inv);
+        // Flat point → its position, for the levers (rings only).
+        let lever = |flat: usize, c: usize, cen: &[[f64; 2]]| {
+            let p = positions[flat - first];
+            [p[0] - cen[c][0], p[1] - cen[c][1]]
+        };
+        let v0 = &self.v;
+        let dk = dt * k;
+        // Right-hand side and the preconditioner's blocks.
+        for &(ca, a, cb, b) in &self.link_ends {
+            let vb = v0[b];
+            let d0 = [v0[a][0] - vb[0], v0[a][1] - vb[1]];
+            let f = [-dk * d0[0], -dk * d0[1]];
+            let ra = lever(a, ca, &w.centroid);
+            add_wrench(&mut w.r[ca], ra, f, 1.0);
+            add_block(&mut w.pre[ca], ra, dk);
+            if let Some(cb) = cb {
+                let rb = lever(b, cb, &w.centroid);
+                add_wrench(&mut w.r[cb], rb, f, -1.0);
+                add_block(&mut w.pre[cb], rb, dk);
+            }
+        }
+        for m in w.pre.iter_mut() {
+            *m = inverse3(m);
+        }
+        let dot = |a: &[[f64; 3]], b: &[[f64; 3]]| -> f64 {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
+                .sum()
+        };
+        let b2 = dot(&w.r, &w.r);
+        if b2 == 0.0 {
+            w.positions = positions;
+            return;
+        }
+        let apply_pre = |pre: &[[f64; 9]], r: &[[f64; 3]], z: &mut [[f64; 3]]| {
+            for ((m, r), z) in pre.iter().zip(r).zip(z.iter_mut()) {
+                *z = mul3(m, r);
+            }
+        };
+        apply_pre(&w.pre, &w.r, &mut w.z);
+        w.p.copy_from_slice(&w.z);
+        let mut rz = dot(&w.r, &w.z);
+        w.iterations = 0;
+        for it in 0..RIGID_MAX_ITERATIONS {
+            // q = A p
+            for (q, p) in w.q.iter_mut().zip(&w.p) {
+                *q = mul3(&rigid.inv, p);
+            }
+            for &(ca, a, cb, b) in &self.link_ends {
+                let ra = lever(a, ca, &w.centroid);
+                let mut d = rigid_velocity(&w.p[ca], ra);
+                let rb = cb.map(|cb| (cb, lever(b, cb, &w.centroid)));
+                if let Some((cb, rb)) = rb {
+                    let vb = rigid_velocity(&w.p[cb], rb);
+                    d = [d[0] - vb[0], d[1] - vb[1]];
+                }
+                let f = [dk * d[0], dk * d[1]];
+                add_wrench(&mut w.q[ca], ra, f, 1.0);
+                if let Some((cb, rb)) = rb {
+                    add_wrench(&mut w.q[cb], rb, f, -1.0);
+                }
+            }
+            let alpha = rz / dot(&w.p, &w.q);
+            for i in 0..nc {
+                for c in 0..3 {
+                    w.x[i][c] += alpha * w.p[i][c];
+                    w.r[i][c] -= alpha * w.q[i][c];
+                }
+            }
+            w.iterations = it + 1;
+            if dot(&w.r, &w.r) <= 1e-20 * b2 {
+                break;
+            }
+            apply_pre(&w.pre, &w.r, &mut w.z);
+            let rz_new = dot(&w.r, &w.z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for (p, z) in w.p.iter_mut().zip(&w.z) {
+                for c in 0..3 {
+                    p[c] = z[c] + beta * p[c];
+                }
+            }
+        }
+        // V = V⁰ + Rδ on every ring point.
+        let mut o = first;
+        for (c, (x, &n)) in w.x.iter().zip(&w.lens).enumerate() {
+            for k in o..o + n {
+                let r = [
+                    positions[k - first][0] - w.centroid[c][0],
+                    positions[k - first][1] - w.centroid[c][1],
+                ];
+                let dv = rigid_velocity(x, r);
+                self.v[k][0] += dv[0];
+                self.v[k][1] += dv[1];
+            }
+            o += n;
+        }
+        w.positions = positions;
+    }
+
+    /// CG iterations of the last links' rigid solve.
+    pub fn rigid_iterations(&self) -> usize {
+        self.rigid_work.iterations
+    }
+
+    /// Starts structure `self.ranges.len()`: `n` points from flat index `o`,
+    /// `ζₖ` on both diagonal entries. `ring`: the ring drag's calibration,
+    /// for a ring; `None` for a wall (`ζₖ = ρ/(Δt Dₖ)`, `scale = ρ/Δt`).
+    fn start(
+        &mut self,
+        n: usize,
+        reach: usize,
+        closed: bool,
+        scale: f64,
+        ring: Option<RingMobility>,
+        o: usize,
+    ) {
+        let s = self.chains;
+        if self.mats.len() <= s {
+            self.mats.push(ChainMatrix::default());
+        }
+        self.chains += 1;
+        let border = if closed { (2 * reach).min(2 * n) } else { 0 };
+        let m = &mut self.mats[s];
+        m.reset(2 * n, 2 * reach + 1, border);
+        for k in 0..n {
+            let d = self.gram[o + k].max(f64::MIN_POSITIVE);
+            let zeta = match ring {
+                None => scale / d,
+                Some(r) => 1.0 / (r.shape * (d / r.gram).max(1.0)),
+            };
+            m.add(2 * k, 2 * k, zeta);
+            m.add(2 * k + 1, 2 * k + 1, zeta);
+            self.zeta.push(zeta);
+        }
+        self.ranges.push((o, n, Kind::Chain));
+    }
+
+    fn finish(&mut self, o: usize) -> Result<(), Singular> {
+        let s = self.chains - 1;
+        self.mats[s]
+            .factor()
+            .map_err(|NotPositive(_)| Singular { first_point: o })
+    }
+
+    fn current(&mut self) -> &mut ChainMatrix {
+        let s = self.chains - 1;
+        &mut self.mats[s]
+    }
+
+    /// A wall: tethers `K I`, and each segment's spring between its two
+    /// points (the closing one across the seam).
+    fn assemble_wall(&mut self, wall: &Wall, dt: f64) {
+        let n = wall.len();
+        let matrix = self.current();
+        for k in 0..n {
+            matrix.add(2 * k, 2 * k, dt * wall.tether);
+            matrix.add(2 * k + 1, 2 * k + 1, dt * wall.tether);
+        }
+        for (m, &l0) in wall.rest_length.iter().enumerate() {
+            let b = Wall::segment_of(&wall.points, wall.closing, m);
+            let mp = if m + 1 == n { 0 } else { m + 1 };
+            add_spring(matrix, m, mp, b, l0, dt * wall.stretch);
+        }
+    }
+}
+
+/// A symmetric matrix being assembled: `add(i, j, v)` adds `v` at
+/// `(i, j)` and `(j, i)` (once on the diagonal).
+trait Symmetric {
+    fn add(&mut self, i: usize, j: usize, v: f64);
+}
+
+impl Symmetric for ChainMatrix {
+    fn add(&mut self, i: usize, j: usize, v: f64) {
+        ChainMatrix::add(self, i, j, v);
+    }
+}
+
+impl Symmetric for DenseSpd {
+    fn add(&mut self, i: usize, j: usize, v: f64) {
+        DenseSpd::add(self, i, j, v);
+    }
+}
+
+/// `Δt H` of a ring: each segment's spring, and the Gauss–Newton part of
+/// each vertex's bending, `S_b ∇c ∇cᵀ` over its three points.
+fn ring_hessian(matrix: &mut impl Symmetric, ring: &Ring, dt: f64) {
+    let p = &ring.points;
+    let n = p.len();
+    let sb = dt * ring.k.bend;
+    for m in 0..n {
+        let mp = if m + 1 == n { 0 } else { m + 1 };
+        let mm = if m == 0 { n - 1 } else { m - 1 };
+        let b = [p[mp][0] - p[m][0], p[mp][1] - p[m][1]];
+        add_spring(matrix, m, mp, b, ring.rest_length[m], dt * ring.k.stretch);
+        if sb > 0.0 {
+            let a = [p[m][0] - p[mm][0], p[m][1] - p[mm][1]];
+            // ∇c of c = a × b at vertex m (as Ring::elastic_forces).
+            let g = [
+                (2 * mm, -b[1]),
+                (2 * mm + 1, b[0]),
+                (2 * m, a[1] + b[1]),
+                (2 * m + 1, -(a[0] + b[0])),
+                (2 * mp, -a[1]),
+                (2 * mp + 1, a[0]),
+            ];
+            for (x, &(i, gi)) in g.iter().enumerate() {
+                for &(j, gj) in &g[..=x] {
+                    matrix.add(i, j, sb * gi * gj);
+                }
+            }
+        }
+    }
+}
+
+/// `out_j = Σ_k R_j B(j − k) R_kᵀ x_k`: the circulant blocks `B` of a
+/// ring's frames (`frames[j] = (cos φ_j, sin φ_j)`) applied to `x`.
+fn circulant_mul(
+    frames: &[[f64; 2]],
+    blocks: &[[f64; 4]],
+    x: &[[f64; 2]],
+    local: &mut Vec<[f64; 2]>,
+    out: &mut [[f64; 2]],
+) {
+    let n = frames.len();
+    local.clear();
+    local.extend(
+        x.iter()
+            .zip(frames)
+            .map(|(q, f)| [q[0] * f[0] + q[1] * f[1], -q[0] * f[1] + q[1] * f[0]]),
+    );
+    for j in 0..n {
+        let mut z = [0.0; 2];
+        for (k, y) in local.iter().enumerate() {
+            let b = &blocks[(j + n - k) % n];
+            z[0] += b[0] * y[0] + b[1] * y[1];
+            z[1] += b[2] * y[0] + b[3] * y[1];
+        }
+        let f = frames[j];
+        out[j] = [z[0] * f[0] - z[1] * f[1], z[0] * f[1] + z[1] * f[0]];
+    }
+}
+
+/// Adds `k [ttᵀ + max(0, 1 − L₀/ℓ)(I − ttᵀ)]` (the spring's Hessian,
+/// its transverse part dropped when compressed) between points `a` and `b`
+/// (`+K` on the two diagonal blocks, `−K` off them) for the segment
+/// `d = X_b − X_a` of rest length `l0`.
+fn add_spring(m: &mut impl Symmetric, a: usize, b: usize, d: [f64; 2], l0: f64, k: f64) {
+    if k <= 0.0 {
+        return;
+    }
+    let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let (t, q) = if len > 0.0 {
+        ([d[0] / len, d[1] / len], (1.0 - l0 / len).max(0.0))
+    } else {
+        ([1.0, 0.0], 1.0)
+    };
+    let kk = [
+        [
+            k * (t[0] * t[0] + q * (1.0 - t[0] * t[0])),
+            k * (1.0 - q) * t[0] * t[1],
+        ],
+        [
+            k * (1.0 - q) * t[0] * t[1],
+            k * (t[1] * t[1] + q * (1.0 - t[1] * t[1])),
+        ],
+    ];
+    for r in 0..2 {
+        for c in 0..2 {
+            // add() mirrors (i, j) to (j, i): give each symmetric pair once.
+            if c <= r {
+                m.add(2 * a + r, 2 * a + c, kk[r][c]);
+                m.add(2 * b + r, 2 * b + c, kk[r][c]);
+            }
+            m.add(2 * b + r, 2 * a + c, -kk[r][c]);
+        }
+    }
+}

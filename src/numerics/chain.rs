@@ -1,0 +1,326 @@
+//! Symmetric positive definite systems of chains: unknowns that couple only
+//! to near neighbours along an open or a closed (cyclic) chain, as the
+//! points of a wall or a ring do through their springs.
+//!
+//! The matrix `A` (size `n`) is banded with half-bandwidth `kd`, except, for
+//! a closed chain, where the chain wraps: there the last `p` unknowns (the
+//! *border*) also couple to the first ones. The solve is the bordered one
+//! (Golub & Van Loan, *Matrix Computations*, §4.3 and §4.5):
+//!
+//! ```text
+//! A = [ T  B ]   T (m×m, m = n − p) banded: T = L Lᵀ (band Cholesky)
+//!     [ Bᵀ C ]   Z = T⁻¹B,  S = C − BᵀZ = L_S L_Sᵀ  (dense p×p Cholesky)
+//!
+//! A x = b:  y = T⁻¹b₁,  x₂ = S⁻¹(b₂ − Bᵀy),  x₁ = y − Z x₂
+//! ```
+//!
+//! `O(n·kd² + n·kd·p + p³)` operations to factor, `O(n·(kd + p))` to solve,
+//! no pivoting (SPD), and no allocation once the buffers fit the largest
+//! chain seen. Tested against a dense Cholesky solve
+//! (`tests/semi_implicit.rs`).
+
+// The linear algebra reads as its formulas, with indices.
+#![allow(clippy::needless_range_loop)]
+
+/// A bordered band SPD matrix, its factors and scratch.
+#[derive(Clone, Debug, Default)]
+pub struct ChainMatrix {
+    n: usize,
+    kd: usize,
+    p: usize,
+    /// Lower band of `T`, row `i` at `i·(kd+1)`: entry `d` is `T[i][i−d]`;
+    /// after [`ChainMatrix::factor`], of `L`.
+    band: Vec<f64>,
+    /// `B` (m×p), row-major: `B[i][j]` at `i·p + j`; after factoring, `Z`.
+    border: Vec<f64>,
+    /// `C` (p×p), row-major; after factoring, `L_S` (lower).
+    corner: Vec<f64>,
+    /// Scratch of length p.
+    tmp: Vec<f64>,
+}
+
+/// The matrix was not positive definite (a pivot ≤ 0 at this unknown).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotPositive(pub usize);
+
+impl ChainMatrix {
+    /// Zeroes a matrix of `n` unknowns, half-bandwidth `kd` and border `p`
+    /// (`p = 0`: an open chain; `p ≤ n`).
+    pub fn reset(&mut self, n: usize, kd: usize, p: usize) {
+        assert!(p <= n, "border {p} larger than the chain {n}");
+        let m = n - p;
+        self.n = n;
+        self.kd = kd;
+        self.p = p;
+        fit(&mut self.band, m * (kd + 1));
+        fit(&mut self.border, m * p);
+        fit(&mut self.corner, p * p);
+        fit(&mut self.tmp, p);
+    }
+
+    /// Unknowns.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True for a matrix without unknowns.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// `A[i][j] += v` and `A[j][i] += v` (once for `i == j`). Entries of the
+    /// interior farther apart than `kd` are a caller's error (debug panic,
+    /// ignored in release).
+    #[inline]
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        let m = self.n - self.p;
+        if i < m {
+            let d = i - j;
+            debug_assert!(
+                d <= self.kd,
+                "entry ({i}, {j}) outside the band {}",
+                self.kd
+            );
+            if d <= self.kd {
+                self.band[i * (self.kd + 1) + d] += v;
+            }
+        } else if j < m {
+            self.border[j * self.p + (i - m)] += v;
+        } else {
+            let (a, b) = (i - m, j - m);
+            self.corner[a * self.p + b] += v;
+            if a != b {
+                self.corner[b * self.p + a] += v;
+            }
+        }
+    }
+
+    /// Factors in place; afterwards only [`ChainMatrix::solve`] may be
+    /// called until the next [`ChainMatrix::reset`].
+    pub fn factor(&mut self) -> Result<(), NotPositive> {
+        let (n, kd, p) = (self.n, self.kd, self.p);
+        let m = n - p;
+        let w = kd + 1;
+        // T = L Lᵀ, row by row.
+        for i in 0..m {
+            let j0 = i.saturating_sub(kd);
+            for j in j0..=i {
+                let mut s = self.band[i * w + (i - j)];
+                for k in j0.max(j.saturating_sub(kd))..j {
+                    s -= self.band[i * w + (i - k)] * self.band[j * w + (j - k)];
+                }
+                if i == j {
+                    if s.is_nan() || s <= 0.0 {
+                        return Err(NotPositive(i));
+                    }
+                    self.band[i * w] = s.sqrt();
+                } else {
+                    self.band[i * w + (i - j)] = s / self.band[j * w];
+                }
+            }
+        }
+        if p == 0 {
+            return Ok(());
+        }
+        // Y = L⁻¹B, column by column, in place in the border.
+        for c in 0..p {
+            for i in 0..m {
+                let mut s = self.border[i * p + c];
+                for k in i.saturating_sub(kd)..i {
+                    s -= self.band[i * w + (i - k)] * self.border[k * p + c];
+                }
+                self.border[i * p + c] = s / self.band[i * w];
+            }
+        }
+        // S = C − YᵀY with Y = L⁻¹B (BᵀT⁻¹B = YᵀY).
+        for a in 0..p {
+            for b in 0..=a {
+                let mut s = 0.0;
+                for i in 0..m {
+                    s += self.border[i * p + a] * self.border[i * p + b];
+                }
+                self.corner[a * p + b] -= s;
+                if a != b {
+                    self.corner[b * p + a] -= s;
+                }
+            }
+        }
+        // back: Lᵀ Z = Y, so the border holds Z = T⁻¹B.
+        for c in 0..p {
+            for i in (0..m).rev() {
+                let mut s = self.border[i * p + c];
+                for k in i + 1..(i + kd + 1).min(m) {
+                    s -= self.band[k * w + (k - i)] * self.border[k * p + c];
+                }
+                self.border[i * p + c] = s / self.band[i * w];
+            }
+        }
+        // S = L_S L_Sᵀ (dense, lower).
+        for a in 0..p {
+            for b in 0..=a {
+                let mut s = self.corner[a * p + b];
+                for k in 0..b {
+                    s -= self.corner[a * p + k] * self.corner[b * p + k];
+                }
+                if a == b {
+                    if s.is_nan() || s <= 0.0 {
+                        return Err(NotPositive(m + a));
+                    }
+                    self.corner[a * p + a] = s.sqrt();
+                } else {
+                    self.corner[a * p + b] = s / self.corner[b * p + b];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves `A x = b` in place (`b` of length `n`), after
+    /// [`ChainMatrix::factor`].
+    pub fn solve(&mut self, b: &mut [f64]) {
+        let (n, kd, p) = (self.n, self.kd, self.p);
+        let m = n - p;
+        let w = kd + 1;
+        let (b1, b2) = b[..n].split_at_mut(m);
+        // r = b₂ − Zᵀb₁ (= b₂ − BᵀT⁻¹b₁), from the original b₁.
+        for (c, r) in self.tmp.iter_mut().enumerate() {
+            let mut s = b2[c];
+            for (i, x) in b1.iter().enumerate() {
+                s -= self.border[i * p + c] * x;
+            }
+            *r = s;
+        }
+        // y = T⁻¹b₁
+        for i in 0..m {
+            let mut s = b1[i];
+            for k in i.saturating_sub(kd)..i {
+                s -= self.band[i * w + (i - k)] * b1[k];
+            }
+            b1[i] = s / self.band[i * w];
+        }
+        for i in (0..m).rev() {
+            let mut s = b1[i];
+            for k in i + 1..(i + kd + 1).min(m) {
+                s -= self.band[k * w + (k - i)] * b1[k];
+            }
+            b1[i] = s / self.band[i * w];
+        }
+        if p == 0 {
+            return;
+        }
+        // x₂ = S⁻¹r
+        for a in 0..p {
+            let mut s = self.tmp[a];
+            for k in 0..a {
+                s -= self.corner[a * p + k] * b2[k];
+            }
+            b2[a] = s / self.corner[a * p + a];
+        }
+        for a in (0..p).rev() {
+            let mut s = b2[a];
+            for k in a + 1..p {
+                s -= self.corner[k * p + a] * b2[k];
+            }
+            b2[a] = s / self.corner[a * p + a];
+        }
+        // x₁ = y − Z x₂
+        for (i, x) in b1.iter_mut().enumerate() {
+            let z = &self.border[i * p..i * p + p];
+            *x -= z.iter().zip(b2.iter()).map(|(z, x2)| z * x2).sum::<f64>();
+        }
+    }
+}
+
+fn fit(v: &mut Vec<f64>, len: usize) {
+    v.clear();
+    v.resize(len, 0.0);
+}
+
+/// A small dense symmetric positive definite matrix (a ring's `2N`
+/// unknowns), its Cholesky factor and solve; no allocation once it fits.
+#[derive(Clone, Debug, Default)]
+pub struct DenseSpd {
+    n: usize,
+    /// Row-major `n × n`; the lower triangle holds `L` after factoring.
+    a: Vec<f64>,
+}
+
+impl DenseSpd {
+    /// Zeroes an `n × n` matrix.
+    pub fn reset(&mut self, n: usize) {
+        self.n = n;
+        fit(&mut self.a, n * n);
+    }
+
+    /// `A[i][j] += v` and `A[j][i] += v` (once for `i == j`).
+    #[inline]
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        let n = self.n;
+        self.a[i * n + j] += v;
+        if i != j {
+            self.a[j * n + i] += v;
+        }
+    }
+
+    /// `A[i][j] += v` alone (the caller adds the mirror entry itself).
+    #[inline]
+    pub fn add_one(&mut self, i: usize, j: usize, v: f64) {
+        self.a[i * self.n + j] += v;
+    }
+
+    /// `y = A x` (before factoring).
+    pub fn mul(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.n;
+        for (i, yi) in y[..n].iter_mut().enumerate() {
+            *yi = self.a[i * n..(i + 1) * n]
+                .iter()
+                .zip(x)
+                .map(|(a, b)| a * b)
+                .sum();
+        }
+    }
+
+    /// Cholesky in place.
+    pub fn factor(&mut self) -> Result<(), NotPositive> {
+        let n = self.n;
+        for j in 0..n {
+            let mut d = self.a[j * n + j];
+            for k in 0..j {
+                d -= self.a[j * n + k] * self.a[j * n + k];
+            }
+            if d.is_nan() || d <= 0.0 {
+                return Err(NotPositive(j));
+            }
+            let d = d.sqrt();
+            self.a[j * n + j] = d;
+            for i in j + 1..n {
+                let mut s = self.a[i * n + j];
+                for k in 0..j {
+                    s -= self.a[i * n + k] * self.a[j * n + k];
+                }
+                self.a[i * n + j] = s / d;
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves `A x = b` in place after [`DenseSpd::factor`].
+    pub fn solve(&self, b: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= self.a[i * n + k] * b[k];
+            }
+            b[i] = s / self.a[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for k in i + 1..n {
+                s -= self.a[k * n + i] * b[k];
+            }
+            b[i] = s / self.a[i * n + i];
+        }
+    }
+}

@@ -1,0 +1,454 @@
+//! The semi-implicit integrator (`time.integrator = "semi-implicit"`,
+//! `model::implicit`): its chain solver against a dense reference, its
+//! stability at time steps the explicit scheme cannot take, and its accuracy
+//! there against the explicit scheme at the paper's Δt.
+
+#![allow(clippy::needless_range_loop)] // the dense reference reads as its formulas
+
+mod common;
+
+use biofilm_ib::model::Model;
+use biofilm_ib::numerics::chain::ChainMatrix;
+use biofilm_ib::numerics::units::UM;
+use biofilm_ib::scenario::Scenario;
+
+/// A small deterministic generator for the random matrices.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}
+
+/// Dense Gaussian elimination with partial pivoting: the reference.
+fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+    let n = b.len();
+    for c in 0..n {
+        let p = (c..n)
+            .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
+            .unwrap();
+        a.swap(c, p);
+        b.swap(c, p);
+        for r in c + 1..n {
+            let f = a[r][c] / a[c][c];
+            for k in c..n {
+                a[r][k] -= f * a[c][k];
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        let s: f64 = (r + 1..n).map(|k| a[r][k] * x[k]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    x
+}
+
+/// Random SPD matrices with the bordered band structure (`n` unknowns,
+/// half-bandwidth `kd`, border `p`): the chain solve equals the dense one.
+#[test]
+fn chain_solve_matches_a_dense_solve() {
+    let mut rng = Lcg(7);
+    for &(n, kd, p) in &[
+        (10, 3, 0),
+        (10, 3, 2),
+        (24, 5, 4),
+        (6, 5, 4),
+        (4, 5, 4),
+        (512, 3, 2),
+        (96, 5, 4),
+    ] {
+        let m = n - p;
+        let mut a = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            for j in 0..i {
+                let in_band = i < m && i - j <= kd;
+                let bordered = i >= m;
+                if in_band || bordered {
+                    let v = rng.next();
+                    a[i][j] = v;
+                    a[j][i] = v;
+                }
+            }
+        }
+        // Diagonally dominant, hence SPD.
+        for i in 0..n {
+            a[i][i] = a[i].iter().map(|v| v.abs()).sum::<f64>() + 0.5 + rng.next().abs();
+        }
+        let mut c = ChainMatrix::default();
+        c.reset(n, kd, p);
+        for i in 0..n {
+            for j in 0..=i {
+                if a[i][j] != 0.0 {
+                    c.add(i, j, a[i][j]);
+                }
+            }
+        }
+        let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let reference = dense_solve(a, b.clone());
+        c.factor().expect("SPD");
+        let mut x = b;
+        c.solve(&mut x);
+        let err = x
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let scale = reference.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        assert!(
+            err <= 1e-12 * scale,
+            "n={n} kd={kd} p={p}: error {err:e} of {scale:e}"
+        );
+    }
+}
+
+/// A matrix that is not positive definite is refused, not solved.
+#[test]
+fn chain_refuses_an_indefinite_matrix() {
+    let mut c = ChainMatrix::default();
+    c.reset(4, 1, 0);
+    c.add(0, 0, 1.0);
+    c.add(1, 1, 1.0);
+    c.add(1, 0, 2.0);
+    c.add(2, 2, 1.0);
+    c.add(3, 3, 1.0);
+    assert!(c.factor().is_err());
+}
+
+fn scenario(preset: &str, sets: &[String]) -> Scenario {
+    Scenario::load(preset, sets).expect("valid scenario")
+}
+
+fn semi(dt: f64) -> Vec<String> {
+    vec![
+        format!("time.dt_s={dt:e}"),
+        "time.integrator=\"semi-implicit\"".to_string(),
+    ]
+}
+
+/// The channel's walls at 20× the paper's Δt, which the explicit scheme
+/// cannot take (it blows up at 2×): the flow reaches the same plane
+/// Poiseuille maximum as the explicit run at the paper's Δt, to the
+/// discretisation's agreement between the two steady states (the steady
+/// state of the semi-implicit scheme is the explicit one's: `V = 0` needs
+/// `U = 0`), and the walls stay on their anchors.
+#[test]
+fn channel_flow_at_twenty_times_the_step_reaches_the_explicit_steady_state() {
+    let end = vec!["time.end_s=0.004".to_string()];
+    let run = |sets: Vec<String>| {
+        let sc = scenario("channel-flow", &[end.clone(), sets].concat());
+        let mut m = Model::from_scenario(&sc).unwrap();
+        for _ in 0..sc.end_step() {
+            m.step().expect("stable");
+        }
+        let (_, u_max) = biofilm_ib::studies::validation::channel_profile(&m);
+        let wall = m
+            .state
+            .walls
+            .iter()
+            .map(|w| w.max_displacement())
+            .fold(0.0, f64::max);
+        (u_max / UM, wall / UM)
+    };
+    let (u_ex, wall_ex) = run(vec![]);
+    let (u_si, wall_si) = run(semi(2.5e-5));
+    assert!(
+        ((u_si - u_ex) / u_ex).abs() < 1e-6,
+        "u_max {u_si} µm/s against explicit {u_ex} µm/s"
+    );
+    assert!(
+        (wall_si - wall_ex).abs() < 1e-3 * wall_ex.max(1e-6),
+        "wall displacement {wall_si} µm against {wall_ex} µm"
+    );
+    // And the explicit scheme does blow up at 2×, so the test means something.
+    let sc = scenario(
+        "channel-flow",
+        &[end, vec!["time.dt_s=2.5e-6".to_string()]].concat(),
+    );
+    let mut m = Model::from_scenario(&sc).unwrap();
+    assert!((0..sc.end_step()).any(|_| m.step().is_err()));
+}
+
+/// The lone swimmer's net velocity over `periods` flagellar periods.
+fn swimmer(sets: Vec<String>, periods: u32) -> (f64, f64) {
+    let sc = scenario("lone-swimmer", &sets);
+    let mut m = Model::from_scenario(&sc).unwrap();
+    let steps = (periods as f64 * sc.motility.flagellar_period_s / sc.time.dt_s).round() as u64;
+    let c0 = m.state.cells[0].ring.centroid();
+    for _ in 0..steps {
+        m.step().expect("stable");
+    }
+    let d = m
+        .params
+        .grid
+        .min_image(c0, m.state.cells[0].ring.centroid());
+    let t = m.time();
+    (d[0] / t / UM, d[1] / t / UM)
+}
+
+/// The lone swimmer at 20× the paper's Δt swims at the explicit run's
+/// speed, within 5 % (the bound), straight.
+#[test]
+fn lone_swimmer_at_twenty_times_the_step_keeps_its_speed() {
+    let (ux, _) = swimmer(vec![], 2);
+    let (us, vs) = swimmer(semi(2.5e-5), 2);
+    eprintln!(
+        "lone swimmer: explicit {ux:.3} µm/s, semi-implicit at 20×: {us:.3} µm/s (lateral {vs:.3})"
+    );
+    assert!(((us - ux) / ux).abs() < 0.05, "{us} against {ux} µm/s");
+    assert!(vs.abs() < 0.1 * ux, "lateral drift {vs} µm/s");
+}
+
+/// The implicit force increment `E = −ΔtHV` the solve hands the fluid
+/// is the elastic forces' own change along `V`, by finite differences:
+/// exactly the Hessian for springs and tethers, and for a ring at its
+/// reference shape also for the bending (whose Gauss–Newton part is then
+/// the whole Hessian).
+#[test]
+fn implicit_force_increment_is_the_elastic_forces_derivative() {
+    use biofilm_ib::model::implicit::{ImplicitWork, Weights};
+    use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
+    let sc = scenario("lone-swimmer", &semi(2.5e-5));
+    let m = Model::from_scenario(&sc).unwrap();
+    let grid = m.params.grid;
+    let mut rings: Vec<_> = m.state.cells.iter().map(|c| c.ring.clone()).collect();
+    // A second ring, stretched, for springs away from their rest length
+    // (without bending, whose Gauss–Newton part is not its whole Hessian
+    // off the reference shape).
+    let mut stretched = rings[0].clone();
+    stretched.k.bend = 0.0;
+    for p in stretched.points.iter_mut() {
+        p[0] = 20.0 * UM + 1.3 * (p[0] - 20.0 * UM);
+    }
+    rings.push(stretched);
+    let walls = &m.state.walls;
+    let mut x: Vec<[f64; 2]> = walls.iter().flat_map(|w| w.points.clone()).collect();
+    x.extend(rings.iter().flat_map(|r| r.points.clone()));
+    let np = x.len();
+    let mut w = vec![KernelWeights::default(); np];
+    compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
+    let mut work = ImplicitWork::default();
+    // A step short enough that ζ + ΔtH is well conditioned (cond ≈ 10),
+    // so that the finite differences along the solved V are accurate.
+    let dt = 1e-7;
+    work.prepare(&grid, 1.0, dt, Weights::Kernel(&w), walls, rings.iter(), np)
+        .unwrap();
+    let mut rng = Lcg(3);
+    let u: Vec<[f64; 2]> = (0..np)
+        .map(|_| [rng.next() * 100.0, rng.next() * 100.0])
+        .collect();
+    work.solve(&u);
+    let v = work.v.clone();
+    let e = work.increment.clone();
+    // Finite differences of the rings' forces along V.
+    let nw: usize = walls.iter().map(|w| w.len()).sum();
+    let mut o = nw;
+    for (i, ring) in rings.iter().enumerate() {
+        let n = ring.len();
+        let eps = 1e-6 * UM
+            / v[o..o + n]
+                .iter()
+                .map(|q| q[0].hypot(q[1]))
+                .fold(0.0, f64::max);
+        let (mut f0, mut f1) = (vec![[0.0; 2]; n], vec![[0.0; 2]; n]);
+        ring.elastic_forces(&mut f0);
+        let mut moved = ring.clone();
+        for (p, q) in moved.points.iter_mut().zip(&v[o..o + n]) {
+            p[0] += eps * q[0];
+            p[1] += eps * q[1];
+        }
+        moved.elastic_forces(&mut f1);
+        let (mut err, mut scale) = (0.0f64, 0.0f64);
+        for k in 0..n {
+            for c in 0..2 {
+                let fd = dt * (f1[k][c] - f0[k][c]) / eps;
+                err = err.max((fd - e[o + k][c]).abs());
+                scale = scale.max(fd.abs());
+            }
+        }
+        // Central differences would do better; one-sided ones at this ε are
+        // good to ~1e-5 (measured 4e-6 and 1e-6).
+        assert!(err <= 1e-4 * scale, "ring {i}: {err:e} against {scale:e}");
+        o += n;
+    }
+}
+
+/// The ellipse relaxing in a quiescent box (it relaxes in about 100 µs):
+/// at the preset's Δt the semi-implicit run changes the enclosed area as
+/// the explicit one does (measured 14 % more; both are first order, with
+/// different first-order terms; bound 25 %), and at larger steps the change grows
+/// in proportion to Δt — first order, the integrator's order — not faster.
+/// (At 20× it is −1.4 % against the explicit −0.13 %: the relaxation takes
+/// five such steps; docs/NUMERICS.md.)
+#[test]
+fn ellipse_area_change_is_first_order_in_the_step() {
+    let run = |sets: Vec<String>| {
+        let sc = scenario("ellipse-relaxation", &sets);
+        let mut m = Model::from_scenario(&sc).unwrap();
+        let a0 = m.state.cells[0].ring.area();
+        for _ in 0..sc.end_step() {
+            m.step().expect("stable");
+        }
+        let r = &m.state.cells[0].ring;
+        ((r.area() - a0) / a0, r.aspect_ratio())
+    };
+    let (da_ex, asp_ex) = run(vec![]);
+    let (da_1, asp_1) = run(semi(1e-6));
+    let (da_10, _) = run(semi(1e-5));
+    let (da_20, asp_20) = run(semi(2e-5));
+    eprintln!(
+        "ellipse ΔA/A: explicit {da_ex:.3e}; semi-implicit {da_1:.3e} (1×), {da_10:.3e} (10×), {da_20:.3e} (20×)"
+    );
+    assert!(
+        ((da_1 - da_ex) / da_ex).abs() < 0.25,
+        "{da_1:e} against {da_ex:e}"
+    );
+    let ratio = da_20 / da_10;
+    assert!((1.6..2.4).contains(&ratio), "ΔA(20×)/ΔA(10×) = {ratio}");
+    // Relaxed as far as the explicit run, at both steps.
+    assert!((asp_1 - asp_ex).abs() < 1e-3 && (asp_20 - asp_ex).abs() < 1e-2);
+}
+
+/// The semi-implicit integrator has no divergence-free form: refused with
+/// the key, before anything runs.
+#[test]
+fn semi_implicit_with_the_divergence_free_scheme_is_refused() {
+    let e = Scenario::load(
+        "ellipse-relaxation",
+        &[
+            "time.integrator=\"semi-implicit\"".into(),
+            "fluid.scheme=\"divergence-free\"".into(),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("time.integrator") && e.contains("divergence-free"),
+        "{e}"
+    );
+}
+
+/// `time.dt_s = "auto"`: on Fig. 2 the explicit integrator gets the
+/// paper's Δt (a third of the tethers' estimate), the semi-implicit one a
+/// third of the links' estimate, lowered to a whole number of steps per
+/// link interval; the chosen step is what the scenario then holds. Any
+/// other word is refused with the key.
+#[test]
+fn automatic_step_follows_the_integrator() {
+    let dt = |integrator: &str| {
+        let sc = scenario(
+            "fig2-motile-strong",
+            &[
+                "time.dt_s=\"auto\"".into(),
+                format!("time.integrator=\"{integrator}\""),
+            ],
+        );
+        (sc.time.dt_s, sc.links.interval_s)
+    };
+    let (ex, every) = dt("explicit");
+    assert!((ex / 1.25e-6 - 1.0).abs() < 1e-9, "explicit auto Δt {ex}");
+    let (si, _) = dt("semi-implicit");
+    let steps = every / si;
+    assert!(
+        (steps - steps.round()).abs() < 1e-9,
+        "{steps} steps per link interval"
+    );
+    assert!(
+        si > 20.0 * 1.25e-6 && si <= 1.25e-4 / 3.0 * (1.0 + 1e-9),
+        "semi-implicit auto Δt {si}"
+    );
+    let e = Scenario::load("fig2-motile-strong", &["time.dt_s=\"fast\"".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("time.dt_s") && e.contains("auto"), "{e}");
+}
+
+/// Fig. 2's channel with its first cells attached (no swimming, no
+/// insertion: a near-steady state) at 20× the paper's Δt: the flux past
+/// them is the explicit run's within 2 % (measured 0.4 %; with a single
+/// drag per ring instead of its modes, +4 %).
+#[test]
+fn attached_cells_block_the_flow_as_in_the_explicit_run() {
+    let flux = |sets: Vec<String>| {
+        let base = vec![
+            "motility.swimming=false".to_string(),
+            "inflow.enabled=false".to_string(),
+            "time.end_s=0.06".to_string(),
+        ];
+        let sc = scenario("fig2-motile-strong", &[base, sets].concat());
+        let mut m = Model::from_scenario(&sc).unwrap();
+        for _ in 0..sc.end_step() {
+            m.step().expect("stable");
+        }
+        (m.flow_rate(), m.state.links.len())
+    };
+    let (q_ex, l_ex) = flux(vec![]);
+    let (q_si, l_si) = flux(semi(2.5e-5));
+    eprintln!("flux: explicit {q_ex:e}, semi-implicit at 20× {q_si:e}; links {l_ex} / {l_si}");
+    assert!(
+        ((q_si - q_ex) / q_ex).abs() < 0.02,
+        "{q_si:e} against {q_ex:e}"
+    );
+    assert_eq!(l_si, l_ex);
+}
+
+/// A semi-implicit run checkpointed halfway and resumed is the
+/// uninterrupted run bit for bit: the drag's calibration depends on the
+/// parameters alone (a lone ring at the box centre, the walls' anchors),
+/// not on the state it resumes from.
+#[test]
+fn semi_implicit_resume_is_bit_for_bit() {
+    let d = tempfile::tempdir().unwrap();
+    let run = |out: &std::path::Path, end: &str| {
+        let out = out.to_str().unwrap().to_string();
+        common::run_code(
+            &[
+                "run",
+                "fig2-motile-strong",
+                "--out",
+                &out,
+                "--quiet",
+                "--end-s",
+                end,
+                "--set",
+                "time.dt_s=2.5e-5",
+                "--set",
+                "time.integrator=\"semi-implicit\"",
+                "--set",
+                "output.interval_s=2.5e-4",
+            ],
+            0,
+        );
+    };
+    let (full, half) = (d.path().join("full"), d.path().join("half"));
+    run(&full, "0.02");
+    run(&half, "0.01");
+    common::run_code(
+        &[
+            "resume",
+            half.to_str().unwrap(),
+            "--quiet",
+            "--end-s",
+            "0.02",
+        ],
+        0,
+    );
+    for f in [
+        "cells.csv",
+        "diagnostics.csv",
+        "events.csv",
+        "checkpoint.json",
+    ] {
+        let a = std::fs::read_to_string(full.join(f)).unwrap();
+        let b = std::fs::read_to_string(half.join(f)).unwrap();
+        assert!(a == b, "{f} differs after resume");
+    }
+    let ev = std::fs::read_to_string(full.join("events.csv")).unwrap();
+    assert!(ev.contains("link_formed"), "the run formed links");
+}
