@@ -265,6 +265,30 @@ enum Command {
         #[arg(long)]
         no_compare: bool,
     },
+    /// The explicit and the semi-implicit integrators on Fig. 2: their work
+    /// alternated in one process, the whole run at 20× the paper's Δt, and
+    /// the largest Δt each survives on finer grids; with --doc, write the
+    /// report (docs/INTEGRATORS.md).
+    Integrators {
+        /// Write the report, to PATH or (without one) docs/INTEGRATORS.md.
+        #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/INTEGRATORS.md")]
+        doc: Option<PathBuf>,
+        /// The semi-implicit Δt as a multiple of the paper's 1.25 µs.
+        #[arg(long, default_value_t = 20.0)]
+        times: f64,
+        /// Seeds of the whole Fig. 2 run.
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
+        /// Grids of the refinement table, e.g. `256x128` (repeatable);
+        /// default 128×64, 256×128, 512×256.
+        #[arg(long = "grid", value_name = "NXxNY")]
+        grids: Vec<String>,
+        /// Also Table I against the explicit finest grid (the explicit
+        /// 512×256 reference takes about 6 minutes), the semi-implicit rows
+        /// at 25× the paper's Δt (50 steps between comparison times).
+        #[arg(long)]
+        table1: bool,
+    },
     /// Time the step at several grids; with --doc, write the report
     /// (docs/PERFORMANCE.md).
     Bench {
@@ -527,6 +551,13 @@ fn dispatch(cmd: Command) -> anyhow::Result<i32> {
             }
             convergence(&opts, &out, doc.as_deref(), !no_compare)
         }
+        Command::Integrators {
+            doc,
+            times,
+            seeds,
+            grids,
+            table1,
+        } => integrators(doc, times, seeds, &grids, table1),
         Command::Bench {
             doc,
             steps,
@@ -804,6 +835,55 @@ fn machine() -> String {
         .map(|n| n.get())
         .unwrap_or(1);
     format!("{cpu}, {cores} cores available, one thread used")
+}
+
+fn integrators(
+    doc: Option<PathBuf>,
+    times: f64,
+    seeds: u64,
+    grids: &[String],
+    table1: bool,
+) -> anyhow::Result<i32> {
+    use biofilm_ib::studies::integrators as si;
+    anyhow::ensure!(
+        times.is_finite() && times > 0.0,
+        "--times {times}: must be a positive multiple of the paper's Δt"
+    );
+    anyhow::ensure!(seeds >= 1, "--seeds 0: at least one whole run");
+    let grids = if grids.is_empty() {
+        vec![[128, 64], [256, 128], [512, 256]]
+    } else {
+        parse_grids(grids, 4)?
+    };
+    let dt = times * si::PAPER_DT;
+    eprintln!("alternating explicit and semi-implicit blocks of Fig. 2 …");
+    let alt = si::alternated(dt, 0.01, 5);
+    let mut whole = Vec::new();
+    for seed in 1..=seeds {
+        eprintln!("the whole Fig. 2 run at {times}× the paper's Δt, seed {seed} …");
+        whole.push(si::whole_run(dt, seed));
+    }
+    let (survive, timed) = (0.003, 0.01);
+    let mut rows = Vec::new();
+    for &[nx, ny] in &grids {
+        for (name, ladder) in [
+            ("explicit", &[0.25, 0.5, 1.0, 2.0][..]),
+            ("semi-implicit", &[5.0, 10.0, 20.0, 40.0, 80.0][..]),
+        ] {
+            eprintln!("{nx}×{ny}, {name} …");
+            rows.push(si::refinement(nx, ny, name, ladder, survive, timed));
+        }
+    }
+    let mut text = si::markdown(&alt, &whole, &rows, timed, survive);
+    if table1 {
+        eprintln!("Table I against the explicit 512×256 run …");
+        text.push_str(&si::table_one_markdown(&si::table_one(25.0, 1.5625e-3, 8)));
+    }
+    print!("{text}");
+    if let Some(path) = doc {
+        write_doc(&path, &text)?;
+    }
+    Ok(0)
 }
 
 fn write_doc(path: &std::path::Path, text: &str) -> anyhow::Result<()> {

@@ -174,11 +174,18 @@ fn malformed_and_unknown_keys_in_files_give_line_and_column() {
         2,
         &["line 1"],
     );
-    std::fs::write(&f, "[time]\ndt_s = \"fast\"\n").unwrap();
+    std::fs::write(&f, "[time]\nend_s = \"fast\"\n").unwrap();
     run_expect(
         &["run", f.to_str().unwrap(), "--out", o.to_str().unwrap()],
         2,
         &["line 2", "invalid type"],
+    );
+    // The step takes a number or "auto", and says so.
+    std::fs::write(&f, "[time]\ndt_s = \"fast\"\n").unwrap();
+    run_expect(
+        &["run", f.to_str().unwrap(), "--out", o.to_str().unwrap()],
+        2,
+        &["line 2", "time.dt_s = \"fast\"", "\"auto\""],
     );
 }
 

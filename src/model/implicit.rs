@@ -783,10 +783,17 @@ impl ImplicitWork {
         dt: f64,
         weights: Weights,
         walls: &[Wall],
-        rings: impl Iterator<Item = &'r Ring>,
+        rings: impl Iterator<Item = &'r Ring> + Clone,
         np: usize,
     ) -> Result<(), Singular> {
-        self.gram_rows(grid, weights, np);
+        // The Gram rows only where a diagonal or scalar drag needs them.
+        let modes_n = self.ring_modes.as_ref().map(Modes::len);
+        let need_gram = (0..walls.len())
+            .any(|i| !self.wall_modes.get(i).is_some_and(|m| m.is_some()))
+            || rings.clone().any(|r| Some(r.len()) != modes_n);
+        if need_gram {
+            self.gram_rows(grid, weights, np);
+        }
         self.zeta.clear();
         self.ranges.clear();
         self.chains = 0;

@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod convergence;
 pub mod growth;
+pub mod integrators;
 pub mod reproduce;
 pub mod sweep;
 pub mod validation;

@@ -1,0 +1,417 @@
+//! The explicit and the semi-implicit integrators side by side
+//! (`biofilm-ib integrators`, docs/INTEGRATORS.md): the work of Fig. 2 in
+//! FFT pairs per paper step, the two alternated block by block in one
+//! process; the whole Fig. 2 run at 20× the paper's Δt; and on finer grids
+//! the largest Δt each survives and its wall time for 0.1 s.
+
+use crate::model::Model;
+use crate::scenario::Scenario;
+use crate::studies::bench::{effective_clock_ghz, fft_pair_us, CLOCK_CHAIN};
+use std::time::Instant;
+
+/// The paper's Δt (s).
+pub const PAPER_DT: f64 = 1.25e-6;
+
+/// Fig. 2 with `integrator` at `dt` on an `nx × ny` grid (the preset's
+/// geometry and biology), ending at `end_s`.
+pub fn fig2(nx: usize, ny: usize, integrator: &str, dt: f64, end_s: f64) -> Scenario {
+    Scenario::load(
+        "fig2-motile-strong",
+        &[
+            format!("domain.nx={nx}"),
+            format!("domain.ny={ny}"),
+            format!("time.dt_s={dt:e}"),
+            format!("time.integrator=\"{integrator}\""),
+            format!("time.end_s={end_s:e}"),
+        ],
+    )
+    .expect("the preset with a grid, a step and an integrator is valid")
+}
+
+/// One alternated comparison on Fig. 2 at 128×64.
+#[derive(Clone, Debug)]
+pub struct Alternated {
+    /// Simulated time per block (s) and blocks.
+    pub block_s: f64,
+    /// Blocks of each integrator.
+    pub blocks: usize,
+    /// The semi-implicit Δt (s).
+    pub dt: f64,
+    /// Wall time of each integrator over all its blocks (s).
+    pub wall_explicit_s: f64,
+    /// Wall time of the semi-implicit blocks (s).
+    pub wall_semi_s: f64,
+    /// Median over the blocks of µs per paper step over the FFT pair timed
+    /// right after the block: the explicit integrator's FFT pairs per paper
+    /// step.
+    pub pairs_explicit: f64,
+    /// The same for the semi-implicit integrator.
+    pub pairs_semi: f64,
+    /// Median FFT pair (µs).
+    pub fft_pair_us: f64,
+    /// Effective clock before and after (GHz).
+    pub clock_ghz: (f64, f64),
+    /// Flux (µm²/s) of the two at the end.
+    pub flux_end: (f64, f64),
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Alternates `blocks` blocks of `block_s` simulated seconds of Fig. 2:
+/// explicit at the paper's Δt, then semi-implicit at `dt`, each followed by
+/// 40 FFT pairs of the grid, in one process on one thread.
+pub fn alternated(dt: f64, block_s: f64, blocks: usize) -> Alternated {
+    let end = block_s * blocks as f64;
+    let mut ex = Model::from_scenario(&fig2(128, 64, "explicit", PAPER_DT, end)).expect("valid");
+    let mut si = Model::from_scenario(&fig2(128, 64, "semi-implicit", dt, end)).expect("valid");
+    let before = effective_clock_ghz(CLOCK_CHAIN);
+    let (mut pe, mut ps, mut ffts) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut we, mut ws) = (0.0, 0.0);
+    let paper_steps = (block_s / PAPER_DT).round();
+    for b in 0..blocks {
+        let t_end = block_s * (b + 1) as f64;
+        for (m, wall, pairs) in [(&mut ex, &mut we, &mut pe), (&mut si, &mut ws, &mut ps)] {
+            let t = Instant::now();
+            while m.time() < t_end - 0.5 * m.params.dt {
+                m.step().expect("Fig. 2 runs");
+            }
+            let s = t.elapsed().as_secs_f64();
+            *wall += s;
+            let (fft, _) = fft_pair_us(128, 64, 40);
+            ffts.push(fft);
+            pairs.push(s * 1e6 / paper_steps / fft);
+        }
+    }
+    let after = effective_clock_ghz(CLOCK_CHAIN);
+    Alternated {
+        block_s,
+        blocks,
+        dt,
+        wall_explicit_s: we,
+        wall_semi_s: ws,
+        pairs_explicit: median(&mut pe),
+        pairs_semi: median(&mut ps),
+        fft_pair_us: median(&mut ffts),
+        clock_ghz: (before, after),
+        flux_end: (ex.flow_rate() / 1e-8, si.flow_rate() / 1e-8),
+    }
+}
+
+/// The whole Fig. 2 run with the semi-implicit integrator.
+#[derive(Clone, Debug)]
+pub struct WholeRun {
+    /// Δt (s) and steps.
+    pub dt: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Wall time of the steps (s).
+    pub wall_s: f64,
+    /// µs per paper step over the median FFT pair timed every 1000 steps.
+    pub pairs_per_paper_step: f64,
+    /// Median FFT pair (µs).
+    pub fft_pair_us: f64,
+    /// Cells in the channel at the end, and the flux over its value at 0.1 s.
+    pub cells: usize,
+    /// Flux at the end over the flux at 0.1 s.
+    pub flux_ratio: f64,
+    /// Clock (GHz) before and after.
+    pub clock_ghz: (f64, f64),
+}
+
+/// Fig. 2 to 1.24 s with the semi-implicit integrator at `dt` and `seed`,
+/// timing 40 FFT pairs every 1000 steps (outside the steps' time).
+pub fn whole_run(dt: f64, seed: u64) -> WholeRun {
+    let mut sc = fig2(128, 64, "semi-implicit", dt, 1.24);
+    sc.seed = seed;
+    let mut m = Model::from_scenario(&sc).expect("valid");
+    let before = effective_clock_ghz(CLOCK_CHAIN);
+    let (mut wall, mut ffts, mut q01) = (0.0, Vec::new(), f64::NAN);
+    let end = sc.end_step();
+    let t01 = (0.1 / dt).round() as u64;
+    while m.state.step < end {
+        let n = 1000.min(end - m.state.step);
+        let t = Instant::now();
+        for _ in 0..n {
+            m.step().expect("Fig. 2 runs");
+            if m.state.step == t01 {
+                q01 = m.flow_rate();
+            }
+        }
+        wall += t.elapsed().as_secs_f64();
+        ffts.push(fft_pair_us(128, 64, 40).0);
+    }
+    let after = effective_clock_ghz(CLOCK_CHAIN);
+    let fft = median(&mut ffts);
+    WholeRun {
+        dt,
+        steps: end,
+        wall_s: wall,
+        pairs_per_paper_step: wall * 1e6 / (1.24 / PAPER_DT) / fft,
+        fft_pair_us: fft,
+        cells: m.state.cells.len(),
+        flux_ratio: m.flow_rate() / q01,
+        clock_ghz: (before, after),
+    }
+}
+
+/// One row of the refinement table.
+#[derive(Clone, Debug)]
+pub struct Refinement {
+    /// Grid.
+    pub nx: usize,
+    /// Grid.
+    pub ny: usize,
+    /// Integrator.
+    pub integrator: &'static str,
+    /// The multiples of the paper's Δt tried, and whether each ran the
+    /// survival test.
+    pub tried: Vec<(f64, bool)>,
+    /// The largest surviving Δt (s), if any.
+    pub dt: Option<f64>,
+    /// Wall time to simulate 0.1 s at it (s).
+    pub wall_01_s: Option<f64>,
+    /// Clock (GHz) after the timed run.
+    pub clock_ghz: f64,
+}
+
+/// The largest multiple of the paper's Δt in `ladder` (tried from the
+/// largest down) with which Fig. 2 on `nx × ny` runs `survive_s` simulated
+/// seconds, and the wall time to simulate `timed_s` at it (on the threads
+/// `run` would use).
+pub fn refinement(
+    nx: usize,
+    ny: usize,
+    integrator: &'static str,
+    ladder: &[f64],
+    survive_s: f64,
+    timed_s: f64,
+) -> Refinement {
+    let mut tried = Vec::new();
+    let mut best = None;
+    let mut ladder = ladder.to_vec();
+    ladder.sort_by(|a, b| b.total_cmp(a));
+    for &k in &ladder {
+        let dt = k * PAPER_DT;
+        let mut m = Model::from_scenario(&fig2(nx, ny, integrator, dt, survive_s)).expect("valid");
+        m.set_threads(Model::auto_threads(&m.params.grid, 2));
+        let n = (survive_s / dt).round() as u64;
+        let ok = (0..n).all(|_| m.step().is_ok());
+        tried.push((k, ok));
+        if ok {
+            best = Some(dt);
+            break;
+        }
+    }
+    let wall = best.map(|dt| {
+        let mut m = Model::from_scenario(&fig2(nx, ny, integrator, dt, timed_s)).expect("valid");
+        m.set_threads(Model::auto_threads(&m.params.grid, 2));
+        let n = (timed_s / dt).round() as u64;
+        let t = Instant::now();
+        for _ in 0..n {
+            if m.step().is_err() {
+                break;
+            }
+        }
+        t.elapsed().as_secs_f64()
+    });
+    Refinement {
+        nx,
+        ny,
+        integrator,
+        tried,
+        dt: best,
+        wall_01_s: wall,
+        clock_ghz: effective_clock_ghz(CLOCK_CHAIN),
+    }
+}
+
+/// The report (docs/INTEGRATORS.md).
+pub fn markdown(
+    alt: &Alternated,
+    whole: &[WholeRun],
+    rows: &[Refinement],
+    timed_s: f64,
+    survive_s: f64,
+) -> String {
+    let mut s = String::new();
+    s.push_str("# The explicit and the semi-implicit integrators\n\n");
+    s.push_str("Generated by `biofilm-ib integrators --doc`; do not edit by hand. The scheme is in docs/NUMERICS.md, \"The semi-implicit integrator\". One process, one thread unless said; the machine is shared, so times are given with the FFT pair measured beside them and the effective clock (`bench::effective_clock_ghz`).\n\n");
+    s.push_str(&format!(
+        "## Fig. 2, alternated\n\n`fig2-motile-strong` at 128×64, seed 1: {} blocks of {} s of simulated time, each integrator in turn from the same start, each block followed by 40 FFT pairs (median {:.1} µs). Clock {:.2} → {:.2} GHz.\n\n| integrator | Δt (s) | steps per block | wall s (all blocks) | FFT pairs per paper step (median block) | flux at the end (µm²/s) |\n|---|---|---|---|---|---|\n| explicit | {:.3e} | {} | {:.2} | {:.3} | {:.4e} |\n| semi-implicit | {:.3e} | {} | {:.2} | {:.3} | {:.4e} |\n\nWall-time ratio explicit / semi-implicit: **{:.1}×**.\n\n",
+        alt.blocks,
+        alt.block_s,
+        alt.fft_pair_us,
+        alt.clock_ghz.0,
+        alt.clock_ghz.1,
+        PAPER_DT,
+        (alt.block_s / PAPER_DT).round(),
+        alt.wall_explicit_s,
+        alt.pairs_explicit,
+        alt.flux_end.0,
+        alt.dt,
+        (alt.block_s / alt.dt).round(),
+        alt.wall_semi_s,
+        alt.pairs_semi,
+        alt.flux_end.1,
+        alt.wall_explicit_s / alt.wall_semi_s,
+    ));
+    s.push_str("## The whole Fig. 2 run, semi-implicit\n\nTo 1.24 s (the paper's 992,000 steps), 40 FFT pairs timed every 1000 steps outside the steps' time; FFT pairs per paper step = wall time of the steps / 992,000 / median FFT pair.\n\n| seed | Δt (s) | steps | wall s | median FFT pair µs | FFT pairs per paper step | cells at the end | flux end / flux at 0.1 s | clock GHz |\n|---|---|---|---|---|---|---|---|---|\n");
+    for (i, w) in whole.iter().enumerate() {
+        s.push_str(&format!(
+            "| {} | {:.3e} | {} | {:.2} | {:.1} | **{:.3}** | {} | {:.3} | {:.2} → {:.2} |\n",
+            i + 1,
+            w.dt,
+            w.steps,
+            w.wall_s,
+            w.fft_pair_us,
+            w.pairs_per_paper_step,
+            w.cells,
+            w.flux_ratio,
+            w.clock_ghz.0,
+            w.clock_ghz.1
+        ));
+    }
+    s.push_str(&format!(
+        "\n## Finer grids\n\nThe largest Δt (a multiple of the paper's, tried from the largest down) with which Fig. 2 runs {survive_s} s, and the wall time of {timed_s} s of simulated time at it, ×{:.0} to give 0.1 s (threads as `run` chooses: 2 from 256×128). A survival test this short finds the stiff forces' limit (they blow up within ten steps); the cells' clumps form later (docs/NUMERICS.md).\n\n| grid | integrator | tried (× paper Δt: ran?) | largest Δt (s) | × paper | wall s per 0.1 s simulated | clock GHz |\n|---|---|---|---|---|---|---|\n",
+        0.1 / timed_s
+    ));
+    for r in rows {
+        let tried: Vec<String> = r
+            .tried
+            .iter()
+            .map(|(k, ok)| format!("{k}: {}", if *ok { "yes" } else { "no" }))
+            .collect();
+        s.push_str(&format!(
+            "| {}×{} | {} | {} | {} | {} | {} | {:.2} |\n",
+            r.nx,
+            r.ny,
+            r.integrator,
+            tried.join(", "),
+            r.dt.map_or("none".into(), |d| format!("{d:.3e}")),
+            r.dt.map_or("—".into(), |d| format!("{:.0}", d / PAPER_DT)),
+            r.wall_01_s
+                .map_or("—".into(), |w| format!("{:.1}", w * 0.1 / timed_s)),
+            r.clock_ghz
+        ));
+    }
+    s
+}
+
+/// Table I with the semi-implicit integrator: the Appendix's relative L1
+/// velocity errors of each coarse grid against the **explicit** finest grid
+/// (512×256 at Δt/2), for the explicit coarse runs at the paper's Δt and the
+/// semi-implicit ones at `times` × it.
+#[derive(Clone, Debug)]
+pub struct TableOne {
+    /// Comparison times (s).
+    pub times_s: Vec<f64>,
+    /// Per coarse grid: `(grid, explicit L1 per time, semi-implicit L1 per time)`.
+    pub rows: Vec<([usize; 2], Vec<f64>, Vec<f64>)>,
+    /// The semi-implicit Δt (s).
+    pub dt: f64,
+    /// Wall time of the whole study (s).
+    pub wall_s: f64,
+}
+
+/// The velocity fields of `appendix-convergence` on `grid` with
+/// `integrator` at `dt`, at `times` (each a whole number of steps).
+fn fields_at(
+    grid: [usize; 2],
+    integrator: &str,
+    dt: f64,
+    times: &[f64],
+) -> Vec<(Vec<f64>, Vec<f64>)> {
+    let end = *times.last().expect("times");
+    let sc = Scenario::load(
+        "appendix-convergence",
+        &[
+            format!("domain.nx={}", grid[0]),
+            format!("domain.ny={}", grid[1]),
+            format!("time.dt_s={dt:e}"),
+            format!("time.integrator=\"{integrator}\""),
+            format!("time.end_s={end:e}"),
+        ],
+    )
+    .expect("valid");
+    let mut m = Model::from_scenario(&sc).expect("valid");
+    m.set_threads(Model::auto_threads(&m.params.grid, 2));
+    let mut out = Vec::new();
+    for &t in times {
+        let n = (t / dt).round() as u64;
+        while m.state.step < n {
+            m.step().expect("the convergence scenario runs");
+        }
+        out.push((m.state.u.clone(), m.state.v.clone()));
+    }
+    out
+}
+
+/// [`TableOne`]: `snapshots` times `interval_s` apart; the semi-implicit Δt
+/// must divide `interval_s`.
+pub fn table_one(times: f64, interval_s: f64, snapshots: usize) -> TableOne {
+    let t0 = Instant::now();
+    let ts: Vec<f64> = (1..=snapshots).map(|k| k as f64 * interval_s).collect();
+    let finest = [512, 256];
+    let reference = fields_at(finest, "explicit", 0.5 * PAPER_DT, &ts);
+    let dt = times * PAPER_DT;
+    let mut rows = Vec::new();
+    for g in [[256, 128], [128, 64], [64, 32]] {
+        let err = |fields: &[(Vec<f64>, Vec<f64>)]| -> Vec<f64> {
+            fields
+                .iter()
+                .zip(&reference)
+                .map(|((u, v), (uf, vf))| {
+                    crate::studies::convergence::relative_errors(g, (u, v), finest, (uf, vf)).0
+                })
+                .collect()
+        };
+        let ex = err(&fields_at(g, "explicit", PAPER_DT, &ts));
+        let si = err(&fields_at(g, "semi-implicit", dt, &ts));
+        rows.push((g, ex, si));
+    }
+    TableOne {
+        times_s: ts,
+        rows,
+        dt,
+        wall_s: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// The [`TableOne`] section of the report.
+pub fn table_one_markdown(t: &TableOne) -> String {
+    let mut s = format!(
+        "\n## Table I against the explicit finest grid\n\nThe Appendix's `appendix-convergence` scenario, seed 1: relative L1 velocity errors (`E₁ = ‖u_f − u_N‖₁/‖u_f‖₁` on the coarse nodes, as docs/CONVERGENCE.md) against the **explicit** 512×256 run at Δt = 6.25e-7 s, of the explicit coarse runs at 1.25e-6 s and the semi-implicit ones at {:.3e} s ({:.0}×), at {} times {:.4e} s apart; wall time {:.0} s.\n\n| grid | integrator |",
+        t.dt,
+        t.dt / PAPER_DT,
+        t.times_s.len(),
+        t.times_s[0],
+        t.wall_s
+    );
+    for k in 0..t.times_s.len() {
+        s.push_str(&format!(" t{} |", k + 1));
+    }
+    s.push_str(" mean | semi / explicit |\n|---|---|");
+    for _ in 0..t.times_s.len() + 2 {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    for (g, ex, si) in &t.rows {
+        for (name, e) in [("explicit", ex), ("semi-implicit", si)] {
+            s.push_str(&format!("| {}×{} | {name} |", g[0], g[1]));
+            for x in e.iter() {
+                s.push_str(&format!(" {x:.3} |"));
+            }
+            let r = if name == "explicit" {
+                String::new()
+            } else {
+                format!("**{:.2}**", mean(si) / mean(ex))
+            };
+            s.push_str(&format!(" {:.3} | {r} |\n", mean(e)));
+        }
+    }
+    s
+}
