@@ -857,11 +857,12 @@ fn integrators(
     };
     let dt = times * si::PAPER_DT;
     eprintln!("alternating explicit and semi-implicit blocks of Fig. 2 …");
-    let alt = si::alternated(dt, 0.01, 5);
+    let fail = |what: &'static str| move |e: String| anyhow::anyhow!("{what}: {e}");
+    let alt = si::alternated(dt, 0.01, 5).map_err(fail("the alternated Fig. 2 blocks"))?;
     let mut whole = Vec::new();
     for seed in 1..=seeds {
         eprintln!("the whole Fig. 2 run at {times}× the paper's Δt, seed {seed} …");
-        whole.push(si::whole_run(dt, seed));
+        whole.push(si::whole_run(dt, seed).map_err(fail("the whole Fig. 2 run"))?);
     }
     let (survive, timed) = (0.003, 0.01);
     let mut rows = Vec::new();
@@ -871,13 +872,17 @@ fn integrators(
             ("semi-implicit", &[5.0, 10.0, 20.0, 40.0, 80.0][..]),
         ] {
             eprintln!("{nx}×{ny}, {name} …");
-            rows.push(si::refinement(nx, ny, name, ladder, survive, timed));
+            rows.push(
+                si::refinement(nx, ny, name, ladder, survive, timed)
+                    .map_err(fail("the refinement table"))?,
+            );
         }
     }
     let mut text = si::markdown(&alt, &whole, &rows, timed, survive);
     if table1 {
         eprintln!("Table I against the explicit 512×256 run …");
-        text.push_str(&si::table_one_markdown(&si::table_one(25.0, 1.5625e-3, 8)));
+        let t = si::table_one(25.0, 1.5625e-3, 8).map_err(fail("Table I"))?;
+        text.push_str(&si::table_one_markdown(&t));
     }
     print!("{text}");
     if let Some(path) = doc {

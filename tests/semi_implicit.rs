@@ -234,6 +234,7 @@ fn implicit_force_increment_is_the_elastic_forces_derivative() {
     let mut w = vec![KernelWeights::default(); np];
     compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
     let mut work = ImplicitWork::default();
+    work.want_increment = true;
     // A step short enough that ζ + ΔtH is well conditioned (cond ≈ 10),
     // so that the finite differences along the solved V are accurate.
     let dt = 1e-7;
@@ -336,9 +337,9 @@ fn semi_implicit_with_the_divergence_free_scheme_is_refused() {
 
 /// `time.dt_s = "auto"`: on Fig. 2 the explicit integrator gets the
 /// paper's Δt (a third of the tethers' estimate), the semi-implicit one a
-/// third of the links' estimate, lowered to a whole number of steps per
-/// link interval; the chosen step is what the scenario then holds. Any
-/// other word is refused with the key.
+/// fifth of the links' estimate, 20× the paper's, lowered to a whole number
+/// of steps per link interval; the chosen step is what the scenario then
+/// holds. Any other word is refused with the key.
 #[test]
 fn automatic_step_follows_the_integrator() {
     let dt = |integrator: &str| {
@@ -360,7 +361,7 @@ fn automatic_step_follows_the_integrator() {
         "{steps} steps per link interval"
     );
     assert!(
-        si > 20.0 * 1.25e-6 && si <= 1.25e-4 / 3.0 * (1.0 + 1e-9),
+        (si / 2.5e-5 - 1.0).abs() < 1e-9,
         "semi-implicit auto Δt {si}"
     );
     let e = Scenario::load("fig2-motile-strong", &["time.dt_s=\"fast\"".into()])

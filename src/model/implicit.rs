@@ -27,9 +27,12 @@
 //! `1 − μ`, `μ` an eigenvalue of `(M̃⁻¹ + ΔtH)⁻¹ M̃⁻¹ Δt M H`, and
 //! `μ < ‖M̃^{-1/2} M M̃^{-1/2}‖` on the range of `H`: the scheme is stable at
 //! every Δt when `M ≤ 2M̃` there (and damps a stiff mode by `m/m̃` of its
-//! way per step, all of it when `M̃ = M`). Since `M ≤ 2 blockdiag(M)` for
-//! any positive semidefinite `M`, the structure-by-structure `M̃` below,
-//! with its margin [`MODE_MARGIN`], keeps `μ < 4/3`. Soft modes
+//! way per step, all of it when `M̃ = M`). `M̃` below is taken structure by
+//! structure: for one structure alone, its measured mobility times the
+//! margin [`MODE_MARGIN`] keeps `μ < 4/3`; neighbours couple through `M`'s
+//! off-diagonal blocks (`M ≤ 2 blockdiag(M)` for two structures, `k·` for
+//! `k` moving together), so with many structures the margin is not a proof
+//! but a measured choice (β = 1.1 blew up Fig. 2 at 20×, 1.5 did not). Soft modes
 //! (`ΔtH M̃ ≪ 1`) move with `V = U + O(Δt)`: first order like the explicit
 //! scheme, which it becomes as `Δt → 0`; equilibria are the explicit
 //! scheme's exactly (`V = 0` needs `U = 0`).
@@ -79,8 +82,8 @@ pub enum Integrator {
     /// Every force explicit: `Xⁿ⁺¹ = Xⁿ + Δt U` (paper §3, step 6).
     #[default]
     Explicit,
-    /// The walls' and rings' elastic forces implicit against a local drag
-    /// (this module).
+    /// The walls' and rings' elastic forces and the links implicit against a
+    /// measured one-step mobility (this module).
     SemiImplicit,
 }
 
@@ -91,7 +94,7 @@ pub struct ImplicitWork {
     density: Vec<f64>,
     /// `Dₖ` of every structure point (1/cm²).
     gram: Vec<f64>,
-    /// The factored matrix `ζ + ΔtH` of every structure of the step.
+    /// The factored banded matrix of every structure solved by one.
     mats: Vec<ChainMatrix>,
     /// Each structure's first flat point, its point count, and how it is
     /// solved.
@@ -102,9 +105,6 @@ pub struct ImplicitWork {
     dt: f64,
     /// The drag `ζₖ` of every structure point (dyn·s/cm²).
     zeta: Vec<f64>,
-    /// `E`: the implicit force the fluid has received beyond `F(Xⁿ)` this
-    /// step (dyn/cm per point).
-    excess: Vec<[f64; 2]>,
     /// Right-hand side, then the solution (`2N`, `x` and `y` interleaved).
     rhs: Vec<f64>,
     /// Structures solved since the start (for the summary).
@@ -115,8 +115,16 @@ pub struct ImplicitWork {
     pub v: Vec<[f64; 2]>,
     /// The implicit force increment `−ΔtHV` of every structure point
     /// (dyn/cm): what the elastic forces change by over the step, to first
-    /// order, which the next step's `F(Xⁿ⁺¹)` gives the fluid.
+    /// order, which the next step's `F(Xⁿ⁺¹)` gives the fluid. Filled by
+    /// [`ImplicitWork::solve`] when `want_increment` (diagnostics, tests).
     pub increment: Vec<[f64; 2]>,
+    /// Compute `increment` too (off in a run: it costs two more transforms
+    /// per mode-solved structure).
+    pub want_increment: bool,
+    /// The ring the modes were measured on: its point constants, rest
+    /// length and rest cross product; a ring that differs (grown, a rod)
+    /// is solved by its banded matrix.
+    pub modes_ring: Option<(super::structure::RingConstants, f64, f64)>,
     /// Per wall, its mode-by-mode solve when it is straight, uniform and
     /// closed across the seam ([`Modes::wall`]); `None`: the diagonal drag.
     pub wall_modes: Vec<Option<Modes>>,
@@ -335,9 +343,10 @@ pub fn calibrate_ring(
 
 /// Margin of a structure's measured mobility: the drag uses `β M̂(θ)`.
 /// The stability bound needs `β ≥ ½` for the structure alone and `β ≥ 1`
-/// with its neighbours (`M ≤ 2 blockdiag(M)` for any PSD `M`); 1.5 leaves
-/// room for the circulant approximation (below), and a stiff mode still
-/// relaxes by 1/β ≈ 2/3 of its way per step.
+/// with one neighbour (`M ≤ 2 blockdiag(M)` for two blocks; `k` blocks
+/// moving together need up to `k/2`); 1.5 is measured, not proven, for
+/// Fig. 2's clumps (1.1 blew up two of three seeds at 20×), and a stiff mode
+/// still relaxes by 1/β ≈ 2/3 of its way per step.
 pub const MODE_MARGIN: f64 = 1.5;
 
 type C64 = num_complex::Complex64;
@@ -594,27 +603,22 @@ impl Modes {
         self.n == 0
     }
 
-    /// Solves the modes for `V` (`v`) from `U` (`u`) and the excess `E`
-    /// (`e`, replaced by `−Δt H₀ V`), all in the structure's frames.
-    fn solve(&mut self, dt: f64, u: &[[f64; 2]], v: &mut [[f64; 2]], e: &mut [[f64; 2]]) {
+    /// Solves the modes for `V` (`v`) from `U` (`u`), all in the
+    /// structure's frames; with `e`, also the force increment `−Δt H₀ V`.
+    fn solve(&mut self, dt: f64, u: &[[f64; 2]], v: &mut [[f64; 2]], e: Option<&mut [[f64; 2]]>) {
         let n = self.n;
         let [bx, by, ex, ey] = &mut self.buf;
         for j in 0..n {
             bx[j] = C64::new(u[j][0], 0.0);
             by[j] = C64::new(u[j][1], 0.0);
-            ex[j] = C64::new(e[j][0], 0.0);
-            ey[j] = C64::new(e[j][1], 0.0);
         }
-        for b in [&mut *bx, &mut *by, &mut *ex, &mut *ey] {
-            self.fwd.process_with_scratch(b, &mut self.scratch);
-        }
+        self.fwd.process_with_scratch(bx, &mut self.scratch);
+        self.fwd.process_with_scratch(by, &mut self.scratch);
         let one = C64::new(1.0, 0.0);
         for m in 0..n {
             let c = &self.mobility[m];
             let h = &self.hessian[m];
-            // rhs = Û − Ĉ Ê
-            let r0 = bx[m] - (c[0] * ex[m] + c[1] * ey[m]);
-            let r1 = by[m] - (c[2] * ex[m] + c[3] * ey[m]);
+            let (r0, r1) = (bx[m], by[m]);
             // A = I + Δt Ĉ Ĥ
             let a00 = one + dt * (c[0] * h[0] + c[1] * h[2]);
             let a01 = dt * (c[0] * h[1] + c[1] * h[3]);
@@ -629,32 +633,59 @@ impl Modes {
             ex[m] = -dt * (h[0] * v0 + h[1] * v1);
             ey[m] = -dt * (h[2] * v0 + h[3] * v1);
         }
-        for b in [&mut *bx, &mut *by, &mut *ex, &mut *ey] {
-            self.inv.process_with_scratch(b, &mut self.scratch);
-        }
+        self.inv.process_with_scratch(bx, &mut self.scratch);
+        self.inv.process_with_scratch(by, &mut self.scratch);
         let inv_n = 1.0 / n as f64;
         for j in 0..n {
             v[j] = [bx[j].re * inv_n, by[j].re * inv_n];
-            e[j] = [ex[j].re * inv_n, ey[j].re * inv_n];
+        }
+        if let Some(e) = e {
+            self.inv.process_with_scratch(ex, &mut self.scratch);
+            self.inv.process_with_scratch(ey, &mut self.scratch);
+            for j in 0..n {
+                e[j] = [ex[j].re * inv_n, ey[j].re * inv_n];
+            }
         }
     }
 }
 
 /// `(cos φₖ, sin φₖ)` of each point's angle about the centroid: the radial
-/// unit vector `r̂ₖ` (the tangential one is `t̂ₖ = (−sin φₖ, cos φₖ)`).
-fn radial_frames(x: &[[f64; 2]]) -> Vec<[f64; 2]> {
+/// unit vector `r̂ₖ` (the tangential one is `t̂ₖ = (−sin φₖ, cos φₖ)`),
+/// appended to `out`.
+fn push_radial_frames(x: &[[f64; 2]], out: &mut Vec<[f64; 2]>) {
     let c = super::structure::centroid(x);
-    x.iter()
-        .map(|p| {
-            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
-            let r = dx.hypot(dy);
-            if r > 0.0 {
-                [dx / r, dy / r]
-            } else {
-                [1.0, 0.0]
-            }
-        })
-        .collect()
+    out.extend(x.iter().map(|p| {
+        let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+        let r = dx.hypot(dy);
+        if r > 0.0 {
+            [dx / r, dy / r]
+        } else {
+            [1.0, 0.0]
+        }
+    }));
+}
+
+/// `(cos φₖ, sin φₖ)` of each point of `x` about its centroid.
+fn radial_frames(x: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut v = Vec::with_capacity(x.len());
+    push_radial_frames(x, &mut v);
+    v
+}
+
+/// The ring has the point constants, rest lengths and rest cross products
+/// the modes were measured with (to 1e-9).
+fn like_calibration(
+    ring: &Ring,
+    reference: Option<(super::structure::RingConstants, f64, f64)>,
+) -> bool {
+    let Some((k, l0, c0)) = reference else {
+        return false;
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(f64::MIN_POSITIVE);
+    close(ring.k.stretch, k.stretch)
+        && close(ring.k.bend, k.bend)
+        && ring.rest_length.iter().all(|&l| close(l, l0))
+        && ring.rest_cross.iter().all(|&c| close(c, c0))
 }
 
 /// Largest relative change of a segment's length or a vertex's cross
@@ -817,15 +848,18 @@ impl ImplicitWork {
         self.frames.resize(o, [1.0, 0.0]);
         for ring in rings {
             let n = ring.len();
-            let modes = self.ring_modes.as_ref().is_some_and(|m| m.len() == n);
+            let modes = self.ring_modes.as_ref().is_some_and(|m| m.len() == n)
+                && like_calibration(ring, self.modes_ring);
             if modes && near_rest(ring) {
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
-                self.frames.extend(radial_frames(&ring.points));
+                push_radial_frames(&ring.points, &mut self.frames);
                 self.ranges.push((o, n, Kind::Ring));
             } else if modes {
                 // (R B Rᵀ + Δt H) with B the modes' inverse mobility.
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
-                let frames = radial_frames(&ring.points);
+                let f0 = self.frames.len();
+                push_radial_frames(&ring.points, &mut self.frames);
+                let frames = &self.frames[f0..];
                 let i = self.denses;
                 if self.dense.len() <= i {
                     self.dense.push(DenseSpd::default());
@@ -860,7 +894,6 @@ impl ImplicitWork {
                 }
                 ring_hessian(d, ring, dt);
                 d.factor().map_err(|_| Singular { first_point: o })?;
-                self.frames.extend(frames);
                 self.ranges.push((o, n, Kind::RingDense(i)));
             } else {
                 self.frames.extend(std::iter::repeat_n([1.0, 0.0], n));
@@ -872,8 +905,6 @@ impl ImplicitWork {
         }
         debug_assert_eq!(o, np);
         self.dt = dt;
-        self.excess.clear();
-        self.excess.resize(np, [0.0; 2]);
         Ok(())
     }
 
@@ -883,48 +914,50 @@ impl ImplicitWork {
         &self.zeta
     }
 
-    /// One solve of `(ζ + ΔtH) V = ζ U − E` for `V` (into `self.v`) given
-    /// the fluid's point velocities `u` and the implicit force `E` the fluid
-    /// has already received beyond `F(Xⁿ)`. Then `E` becomes `−ΔtHV =
-    /// ζ(V − U) + E`, and `self.increment` holds its change (dyn/cm), the
-    /// force still to give the fluid.
+    /// Solves every structure for `V` (into `self.v`) given the fluid's
+    /// point velocities `u`; with [`ImplicitWork::want_increment`], also the
+    /// implicit force increment `−ΔtHV` (dyn/cm, into `self.increment`),
+    /// what the elastic forces change by over the step to first order (the
+    /// next step's `F(Xⁿ⁺¹)` gives it to the fluid).
     pub fn solve(&mut self, u: &[[f64; 2]]) {
         let np = u.len();
         self.v.resize(np, [0.0; 2]);
+        self.increment.clear();
         self.increment.resize(np, [0.0; 2]);
-        let (v, increment, excess) = (&mut self.v, &mut self.increment, &mut self.excess);
+        let want = self.want_increment;
+        let (v, increment) = (&mut self.v, &mut self.increment);
         let mut chain = 0;
         for &(o, n, kind) in &self.ranges {
             let r = o..o + n;
-            increment[r.clone()].copy_from_slice(&excess[r.clone()]);
             if let Kind::Wall(i) = kind {
                 let wm = self.wall_modes[i].as_mut().expect("a wall with modes");
-                wm.solve(
-                    self.dt,
-                    &u[r.clone()],
-                    &mut v[r.clone()],
-                    &mut excess[r.clone()],
-                );
+                let e = want.then(|| &mut increment[r.clone()]);
+                wm.solve(self.dt, &u[r.clone()], &mut v[r.clone()], e);
             } else if let Kind::RingDense(i) = kind {
-                // rhs = B U − E; V = A⁻¹ rhs; E ← B V − rhs (= −ΔtHV).
+                // rhs = B U; V = A⁻¹ rhs; −ΔtHV = B V − rhs = B (V − U).
                 let [lu, lv, le] = &mut self.local;
                 let frames = &self.frames[r.clone()];
                 lv.resize(n, [0.0; 2]);
                 circulant_mul(frames, &self.ring_inverse, &u[r.clone()], le, lv);
                 self.rhs.clear();
-                for (k, b) in lv.iter().enumerate() {
-                    self.rhs.push(b[0] - excess[o + k][0]);
-                    self.rhs.push(b[1] - excess[o + k][1]);
+                for b in lv.iter() {
+                    self.rhs.push(b[0]);
+                    self.rhs.push(b[1]);
                 }
-                lu.clear();
-                lu.extend(self.rhs.chunks(2).map(|c| [c[0], c[1]]));
                 self.dense[i].solve(&mut self.rhs);
                 for k in 0..n {
                     v[o + k] = [self.rhs[2 * k], self.rhs[2 * k + 1]];
                 }
-                circulant_mul(frames, &self.ring_inverse, &v[r.clone()], le, lv);
-                for k in 0..n {
-                    excess[o + k] = [lv[k][0] - lu[k][0], lv[k][1] - lu[k][1]];
+                if want {
+                    lu.clear();
+                    lu.extend((o..o + n).map(|k| [v[k][0] - u[k][0], v[k][1] - u[k][1]]));
+                    circulant_mul(
+                        frames,
+                        &self.ring_inverse,
+                        lu,
+                        le,
+                        &mut increment[r.clone()],
+                    );
                 }
             } else if kind == Kind::Ring {
                 // Into each point's radial–tangential frame and back.
@@ -938,19 +971,15 @@ impl ImplicitWork {
                     [q[0] * f[0] - q[1] * f[1], q[0] * f[1] + q[1] * f[0]]
                 };
                 lu.clear();
-                le.clear();
                 lu.extend(u[r.clone()].iter().zip(frames).map(|(q, f)| into(*q, *f)));
-                le.extend(
-                    excess[r.clone()]
-                        .iter()
-                        .zip(frames)
-                        .map(|(q, f)| into(*q, *f)),
-                );
                 lv.resize(n, [0.0; 2]);
-                modes.solve(self.dt, lu, lv, le);
+                le.resize(n, [0.0; 2]);
+                modes.solve(self.dt, lu, lv, want.then_some(&mut le[..]));
                 for (k, f) in r.clone().zip(frames) {
                     v[k] = back(lv[k - o], *f);
-                    excess[k] = back(le[k - o], *f);
+                    if want {
+                        increment[k] = back(le[k - o], *f);
+                    }
                 }
             } else {
                 let m = &mut self.mats[chain];
@@ -958,23 +987,16 @@ impl ImplicitWork {
                 self.rhs.clear();
                 for k in r.clone() {
                     let z = self.zeta[k];
-                    self.rhs.push(z * u[k][0] - excess[k][0]);
-                    self.rhs.push(z * u[k][1] - excess[k][1]);
+                    self.rhs.push(z * u[k][0]);
+                    self.rhs.push(z * u[k][1]);
                 }
                 m.solve(&mut self.rhs);
                 for k in r.clone() {
                     let j = 2 * (k - o);
                     v[k] = [self.rhs[j], self.rhs[j + 1]];
-                    // −ΔtHV = ζ(V − U) + E
+                    // −ΔtHV = ζ(V − U)
                     let z = self.zeta[k];
-                    for c in 0..2 {
-                        excess[k][c] += z * (v[k][c] - u[k][c]);
-                    }
-                }
-            }
-            for k in r {
-                for c in 0..2 {
-                    increment[k][c] = excess[k][c] - increment[k][c];
+                    increment[k] = [z * (v[k][0] - u[k][0]), z * (v[k][1] - u[k][1])];
                 }
             }
         }
@@ -1155,7 +1177,7 @@ impl ImplicitWork {
             let d = self.gram[o + k].max(f64::MIN_POSITIVE);
             let zeta = match ring {
                 None => scale / d,
-                Some(r) => 1.0 / (r.shape * (d / r.gram).max(1.0)),
+                Some(r) => 1.0 / (MODE_MARGIN * r.shape * (d / r.gram).max(1.0)),
             };
             m.add(2 * k, 2 * k, zeta);
             m.add(2 * k + 1, 2 * k + 1, zeta);

@@ -51,7 +51,7 @@ pub struct Params {
     /// Time step (s).
     pub dt: f64,
     /// How the points are advanced: every force explicit, or the walls' and
-    /// rings' elastic forces implicit against a local drag.
+    /// rings' elastic forces and the links implicit against a measured mobility.
     pub integrator: implicit::Integrator,
     /// Density (g/cm³).
     pub rho: f64,
@@ -486,11 +486,14 @@ impl Model {
         model
     }
 
-    /// With the semi-implicit integrator, the ring drag's calibration
-    /// ([`implicit::calibrate_ring`]): a lone ring of the scenario's cells
-    /// at the box centre, on a fluid of its own (the run's is not touched),
+    /// With the semi-implicit integrator, the mobilities it solves with,
+    /// measured by fluid steps from rest on a fluid of its own (the run's is
+    /// not touched), on each wall at its anchors ([`implicit::Modes::wall`],
+    /// 4 steps a straight wall) and on a lone ring of the scenario's cells at
+    /// the box centre ([`implicit::Modes::ring`], 2N steps;
+    /// [`implicit::calibrate_rigid`], 3; [`implicit::calibrate_ring`], 40),
     /// so that the result depends on the parameters alone and a resumed run
-    /// gets the same drag bit for bit. About 40 fluid steps, once.
+    /// gets the same numbers bit for bit. Once, at the start.
     fn calibrate_semi_implicit(&mut self) {
         if self.params.integrator != implicit::Integrator::SemiImplicit {
             return;
@@ -560,6 +563,7 @@ impl Model {
         }));
         let ring_modes = implicit::Modes::ring(&ring, |f, out| mobility(&kernel, &blob, f, out));
         self.work.implicit.ring_inverse = ring_modes.inverse_blocks();
+        self.work.implicit.modes_ring = Some((ring.k, ring.rest_length[0], ring.rest_cross[0]));
         self.work.implicit.ring_modes = Some(ring_modes);
         tracing::debug!(
             "semi-implicit ring drag: shape mobility {:.4e} cm/s per dyn/cm, D_ref {:.4e} /cm²",
@@ -785,7 +789,7 @@ impl Model {
         self.interpolate_source_flow();
         let t6 = self.work.timers.lap(Stage::Interpolate, t5);
         // (semi-implicit) the points' velocities with the walls' and rings'
-        // elastic forces implicit against their drag: (ζ + ΔtH)V = ζU.
+        // elastic forces and the links implicit: (M̃⁻¹ + ΔtH)V = M̃⁻¹U.
         self.semi_implicit_velocity()?;
         let t6 = self.work.timers.lap(Stage::Implicit, t6);
         self.move_points()?;
@@ -1568,7 +1572,7 @@ impl Model {
     }
 
     /// With `time.integrator = "semi-implicit"`, replaces `U` by the
-    /// velocities `V` of `(ζ + ΔtH)V = ζU` ([`implicit`]); nothing with the
+    /// velocities `V` of `(M̃⁻¹ + ΔtH)V = M̃⁻¹U` ([`implicit`]); nothing with the
     /// explicit integrator.
     fn semi_implicit_velocity(&mut self) -> Result<(), BlowUp> {
         if self.params.integrator != implicit::Integrator::SemiImplicit {

@@ -95,7 +95,7 @@ pub struct TimeSection {
     pub max_cfl: f64,
     /// `"explicit"` (every force explicit, the paper's scheme) or
     /// `"semi-implicit"` (the walls' and rings' elastic forces implicit
-    /// against a local drag, stable at much larger Δt; docs/NUMERICS.md,
+    /// against a measured mobility, stable at much larger Δt; docs/NUMERICS.md,
     /// "The semi-implicit integrator").
     pub integrator: Integrator,
 }
@@ -110,6 +110,9 @@ fn seconds_or_auto<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Err
         S(String),
     }
     match V::deserialize(d)? {
+        V::N(x) if x.is_nan() => Err(serde::de::Error::custom(
+            "time.dt_s = nan: a time step in seconds, or \"auto\"",
+        )),
         V::N(x) => Ok(x),
         V::S(s) if s == "auto" => Ok(f64::NAN),
         V::S(s) => Err(serde::de::Error::custom(format!(
@@ -123,6 +126,12 @@ fn seconds_or_auto<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Err
 /// paper's Δt = 1.25 µs from the tethers' estimate of 3.75 µs (the explicit
 /// run blows up at 2.5 µs: the estimates are optimistic by up to 1.5×).
 pub const AUTO_DT_FRACTION: f64 = 1.0 / 3.0;
+
+/// The same for the semi-implicit integrator, whose binding estimate is the
+/// links': 1/5, Fig. 2's 2.5e-5 s (20×), which ran eight seeds to the end;
+/// at 1/3 (4.17e-5 s) seed 2 blew up at 0.44 s (the links' explicit pull on
+/// the rings' shapes; docs/NUMERICS.md).
+pub const AUTO_DT_FRACTION_SEMI_IMPLICIT: f64 = 1.0 / 5.0;
 
 /// At most this fraction of the flagellar period per step with swimming on
 /// (`time.dt_s = "auto"`), so that the beat is resolved (100 steps a beat).
@@ -1183,7 +1192,14 @@ impl Scenario {
         sc.validate()?;
         if auto {
             sc.choose_dt()?;
-            sc.validate()?;
+            let dt = sc.time.dt_s;
+            sc.validate().map_err(|e| {
+                invalid(
+                    "time.dt_s",
+                    "auto",
+                    &format!("chose {dt:e} s, with which the scenario does not hold: {e}; give time.dt_s in seconds"),
+                )
+            })?;
         }
         Ok(sc)
     }
@@ -1191,7 +1207,8 @@ impl Scenario {
     /// `time.dt_s = "auto"`: the step from the limits that still bind with
     /// `time.integrator` ([`crate::model::Model::stability_limits`]: for the
     /// semi-implicit integrator the links and the advective CFL; for the
-    /// explicit one every elastic force too), times [`AUTO_DT_FRACTION`],
+    /// explicit one every elastic force too), times [`AUTO_DT_FRACTION`]
+    /// ([`AUTO_DT_FRACTION_SEMI_IMPLICIT`]),
     /// at most [`AUTO_DT_PER_BEAT`] of the flagellar period when cells swim,
     /// then lowered so that the link interval (else the insertion interval)
     /// is a whole number of steps. Logs the choice and its bound.
@@ -1200,8 +1217,12 @@ impl Scenario {
         probe.time.integrator = Integrator::Explicit; // no calibration needed
         let model = crate::model::Model::from_scenario(&probe)?;
         let mut limits = model.stability_limits_for(self.time.integrator);
+        let fraction = match self.time.integrator {
+            Integrator::Explicit => AUTO_DT_FRACTION,
+            Integrator::SemiImplicit => AUTO_DT_FRACTION_SEMI_IMPLICIT,
+        };
         for l in limits.iter_mut() {
-            l.1 *= AUTO_DT_FRACTION;
+            l.1 *= fraction;
         }
         let swims =
             self.motility.swimming && (!self.initial_cells.is_empty() || self.inflow.enabled);
@@ -1211,13 +1232,24 @@ impl Scenario {
                 AUTO_DT_PER_BEAT * self.motility.flagellar_period_s,
             ));
         }
-        let (what, bound) = limits
-            .iter()
-            .copied()
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap_or(("the run's length", self.time.end_s));
+        // An estimate of 1e100 s or more comes from a zero rate (no flow, no
+        // stiffness): no limit at all.
+        limits.retain(|l| l.1.is_finite() && l.1 < 1e100);
+        let Some((what, bound)) = limits.iter().copied().min_by(|a, b| a.1.total_cmp(&b.1)) else {
+            return Err(invalid(
+                "time.dt_s",
+                "auto",
+                "no limit that stays explicit binds in this scenario (no flow, no links, no swimming cells): give time.dt_s in seconds",
+            ));
+        };
         let links_on = self.links.cell_cell || self.links.cell_wall;
-        let clock = if links_on {
+        let clock = if self.growth.enabled {
+            // It divides the relaxation (validated): both are whole steps.
+            Some((
+                "growth.clock.source_interval_s",
+                self.growth.clock.source_interval_s,
+            ))
+        } else if links_on {
             Some(("links.interval_s", self.links.interval_s))
         } else if self.inflow.enabled {
             Some(("inflow.interval_s", self.inflow.interval_s))
@@ -1237,7 +1269,11 @@ impl Scenario {
             dt / 1.25e-6,
             what,
             bound,
-            if what.starts_with("flagellar") { "all" } else { "1/3" },
+            if what.starts_with("flagellar") {
+                "all".to_string()
+            } else {
+                format!("1/{:.0}", 1.0 / fraction)
+            },
             clock.map_or(String::new(), |(k, t)| format!(", then {} steps per {k} = {t} s", (t / dt).round()))
         );
         self.time.dt_s = dt;

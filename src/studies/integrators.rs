@@ -14,7 +14,13 @@ pub const PAPER_DT: f64 = 1.25e-6;
 
 /// Fig. 2 with `integrator` at `dt` on an `nx × ny` grid (the preset's
 /// geometry and biology), ending at `end_s`.
-pub fn fig2(nx: usize, ny: usize, integrator: &str, dt: f64, end_s: f64) -> Scenario {
+pub fn fig2(
+    nx: usize,
+    ny: usize,
+    integrator: &str,
+    dt: f64,
+    end_s: f64,
+) -> Result<Scenario, String> {
     Scenario::load(
         "fig2-motile-strong",
         &[
@@ -25,7 +31,11 @@ pub fn fig2(nx: usize, ny: usize, integrator: &str, dt: f64, end_s: f64) -> Scen
             format!("time.end_s={end_s:e}"),
         ],
     )
-    .expect("the preset with a grid, a step and an integrator is valid")
+    .map_err(|e| e.to_string())
+}
+
+fn model(sc: &Scenario) -> Result<Model, String> {
+    Model::from_scenario(sc).map_err(|e| e.to_string())
 }
 
 /// One alternated comparison on Fig. 2 at 128×64.
@@ -63,10 +73,10 @@ fn median(v: &mut [f64]) -> f64 {
 /// Alternates `blocks` blocks of `block_s` simulated seconds of Fig. 2:
 /// explicit at the paper's Δt, then semi-implicit at `dt`, each followed by
 /// 40 FFT pairs of the grid, in one process on one thread.
-pub fn alternated(dt: f64, block_s: f64, blocks: usize) -> Alternated {
+pub fn alternated(dt: f64, block_s: f64, blocks: usize) -> Result<Alternated, String> {
     let end = block_s * blocks as f64;
-    let mut ex = Model::from_scenario(&fig2(128, 64, "explicit", PAPER_DT, end)).expect("valid");
-    let mut si = Model::from_scenario(&fig2(128, 64, "semi-implicit", dt, end)).expect("valid");
+    let mut ex = model(&fig2(128, 64, "explicit", PAPER_DT, end)?)?;
+    let mut si = model(&fig2(128, 64, "semi-implicit", dt, end)?)?;
     let before = effective_clock_ghz(CLOCK_CHAIN);
     let (mut pe, mut ps, mut ffts) = (Vec::new(), Vec::new(), Vec::new());
     let (mut we, mut ws) = (0.0, 0.0);
@@ -76,7 +86,7 @@ pub fn alternated(dt: f64, block_s: f64, blocks: usize) -> Alternated {
         for (m, wall, pairs) in [(&mut ex, &mut we, &mut pe), (&mut si, &mut ws, &mut ps)] {
             let t = Instant::now();
             while m.time() < t_end - 0.5 * m.params.dt {
-                m.step().expect("Fig. 2 runs");
+                m.step().map_err(|e| e.to_string())?;
             }
             let s = t.elapsed().as_secs_f64();
             *wall += s;
@@ -86,7 +96,7 @@ pub fn alternated(dt: f64, block_s: f64, blocks: usize) -> Alternated {
         }
     }
     let after = effective_clock_ghz(CLOCK_CHAIN);
-    Alternated {
+    Ok(Alternated {
         block_s,
         blocks,
         dt,
@@ -97,7 +107,7 @@ pub fn alternated(dt: f64, block_s: f64, blocks: usize) -> Alternated {
         fft_pair_us: median(&mut ffts),
         clock_ghz: (before, after),
         flux_end: (ex.flow_rate() / 1e-8, si.flow_rate() / 1e-8),
-    }
+    })
 }
 
 /// The whole Fig. 2 run with the semi-implicit integrator.
@@ -123,10 +133,10 @@ pub struct WholeRun {
 
 /// Fig. 2 to 1.24 s with the semi-implicit integrator at `dt` and `seed`,
 /// timing 40 FFT pairs every 1000 steps (outside the steps' time).
-pub fn whole_run(dt: f64, seed: u64) -> WholeRun {
-    let mut sc = fig2(128, 64, "semi-implicit", dt, 1.24);
+pub fn whole_run(dt: f64, seed: u64) -> Result<WholeRun, String> {
+    let mut sc = fig2(128, 64, "semi-implicit", dt, 1.24)?;
     sc.seed = seed;
-    let mut m = Model::from_scenario(&sc).expect("valid");
+    let mut m = model(&sc)?;
     let before = effective_clock_ghz(CLOCK_CHAIN);
     let (mut wall, mut ffts, mut q01) = (0.0, Vec::new(), f64::NAN);
     let end = sc.end_step();
@@ -135,7 +145,7 @@ pub fn whole_run(dt: f64, seed: u64) -> WholeRun {
         let n = 1000.min(end - m.state.step);
         let t = Instant::now();
         for _ in 0..n {
-            m.step().expect("Fig. 2 runs");
+            m.step().map_err(|e| e.to_string())?;
             if m.state.step == t01 {
                 q01 = m.flow_rate();
             }
@@ -145,7 +155,7 @@ pub fn whole_run(dt: f64, seed: u64) -> WholeRun {
     }
     let after = effective_clock_ghz(CLOCK_CHAIN);
     let fft = median(&mut ffts);
-    WholeRun {
+    Ok(WholeRun {
         dt,
         steps: end,
         wall_s: wall,
@@ -154,7 +164,7 @@ pub fn whole_run(dt: f64, seed: u64) -> WholeRun {
         cells: m.state.cells.len(),
         flux_ratio: m.flow_rate() / q01,
         clock_ghz: (before, after),
-    }
+    })
 }
 
 /// One row of the refinement table.
@@ -188,14 +198,14 @@ pub fn refinement(
     ladder: &[f64],
     survive_s: f64,
     timed_s: f64,
-) -> Refinement {
+) -> Result<Refinement, String> {
     let mut tried = Vec::new();
     let mut best = None;
     let mut ladder = ladder.to_vec();
     ladder.sort_by(|a, b| b.total_cmp(a));
     for &k in &ladder {
         let dt = k * PAPER_DT;
-        let mut m = Model::from_scenario(&fig2(nx, ny, integrator, dt, survive_s)).expect("valid");
+        let mut m = model(&fig2(nx, ny, integrator, dt, survive_s)?)?;
         m.set_threads(Model::auto_threads(&m.params.grid, 2));
         let n = (survive_s / dt).round() as u64;
         let ok = (0..n).all(|_| m.step().is_ok());
@@ -205,19 +215,22 @@ pub fn refinement(
             break;
         }
     }
-    let wall = best.map(|dt| {
-        let mut m = Model::from_scenario(&fig2(nx, ny, integrator, dt, timed_s)).expect("valid");
-        m.set_threads(Model::auto_threads(&m.params.grid, 2));
-        let n = (timed_s / dt).round() as u64;
-        let t = Instant::now();
-        for _ in 0..n {
-            if m.step().is_err() {
-                break;
+    let wall = match best {
+        Some(dt) => {
+            let mut m = model(&fig2(nx, ny, integrator, dt, timed_s)?)?;
+            m.set_threads(Model::auto_threads(&m.params.grid, 2));
+            let n = (timed_s / dt).round() as u64;
+            let t = Instant::now();
+            for _ in 0..n {
+                if m.step().is_err() {
+                    break;
+                }
             }
+            Some(t.elapsed().as_secs_f64())
         }
-        t.elapsed().as_secs_f64()
-    });
-    Refinement {
+        None => None,
+    };
+    Ok(Refinement {
         nx,
         ny,
         integrator,
@@ -225,7 +238,7 @@ pub fn refinement(
         dt: best,
         wall_01_s: wall,
         clock_ghz: effective_clock_ghz(CLOCK_CHAIN),
-    }
+    })
 }
 
 /// The report (docs/INTEGRATORS.md).
@@ -316,6 +329,9 @@ pub struct TableOne {
     pub wall_s: f64,
 }
 
+/// A velocity field `(u, v)` (cm/s, grid order).
+type Field = (Vec<f64>, Vec<f64>);
+
 /// The velocity fields of `appendix-convergence` on `grid` with
 /// `integrator` at `dt`, at `times` (each a whole number of steps).
 fn fields_at(
@@ -323,7 +339,7 @@ fn fields_at(
     integrator: &str,
     dt: f64,
     times: &[f64],
-) -> Vec<(Vec<f64>, Vec<f64>)> {
+) -> Result<Vec<Field>, String> {
     let end = *times.last().expect("times");
     let sc = Scenario::load(
         "appendix-convergence",
@@ -335,31 +351,31 @@ fn fields_at(
             format!("time.end_s={end:e}"),
         ],
     )
-    .expect("valid");
-    let mut m = Model::from_scenario(&sc).expect("valid");
+    .map_err(|e| e.to_string())?;
+    let mut m = model(&sc)?;
     m.set_threads(Model::auto_threads(&m.params.grid, 2));
     let mut out = Vec::new();
     for &t in times {
         let n = (t / dt).round() as u64;
         while m.state.step < n {
-            m.step().expect("the convergence scenario runs");
+            m.step().map_err(|e| e.to_string())?;
         }
         out.push((m.state.u.clone(), m.state.v.clone()));
     }
-    out
+    Ok(out)
 }
 
 /// [`TableOne`]: `snapshots` times `interval_s` apart; the semi-implicit Δt
 /// must divide `interval_s`.
-pub fn table_one(times: f64, interval_s: f64, snapshots: usize) -> TableOne {
+pub fn table_one(times: f64, interval_s: f64, snapshots: usize) -> Result<TableOne, String> {
     let t0 = Instant::now();
     let ts: Vec<f64> = (1..=snapshots).map(|k| k as f64 * interval_s).collect();
     let finest = [512, 256];
-    let reference = fields_at(finest, "explicit", 0.5 * PAPER_DT, &ts);
+    let reference = fields_at(finest, "explicit", 0.5 * PAPER_DT, &ts)?;
     let dt = times * PAPER_DT;
     let mut rows = Vec::new();
     for g in [[256, 128], [128, 64], [64, 32]] {
-        let err = |fields: &[(Vec<f64>, Vec<f64>)]| -> Vec<f64> {
+        let err = |fields: &[Field]| -> Vec<f64> {
             fields
                 .iter()
                 .zip(&reference)
@@ -368,16 +384,16 @@ pub fn table_one(times: f64, interval_s: f64, snapshots: usize) -> TableOne {
                 })
                 .collect()
         };
-        let ex = err(&fields_at(g, "explicit", PAPER_DT, &ts));
-        let si = err(&fields_at(g, "semi-implicit", dt, &ts));
+        let ex = err(&fields_at(g, "explicit", PAPER_DT, &ts)?);
+        let si = err(&fields_at(g, "semi-implicit", dt, &ts)?);
         rows.push((g, ex, si));
     }
-    TableOne {
+    Ok(TableOne {
         times_s: ts,
         rows,
         dt,
         wall_s: t0.elapsed().as_secs_f64(),
-    }
+    })
 }
 
 /// The [`TableOne`] section of the report.
