@@ -60,10 +60,11 @@
 //! a clump of cells linked many times over is otherwise the stiffest thing
 //! in Fig. 2 (six to twelve links a cell), and blew up at 20×.
 //!
-//! Cost: no FFT per step. One scalar spreading and interpolation for `D`
-//! (used where the diagonal bound is), per structure an `O(N log N)` mode
-//! solve or a banded or small dense Cholesky, and a conjugate-gradient solve
-//! of three unknowns per cell for the links.
+//! Cost: no grid FFT beyond the explicit step's. One scalar spreading and
+//! interpolation for `D` (only where the diagonal bound is used), per
+//! structure an `O(N log N)` mode solve (transforms of its own length) or a
+//! banded or small dense Cholesky, and a conjugate-gradient solve of three
+//! unknowns per cell for the links.
 
 // The linear algebra reads as its formulas, with indices.
 #![allow(clippy::needless_range_loop)]
