@@ -1028,6 +1028,7 @@ impl ImplicitWork {
         rings: impl Iterator<Item = &'r Ring> + Clone,
         first: usize,
     ) {
+        self.rigid_work.iterations = 0;
         let Some(rigid) = self.rigid else { return };
         if self.link_ends.is_empty() || k <= 0.0 {
             return;

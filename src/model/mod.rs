@@ -615,6 +615,12 @@ impl Model {
         self.params.backend = backend;
     }
 
+    /// Conjugate-gradient iterations of the last step's links solve
+    /// (semi-implicit integrator; 0 without links or with the explicit one).
+    pub fn link_iterations(&self) -> usize {
+        self.work.implicit.rigid_iterations()
+    }
+
     /// Threads of the fluid step.
     pub fn threads(&self) -> usize {
         self.work.fluid.threads()

@@ -129,6 +129,9 @@ pub struct WholeRun {
     pub flux_ratio: f64,
     /// Clock (GHz) before and after.
     pub clock_ghz: (f64, f64),
+    /// Mean and largest conjugate-gradient iterations of the links' solve
+    /// per step.
+    pub link_iterations: (f64, usize),
 }
 
 /// Fig. 2 to 1.24 s with the semi-implicit integrator at `dt` and `seed`,
@@ -139,6 +142,7 @@ pub fn whole_run(dt: f64, seed: u64) -> Result<WholeRun, String> {
     let mut m = model(&sc)?;
     let before = effective_clock_ghz(CLOCK_CHAIN);
     let (mut wall, mut ffts, mut q01) = (0.0, Vec::new(), f64::NAN);
+    let (mut it_sum, mut it_max) = (0usize, 0usize);
     let end = sc.end_step();
     let t01 = (0.1 / dt).round() as u64;
     while m.state.step < end {
@@ -146,6 +150,9 @@ pub fn whole_run(dt: f64, seed: u64) -> Result<WholeRun, String> {
         let t = Instant::now();
         for _ in 0..n {
             m.step().map_err(|e| e.to_string())?;
+            let it = m.link_iterations();
+            it_sum += it;
+            it_max = it_max.max(it);
             if m.state.step == t01 {
                 q01 = m.flow_rate();
             }
@@ -164,6 +171,7 @@ pub fn whole_run(dt: f64, seed: u64) -> Result<WholeRun, String> {
         cells: m.state.cells.len(),
         flux_ratio: m.flow_rate() / q01,
         clock_ghz: (before, after),
+        link_iterations: (it_sum as f64 / end as f64, it_max),
     })
 }
 
@@ -271,16 +279,18 @@ pub fn markdown(
         alt.flux_end.1,
         alt.wall_explicit_s / alt.wall_semi_s,
     ));
-    s.push_str("## The whole Fig. 2 run, semi-implicit\n\nTo 1.24 s (the paper's 992,000 steps), 40 FFT pairs timed every 1000 steps outside the steps' time; FFT pairs per paper step = wall time of the steps / 992,000 / median FFT pair.\n\n| seed | Δt (s) | steps | wall s | median FFT pair µs | FFT pairs per paper step | cells at the end | flux end / flux at 0.1 s | clock GHz |\n|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("## The whole Fig. 2 run, semi-implicit\n\nTo 1.24 s (the paper's 992,000 steps), 40 FFT pairs timed every 1000 steps outside the steps' time; FFT pairs per paper step = wall time of the steps / 992,000 / median FFT pair.\n\n| seed | Δt (s) | steps | wall s | median FFT pair µs | FFT pairs per paper step | links' CG iterations per step, mean / most | cells at the end | flux end / flux at 0.1 s | clock GHz |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for (i, w) in whole.iter().enumerate() {
         s.push_str(&format!(
-            "| {} | {:.3e} | {} | {:.2} | {:.1} | **{:.3}** | {} | {:.3} | {:.2} → {:.2} |\n",
+            "| {} | {:.3e} | {} | {:.2} | {:.1} | **{:.3}** | {:.1} / {} | {} | {:.3} | {:.2} → {:.2} |\n",
             i + 1,
             w.dt,
             w.steps,
             w.wall_s,
             w.fft_pair_us,
             w.pairs_per_paper_step,
+            w.link_iterations.0,
+            w.link_iterations.1,
             w.cells,
             w.flux_ratio,
             w.clock_ghz.0,
