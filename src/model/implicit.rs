@@ -108,8 +108,6 @@ pub struct ImplicitWork {
     zeta: Vec<f64>,
     /// Right-hand side, then the solution (`2N`, `x` and `y` interleaved).
     rhs: Vec<f64>,
-    /// Structures solved since the start (for the summary).
-    pub solves: u64,
     /// The ring drag's calibration ([`RingMobility`]); `None`: not yet.
     pub ring: Option<RingMobility>,
     /// The solved velocities `V` of every structure point (cm/s).
@@ -909,12 +907,6 @@ impl ImplicitWork {
         Ok(())
     }
 
-    /// The drag of every structure point (dyn·s/cm², after
-    /// [`ImplicitWork::prepare`]).
-    pub fn drag(&self) -> &[f64] {
-        &self.zeta
-    }
-
     /// Solves every structure for `V` (into `self.v`) given the fluid's
     /// point velocities `u`; with [`ImplicitWork::want_increment`], also the
     /// implicit force increment `−ΔtHV` (dyn/cm, into `self.increment`),
@@ -1001,7 +993,6 @@ impl ImplicitWork {
                 }
             }
         }
-        self.solves += 1;
     }
 
     /// The links' implicit part, in the cells' rigid motions: with `V⁰`

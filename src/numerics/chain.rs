@@ -33,8 +33,8 @@ pub struct ChainMatrix {
     band: Vec<f64>,
     /// `B` (m×p), row-major: `B[i][j]` at `i·p + j`; after factoring, `Z`.
     border: Vec<f64>,
-    /// `C` (p×p), row-major; after factoring, `L_S` (lower).
-    corner: Vec<f64>,
+    /// `C` (p×p); after factoring, the Schur complement's Cholesky factor.
+    corner: DenseSpd,
     /// Scratch of length p.
     tmp: Vec<f64>,
 }
@@ -54,7 +54,7 @@ impl ChainMatrix {
         self.p = p;
         fit(&mut self.band, m * (kd + 1));
         fit(&mut self.border, m * p);
-        fit(&mut self.corner, p * p);
+        self.corner.reset(p);
         fit(&mut self.tmp, p);
     }
 
@@ -88,11 +88,7 @@ impl ChainMatrix {
         } else if j < m {
             self.border[j * self.p + (i - m)] += v;
         } else {
-            let (a, b) = (i - m, j - m);
-            self.corner[a * self.p + b] += v;
-            if a != b {
-                self.corner[b * self.p + a] += v;
-            }
+            self.corner.add(i - m, j - m, v);
         }
     }
 
@@ -140,10 +136,7 @@ impl ChainMatrix {
                 for i in 0..m {
                     s += self.border[i * p + a] * self.border[i * p + b];
                 }
-                self.corner[a * p + b] -= s;
-                if a != b {
-                    self.corner[b * p + a] -= s;
-                }
+                self.corner.add(a, b, -s);
             }
         }
         // back: Lᵀ Z = Y, so the border holds Z = T⁻¹B.
@@ -156,23 +149,10 @@ impl ChainMatrix {
                 self.border[i * p + c] = s / self.band[i * w];
             }
         }
-        // S = L_S L_Sᵀ (dense, lower).
-        for a in 0..p {
-            for b in 0..=a {
-                let mut s = self.corner[a * p + b];
-                for k in 0..b {
-                    s -= self.corner[a * p + k] * self.corner[b * p + k];
-                }
-                if a == b {
-                    if s.is_nan() || s <= 0.0 {
-                        return Err(NotPositive(m + a));
-                    }
-                    self.corner[a * p + a] = s.sqrt();
-                } else {
-                    self.corner[a * p + b] = s / self.corner[b * p + b];
-                }
-            }
-        }
+        // S = L_S L_Sᵀ.
+        self.corner
+            .factor()
+            .map_err(|NotPositive(a)| NotPositive(m + a))?;
         Ok(())
     }
 
@@ -210,20 +190,8 @@ impl ChainMatrix {
             return;
         }
         // x₂ = S⁻¹r
-        for a in 0..p {
-            let mut s = self.tmp[a];
-            for k in 0..a {
-                s -= self.corner[a * p + k] * b2[k];
-            }
-            b2[a] = s / self.corner[a * p + a];
-        }
-        for a in (0..p).rev() {
-            let mut s = b2[a];
-            for k in a + 1..p {
-                s -= self.corner[k * p + a] * b2[k];
-            }
-            b2[a] = s / self.corner[a * p + a];
-        }
+        b2.copy_from_slice(&self.tmp);
+        self.corner.solve(b2);
         // x₁ = y − Z x₂
         for (i, x) in b1.iter_mut().enumerate() {
             let z = &self.border[i * p..i * p + p];
