@@ -879,6 +879,10 @@ fn integrators(
         }
     }
     let mut text = si::markdown(&alt, &whole, &rows, timed, survive);
+    eprintln!("passive cells near a wall …");
+    let near = si::near_wall(&[2.0, 5.0, 10.0], &[4.0, 10.0, 20.0], (0.01, 0.03))
+        .map_err(fail("the passive cells near a wall"))?;
+    text.push_str(&si::near_wall_markdown(&near));
     if table1 {
         eprintln!("Table I against the explicit 512×256 run …");
         let t = si::table_one(25.0, 1.5625e-3, 8).map_err(fail("Table I"))?;

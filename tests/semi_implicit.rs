@@ -453,3 +453,35 @@ fn semi_implicit_resume_is_bit_for_bit() {
     let ev = std::fs::read_to_string(full.join("events.csv")).unwrap();
     assert!(ev.contains("link_formed"), "the run formed links");
 }
+
+/// A passive cell 2 µm above the lower wall of Fig. 2's channel, carried
+/// from rest (`studies::integrators::near_wall`): the semi-implicit run
+/// moves it farther and lifts it from the wall by an amount that grows in
+/// proportion to Δt — the walls' and the cell's implicit parts each see
+/// the other's fluid only a step late (docs/NUMERICS.md, "Where the
+/// semi-implicit integrator is first order"). Measured at 128×64 from
+/// 0.01 s to 0.03 s: +0.70 % of the explicit travel at 4×, +3.41 % at 20×.
+/// Bounds: the 20× error below 5 % (it is what Fig. 2's weaker occlusion
+/// comes from, so a growth here is a regression), and the ratio of the two
+/// errors within ±40 % of the steps' ratio 5 (first order, not worse).
+/// A cell 10 µm from the wall (the channel's middle): +0.11 %; bound 0.3 %.
+#[test]
+fn near_wall_cell_error_is_first_order_in_the_step() {
+    let n =
+        biofilm_ib::studies::integrators::near_wall(&[2.0, 5.0, 10.0], &[4.0, 20.0], (0.01, 0.03))
+            .expect("runs");
+    let travel = |row: usize, cell: usize| n.rows[row].2[cell].0;
+    let err = |row: usize, cell: usize| travel(row, cell) / travel(0, cell) - 1.0;
+    let (e4, e20) = (err(1, 0), err(2, 0));
+    eprintln!(
+        "near the wall: explicit {:.4} µm, semi-implicit 4× {:+.3} %, 20× {:+.3} %; middle 20× {:+.3} %",
+        travel(0, 0),
+        100.0 * e4,
+        100.0 * e20,
+        100.0 * err(2, 2)
+    );
+    assert!(e20.abs() < 0.05, "20×: {e20:e}");
+    let ratio = e20 / e4;
+    assert!((3.0..7.0).contains(&ratio), "error ratio 20×/4× = {ratio}");
+    assert!(err(2, 2).abs() < 3e-3, "middle: {:e}", err(2, 2));
+}

@@ -175,6 +175,135 @@ pub fn whole_run(dt: f64, seed: u64) -> Result<WholeRun, String> {
     })
 }
 
+/// Passive cells in the Fig. 2 channel, the measurement behind the
+/// semi-implicit Fig. 2's weaker occlusion (docs/NUMERICS.md, "Where the
+/// semi-implicit integrator is first order").
+#[derive(Clone, Debug)]
+pub struct NearWall {
+    /// Heights of the cells' centres above the lower wall (µm).
+    pub heights_um: Vec<f64>,
+    /// The window over which the displacement is taken (s).
+    pub window_s: (f64, f64),
+    /// The explicit run at the paper's Δt first, then the semi-implicit ones.
+    pub rows: Vec<NearWallRun>,
+}
+
+/// One run of [`near_wall`]: integrator, Δt (s), and per cell its
+/// displacement along the channel over the window and its height above
+/// the lower wall at the end (µm).
+pub type NearWallRun = (String, f64, Vec<(f64, f64)>);
+
+/// The lower wall of Fig. 2 (µm).
+const LOWER_WALL_UM: f64 = 10.0;
+
+/// Three passive cells (no swimming, links or inflow) in Fig. 2's channel,
+/// `heights_um` above the lower wall, carried by the flow from rest for
+/// `window_s.1`: explicit at the paper's Δt, then semi-implicit at each
+/// multiple in `factors`.
+pub fn near_wall(
+    heights_um: &[f64],
+    factors: &[f64],
+    window_s: (f64, f64),
+) -> Result<NearWall, String> {
+    let mut rows = Vec::new();
+    let runs =
+        std::iter::once(("explicit", 1.0)).chain(factors.iter().map(|&f| ("semi-implicit", f)));
+    for (integrator, f) in runs {
+        let dt = f * PAPER_DT;
+        let mut sc = Scenario::load(
+            "fig2-motile-strong",
+            &[
+                format!("time.dt_s={dt:e}"),
+                format!("time.integrator=\"{integrator}\""),
+                format!("time.end_s={:e}", window_s.1),
+                "motility.swimming=false".into(),
+                "inflow.enabled=false".into(),
+                "links.cell_cell=false".into(),
+                "links.cell_wall=false".into(),
+            ],
+        )
+        .map_err(|e| e.to_string())?;
+        sc.initial_cells = heights_um
+            .iter()
+            .enumerate()
+            .map(|(i, &h)| {
+                crate::studies::validation::cell_at(5.0 + 10.0 * i as f64, LOWER_WALL_UM + h)
+            })
+            .collect();
+        sc.validate().map_err(|e| e.to_string())?;
+        let mut m = model(&sc)?;
+        let start = (window_s.0 / dt).round() as u64;
+        let end = (window_s.1 / dt).round() as u64;
+        let mut x0 = Vec::new();
+        while m.state.step < end {
+            if m.state.step == start {
+                x0 = m
+                    .state
+                    .cells
+                    .iter()
+                    .map(|c| (c.id, c.ring.centroid()))
+                    .collect();
+            }
+            m.step().map_err(|e| e.to_string())?;
+        }
+        let um = 1e-4;
+        let mut cells = Vec::new();
+        for (id, a) in x0 {
+            let c = m
+                .state
+                .cells
+                .iter()
+                .find(|c| c.id == id)
+                .ok_or_else(|| format!("cell {id} left the channel before {} s", window_s.1))?;
+            let b = c.ring.centroid();
+            cells.push(((b[0] - a[0]) / um, b[1] / um - LOWER_WALL_UM));
+        }
+        rows.push((integrator.to_string(), dt, cells));
+    }
+    Ok(NearWall {
+        heights_um: heights_um.to_vec(),
+        window_s,
+        rows,
+    })
+}
+
+/// The near-wall section of the report.
+pub fn near_wall_markdown(n: &NearWall) -> String {
+    let mut s = format!(
+        "\n## Passive cells near a wall\n\nThree cells without swimming, links or inflow in Fig. 2's channel (128×64), their centres {} µm above the lower wall, carried by the flow from rest: the distance each travels along the channel from {} s to {} s and its height at the end, and the semi-implicit runs' differences from the explicit one. docs/NUMERICS.md, \"Where the semi-implicit integrator is first order\", says what they show.\n\n| integrator | Δt (s) |",
+        n.heights_um.iter().map(|h| format!("{h}")).collect::<Vec<_>>().join(", "),
+        n.window_s.0,
+        n.window_s.1
+    );
+    for h in &n.heights_um {
+        s.push_str(&format!(" {h} µm: travel (µm) | height at the end (µm) |"));
+    }
+    s.push_str("\n|---|---|");
+    for _ in &n.heights_um {
+        s.push_str("---|---|");
+    }
+    s.push('\n');
+    let base = &n.rows[0].2;
+    for (name, dt, cells) in &n.rows {
+        s.push_str(&format!("| {name} | {dt:.3e} |"));
+        for (c, b) in cells.iter().zip(base) {
+            if name == "explicit" {
+                s.push_str(&format!(" {:.4} | {:.4} |", c.0, c.1));
+            } else {
+                s.push_str(&format!(
+                    " {:.4} ({:+.2} %) | {:.4} ({:+.4}) |",
+                    c.0,
+                    100.0 * (c.0 / b.0 - 1.0),
+                    c.1,
+                    c.1 - b.1
+                ));
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
 /// One row of the refinement table.
 #[derive(Clone, Debug)]
 pub struct Refinement {
