@@ -30,6 +30,29 @@ def test_python_run_of_fig2_writes_the_clis_files(tmp_path, cli):
     pd.testing.assert_frame_equal(sim.cells, last, check_dtype=False, rtol=1e-9)
 
 
+def test_semi_implicit_with_an_automatic_step_is_the_clis_run(tmp_path, cli):
+    """`time.integrator = "semi-implicit"` with `time.dt_s = "auto"` from
+    Python: the step the CLI chooses (Fig. 2: 2.5e-5 s, 20× the paper's,
+    read back as the number) and the CLI's files byte for byte."""
+    sc = (
+        bf.Scenario.from_preset(FIG2)
+        .set("time.integrator", "semi-implicit")
+        .set("time.dt_s", "auto")
+    )
+    assert sc["time.dt_s"] == 2.5e-5
+    py, cl = tmp_path / "py", tmp_path / "cli"
+    sim = bf.Simulation(sc, out=py)
+    assert sim.run(end_s=0.02, progress=False) == "completed"
+    assert sim.iteration == 800
+    run_cli(
+        cli, "run", FIG2,
+        "--set", 'time.integrator="semi-implicit"',
+        "--set", 'time.dt_s="auto"',
+        "--end-s", "0.02", "--out", cl, "--quiet",
+    )
+    assert_same_run_files(py, cl)
+
+
 def test_steps_pauses_and_callbacks_give_the_same_run(tmp_path, cli):
     """--steps, a run in pieces, a callback every N steps and single steps
     write what one CLI run writes."""
