@@ -34,6 +34,18 @@ fn bad_values_name_key_and_value() {
         2,
         &["fluid.viscosity_g_cm_s", "0"],
     );
+    run_expect(
+        &[
+            "run",
+            "channel-flow",
+            "--out",
+            o,
+            "--set",
+            "inflow.draws_per_attempt=0",
+        ],
+        2,
+        &["inflow.draws_per_attempt", "0", "1 to 1000"],
+    );
     for t in ["0", "9"] {
         run_expect(
             &["run", "channel-flow", "--out", o, "--threads", t],

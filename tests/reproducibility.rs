@@ -93,3 +93,57 @@ fn two_resolutions_see_identical_insertion_events() {
     assert!(ia.len() >= 5, "insertions: {ia:?}");
     assert_eq!(ia, ib, "same times, places, identities and directions");
 }
+
+/// `inflow.draws_per_attempt`: one draw is the default and the presets'
+/// stream (the three-number draw is unchanged, so a run with the key at 1
+/// is the run without it); more draws fill a crowded box — an attempt then
+/// fails only when none of its points is clear — and every inserted cell is
+/// still born `min_spacing_um` from every centroid.
+#[test]
+fn more_draws_per_attempt_insert_more_cells_never_too_close() {
+    let d = tempfile::tempdir().unwrap();
+    let crowd = |draws: u32, dir: &Path| -> Vec<[f64; 2]> {
+        let mut sc = scenario(64, 32, 5);
+        // a box that ten cells crowd, an attempt every 100 steps, no flow
+        sc.inflow.box_min_um = [2.0, 12.0];
+        sc.inflow.box_max_um = [20.0, 28.0];
+        sc.inflow.min_spacing_um = 3.6;
+        sc.inflow.draws_per_attempt = draws;
+        sc.fluid.body_force_dyn_per_cm3 = 0.0;
+        sc.motility.swimming = false;
+        sc.validate().unwrap();
+        run(sc, dir, 1500);
+        read(dir, "events.csv")
+            .lines()
+            .filter(|l| l.contains(",inserted,"))
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                [c[5].parse().unwrap(), c[6].parse().unwrap()]
+            })
+            .collect()
+    };
+    let one = crowd(1, &d.path().join("one"));
+    let many = crowd(20, &d.path().join("many"));
+    eprintln!(
+        "inserted in 15 attempts: {} with one draw, {} with 20",
+        one.len(),
+        many.len()
+    );
+    assert!(
+        many.len() > one.len(),
+        "{} against {}",
+        many.len(),
+        one.len()
+    );
+    // no flow and no swimming: the cells stay put, so the births' spacing holds
+    for (k, p) in many.iter().enumerate() {
+        for q in &many[..k] {
+            let dist = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+            assert!(dist >= 3.6 - 0.05, "born {dist} µm from a cell");
+        }
+    }
+    // the default is one draw: the same run bit for bit
+    let mut a = scenario(64, 32, 5);
+    a.inflow.draws_per_attempt = 1;
+    assert_eq!(a, scenario(64, 32, 5));
+}

@@ -128,6 +128,8 @@ pub struct Inflow {
     pub box_max: [f64; 2],
     /// Minimum distance to every centroid (cm).
     pub min_spacing: f64,
+    /// Points drawn per attempt (the first clear one is used).
+    pub draws: u32,
     /// Removal beyond this x (cm).
     pub remove_downstream: Option<f64>,
     /// Removal below this x (cm).
@@ -990,23 +992,31 @@ impl Model {
 
     /// One insertion attempt: a point drawn uniformly in the inflow box gets
     /// a new cell with a random swimming direction if it is at least
-    /// `min_spacing` from every centroid. Three draws per attempt, accepted or
-    /// not, so the stream is the same on every grid.
+    /// `min_spacing` from every centroid; up to `draws` points are drawn,
+    /// the first clear one taken. Three draws of the stream per point,
+    /// accepted or not, so the stream is the same on every grid.
     fn try_insert_cell(&mut self) {
         let f = &self.params.inflow;
         let rng = &mut self.state.insertion_rng;
-        let x = f.box_min[0] + rng.gen::<f64>() * (f.box_max[0] - f.box_min[0]);
-        let y = f.box_min[1] + rng.gen::<f64>() * (f.box_max[1] - f.box_min[1]);
-        let direction = rng.gen::<f64>() * std::f64::consts::TAU;
-        let p = [x, y];
         let grid = self.params.grid;
-        let clear = self.state.cells.iter().all(|c| {
-            let d = grid.min_image(c.ring.centroid(), p);
-            d[0].hypot(d[1]) >= f.min_spacing
-        });
-        if !clear {
-            return;
+        let mut chosen = None;
+        for _ in 0..f.draws {
+            let x = f.box_min[0] + rng.gen::<f64>() * (f.box_max[0] - f.box_min[0]);
+            let y = f.box_min[1] + rng.gen::<f64>() * (f.box_max[1] - f.box_min[1]);
+            let direction = rng.gen::<f64>() * std::f64::consts::TAU;
+            let p = [x, y];
+            let clear = self.state.cells.iter().all(|c| {
+                let d = grid.min_image(c.ring.centroid(), p);
+                d[0].hypot(d[1]) >= f.min_spacing
+            });
+            if clear {
+                chosen = Some((p, direction));
+                break;
+            }
         }
+        let Some((p, direction)) = chosen else {
+            return;
+        };
         let id = self.state.next_cell_id;
         self.state.next_cell_id += 1;
         let ring = make_ring(&self.params, p, 1.0, direction);

@@ -144,6 +144,7 @@ impl Model {
                 box_min: [sc.inflow.box_min_um[0] * UM, sc.inflow.box_min_um[1] * UM],
                 box_max: [sc.inflow.box_max_um[0] * UM, sc.inflow.box_max_um[1] * UM],
                 min_spacing: sc.inflow.min_spacing_um * UM,
+                draws: sc.inflow.draws_per_attempt,
                 remove_downstream: sc.inflow.remove_downstream_x_um.map(|x| x * UM),
                 remove_upstream: sc.inflow.remove_upstream_x_um.map(|x| x * UM),
             },

@@ -544,6 +544,11 @@ pub struct InflowSection {
     pub box_max_um: [f64; 2],
     /// A cell is inserted only this far from every centroid (µm).
     pub min_spacing_um: f64,
+    /// Points drawn per insertion attempt: the first that is
+    /// `min_spacing_um` clear of every centroid gets the cell (1: one draw,
+    /// the paper's wording; more: an attempt fails only when the box is
+    /// crowded, not because one draw fell near a cell).
+    pub draws_per_attempt: u32,
     /// Remove a cell whose centroid passes this x (µm); none if absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub remove_downstream_x_um: Option<f64>,
@@ -560,6 +565,7 @@ impl Default for InflowSection {
             box_min_um: [1.25, 12.0],
             box_max_um: [5.0, 28.0],
             min_spacing_um: 2.5,
+            draws_per_attempt: 1,
             remove_downstream_x_um: None,
             remove_upstream_x_um: None,
         }
@@ -1440,6 +1446,13 @@ impl Scenario {
         let f = &self.inflow;
         positive("inflow.interval_s", f.interval_s)?;
         non_negative("inflow.min_spacing_um", f.min_spacing_um)?;
+        if !(1..=1000).contains(&f.draws_per_attempt) {
+            return Err(invalid(
+                "inflow.draws_per_attempt",
+                f.draws_per_attempt.to_string(),
+                "must be 1 to 1000 (points drawn per insertion attempt)",
+            ));
+        }
         if f.enabled {
             self.inside_box("inflow.box_min_um", f.box_min_um)?;
             self.inside_box("inflow.box_max_um", f.box_max_um)?;
