@@ -196,8 +196,8 @@ pub type NearWallRun = (String, f64, Vec<(f64, f64)>);
 /// The lower wall of Fig. 2 (µm).
 const LOWER_WALL_UM: f64 = 10.0;
 
-/// Three passive cells (no swimming, links or inflow) in Fig. 2's channel,
-/// `heights_um` above the lower wall, carried by the flow from rest for
+/// Passive cells (no swimming, links or inflow) in Fig. 2's channel, one
+/// per height in `heights_um` above the lower wall, 10 µm apart along it, carried by the flow from rest for
 /// `window_s.1`: explicit at the paper's Δt, then semi-implicit at each
 /// multiple in `factors`.
 pub fn near_wall(
@@ -205,6 +205,11 @@ pub fn near_wall(
     factors: &[f64],
     window_s: (f64, f64),
 ) -> Result<NearWall, String> {
+    if !(0.0..window_s.1).contains(&window_s.0) {
+        return Err(format!(
+            "the window {window_s:?} s must start at or after 0 and before it ends"
+        ));
+    }
     let mut rows = Vec::new();
     let runs =
         std::iter::once(("explicit", 1.0)).chain(factors.iter().map(|&f| ("semi-implicit", f)));
@@ -246,7 +251,7 @@ pub fn near_wall(
             }
             m.step().map_err(|e| e.to_string())?;
         }
-        let um = 1e-4;
+        let um = crate::numerics::units::UM;
         let mut cells = Vec::new();
         for (id, a) in x0 {
             let c = m
@@ -270,7 +275,8 @@ pub fn near_wall(
 /// The near-wall section of the report.
 pub fn near_wall_markdown(n: &NearWall) -> String {
     let mut s = format!(
-        "\n## Passive cells near a wall\n\nThree cells without swimming, links or inflow in Fig. 2's channel (128×64), their centres {} µm above the lower wall, carried by the flow from rest: the distance each travels along the channel from {} s to {} s and its height at the end, and the semi-implicit runs' differences from the explicit one. docs/NUMERICS.md, \"Where the semi-implicit integrator is first order\", says what they show.\n\n| integrator | Δt (s) |",
+        "\n## Passive cells near a wall\n\n{} cells without swimming, links or inflow in Fig. 2's channel (128×64), their centres {} µm above the lower wall, carried by the flow from rest: the distance each travels along the channel from {} s to {} s and its height at the end, and the semi-implicit runs' differences from the explicit one. docs/NUMERICS.md, \"Where the semi-implicit integrator is first order\", says what they show.\n\n| integrator | Δt (s) |",
+        n.heights_um.len(),
         n.heights_um.iter().map(|h| format!("{h}")).collect::<Vec<_>>().join(", "),
         n.window_s.0,
         n.window_s.1
