@@ -94,11 +94,11 @@ fn two_resolutions_see_identical_insertion_events() {
     assert_eq!(ia, ib, "same times, places, identities and directions");
 }
 
-/// `inflow.draws_per_attempt`: one draw is the default and the presets'
-/// stream (the three-number draw is unchanged, so a run with the key at 1
-/// is the run without it); more draws fill a crowded box — an attempt then
-/// fails only when none of its points is clear — and every inserted cell is
-/// still born `min_spacing_um` from every centroid.
+/// `inflow.draws_per_attempt`: more draws fill a crowded box — an attempt
+/// then fails only when none of its points is clear — and every inserted
+/// cell is still born `min_spacing_um` from every centroid. (One draw, the
+/// default, keeps the presets' stream: `tests/fig2_regression.rs` pins its
+/// insertions.)
 #[test]
 fn more_draws_per_attempt_insert_more_cells_never_too_close() {
     let d = tempfile::tempdir().unwrap();
@@ -142,8 +142,4 @@ fn more_draws_per_attempt_insert_more_cells_never_too_close() {
             assert!(dist >= 3.6 - 0.05, "born {dist} µm from a cell");
         }
     }
-    // the default is one draw: the same run bit for bit
-    let mut a = scenario(64, 32, 5);
-    a.inflow.draws_per_attempt = 1;
-    assert_eq!(a, scenario(64, 32, 5));
 }
