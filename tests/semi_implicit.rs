@@ -492,15 +492,14 @@ fn near_wall_cell_error_is_first_order_in_the_step() {
 fn near_wall_report_from_the_cli() {
     let d = tempfile::tempdir().unwrap();
     let path = d.path().join("near.md");
-    let out = common::bin()
-        .args(["integrators", "--near-wall", "--doc"])
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    common::run_code(
+        &[
+            "integrators",
+            "--near-wall",
+            "--doc",
+            path.to_str().unwrap(),
+        ],
+        0,
     );
     let text = std::fs::read_to_string(&path).unwrap();
     assert!(text.starts_with("# Passive cells near a wall"));

@@ -689,7 +689,8 @@ fn like_calibration(
 
 /// Largest relative change of a segment's length or a vertex's cross
 /// product from the reference, beyond which a ring is solved with its own
-/// Hessian (its banded matrix) instead of the rest Hessian of the modes.
+/// Hessian (in a dense matrix, the modes' inverse mobility its other term)
+/// instead of the rest Hessian of the modes.
 pub const MODES_MAX_STRAIN: f64 = 0.1;
 
 /// The ring is within [`MODES_MAX_STRAIN`] of its reference shape.

@@ -151,7 +151,7 @@ pub fn run_thread_comparison(
 }
 
 /// Median and smallest of `v` (sorted in place; `v` not empty).
-fn median_min(v: &mut [f64]) -> (f64, f64) {
+pub(crate) fn median_min(v: &mut [f64]) -> (f64, f64) {
     v.sort_by(|a, b| a.total_cmp(b));
     (v[v.len() / 2], v[0])
 }

@@ -47,7 +47,7 @@ pub struct Alternated {
     pub blocks: usize,
     /// The semi-implicit Δt (s).
     pub dt: f64,
-    /// Wall time of each integrator over all its blocks (s).
+    /// Wall time of the explicit blocks (s).
     pub wall_explicit_s: f64,
     /// Wall time of the semi-implicit blocks (s).
     pub wall_semi_s: f64,
@@ -66,8 +66,7 @@ pub struct Alternated {
 }
 
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
+    crate::studies::bench::median_min(v).0
 }
 
 /// Alternates `blocks` blocks of `block_s` simulated seconds of Fig. 2:
@@ -113,7 +112,7 @@ pub fn alternated(dt: f64, block_s: f64, blocks: usize) -> Result<Alternated, St
 /// The whole Fig. 2 run with the semi-implicit integrator.
 #[derive(Clone, Debug)]
 pub struct WholeRun {
-    /// Δt (s) and steps.
+    /// Δt (s).
     pub dt: f64,
     /// Steps taken.
     pub steps: u64,
@@ -123,7 +122,7 @@ pub struct WholeRun {
     pub pairs_per_paper_step: f64,
     /// Median FFT pair (µs).
     pub fft_pair_us: f64,
-    /// Cells in the channel at the end, and the flux over its value at 0.1 s.
+    /// Cells in the channel at the end.
     pub cells: usize,
     /// Flux at the end over the flux at 0.1 s.
     pub flux_ratio: f64,
