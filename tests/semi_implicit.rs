@@ -280,16 +280,21 @@ fn implicit_force_increment_is_the_elastic_forces_derivative() {
     }
 }
 
-/// The ellipse relaxing in a quiescent box (it relaxes in about 100 µs):
-/// at the preset's Δt the semi-implicit run changes the enclosed area as
-/// the explicit one does (measured 14 % more; both are first order, with
-/// different first-order terms; bound 25 %), and at larger steps the change grows
-/// in proportion to Δt — first order, the integrator's order — not faster.
-/// (At 20× it is −1.4 % against the explicit −0.13 %: the relaxation takes
-/// five such steps; docs/NUMERICS.md.)
+/// The ellipse relaxing in a quiescent box (it relaxes in about 100 µs,
+/// five steps at 20×): the semi-implicit ring's area changes only by the
+/// flux of its velocity (`ImplicitWork::ring_areas`), which is the
+/// standard kernel's leak. So the change is no worse than the explicit
+/// run's at 1×, 10× and 20× the preset's Δt, on the preset's 64² and on
+/// 128² (where 20× is beyond the CFL bound), and does not grow with Δt.
+/// Measured at 64²: −1.155e-3, −1.130e-3, −1.112e-3 against the explicit
+/// −1.349e-3 (which also has the straight-line step's Δt²A(U) term); at
+/// 128²: −5.93e-4, −5.83e-4 against −8.02e-4. Before the flux and area
+/// steps it was −1.4e-2 at 20×, growing in proportion to Δt.
 #[test]
-fn ellipse_area_change_is_first_order_in_the_step() {
-    let run = |sets: Vec<String>| {
+fn ellipse_area_change_at_large_steps_is_no_worse_than_explicit() {
+    let run = |mut sets: Vec<String>, n: usize| {
+        sets.push(format!("domain.nx={n}"));
+        sets.push(format!("domain.ny={n}"));
         let sc = scenario("ellipse-relaxation", &sets);
         let mut m = Model::from_scenario(&sc).unwrap();
         let a0 = m.state.cells[0].ring.area();
@@ -299,21 +304,126 @@ fn ellipse_area_change_is_first_order_in_the_step() {
         let r = &m.state.cells[0].ring;
         ((r.area() - a0) / a0, r.aspect_ratio())
     };
-    let (da_ex, asp_ex) = run(vec![]);
-    let (da_1, asp_1) = run(semi(1e-6));
-    let (da_10, _) = run(semi(1e-5));
-    let (da_20, asp_20) = run(semi(2e-5));
-    eprintln!(
-        "ellipse ΔA/A: explicit {da_ex:.3e}; semi-implicit {da_1:.3e} (1×), {da_10:.3e} (10×), {da_20:.3e} (20×)"
-    );
+    for (n, times) in [(64, &[1.0, 10.0, 20.0][..]), (128, &[1.0, 10.0][..])] {
+        let (da_ex, asp_ex) = run(vec![], n);
+        let semis: Vec<(f64, f64)> = times.iter().map(|&k| run(semi(k * 1e-6), n)).collect();
+        let das: Vec<String> = semis.iter().map(|s| format!("{:.3e}", s.0)).collect();
+        eprintln!("ellipse {n}²: ΔA/A explicit {da_ex:.3e}; semi-implicit {das:?} at {times:?}×");
+        for (&k, &(da, asp)) in times.iter().zip(&semis) {
+            // No worse than explicit (measured 14–27 % better).
+            assert!(
+                da.abs() <= da_ex.abs(),
+                "{n}², {k}×: {da:e} against {da_ex:e}"
+            );
+            // Relaxed as far as the explicit run.
+            assert!(
+                (asp - asp_ex).abs() < 1e-2,
+                "{n}², {k}×: aspect {asp} against {asp_ex}"
+            );
+        }
+        // Not first order in Δt: within 10 % of the 1× change at every
+        // step (measured 3.7 % at 20×, 1.7 % at 10× on 128²).
+        let da_1 = semis[0].0;
+        for &(da, _) in &semis[1..] {
+            assert!(
+                (da - da_1).abs() < 0.1 * da_1.abs(),
+                "{da:e} against {da_1:e} at 1×"
+            );
+        }
+    }
+}
+
+/// The two area steps on their own, on a ring stretched to an ellipse
+/// and random fluid velocities: after `ring_areas` the correction
+/// `V − U` carries no flux through the ring (`Φ(V) = Φ(U)` to rounding),
+/// and after the points move by `ΔtV`, `keep_ring_areas` puts the ring's
+/// area at `Aⁿ + ΔtΦ(U)` to rounding, moving the points by `O(Δt²)`.
+#[test]
+fn ring_areas_change_only_by_the_fluids_flux() {
+    use biofilm_ib::model::implicit::{ImplicitWork, Weights};
+    use biofilm_ib::model::structure::{area_rate, polygon_area};
+    use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
+    let sc = scenario("lone-swimmer", &semi(2.5e-5));
+    let m = Model::from_scenario(&sc).unwrap();
+    let grid = m.params.grid;
+    let mut ring = m.state.cells[0].ring.clone();
+    let c = ring.centroid();
+    for p in ring.points.iter_mut() {
+        p[0] = c[0] + 1.4 * (p[0] - c[0]);
+        p[1] = c[1] + (p[1] - c[1]) / 1.4;
+    }
+    let walls = &m.state.walls;
+    let nw: usize = walls.iter().map(|w| w.len()).sum();
+    let mut x: Vec<[f64; 2]> = walls.iter().flat_map(|w| w.points.clone()).collect();
+    x.extend(ring.points.iter().copied());
+    let np = x.len();
+    let mut w = vec![KernelWeights::default(); np];
+    compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
+    let mut work = ImplicitWork::default();
+    let dt = 2.5e-5;
+    work.prepare(
+        &grid,
+        1.0,
+        dt,
+        Weights::Kernel(&w),
+        walls,
+        [&ring].into_iter(),
+        np,
+    )
+    .unwrap();
+    let mut rng = Lcg(11);
+    let u: Vec<[f64; 2]> = (0..np)
+        .map(|_| [rng.next() * 0.01, rng.next() * 0.01])
+        .collect();
+    work.solve(&u);
+    let n = ring.len();
+    let v0 = work.v[nw..].to_vec();
+    let flux_u = area_rate(&ring.points, &u[nw..]);
+    let scale: f64 = (0..n)
+        .map(|k| u[nw + k][0].hypot(u[nw + k][1]))
+        .sum::<f64>()
+        * 1e-4;
+    // The plain solve lets the correction through the ring.
+    let flux_v0 = area_rate(&ring.points, &v0);
     assert!(
-        ((da_1 - da_ex) / da_ex).abs() < 0.25,
-        "{da_1:e} against {da_ex:e}"
+        (flux_v0 - flux_u).abs() > 1e-3 * scale,
+        "{flux_v0:e} against {flux_u:e}"
     );
-    let ratio = da_20 / da_10;
-    assert!((1.6..2.4).contains(&ratio), "ΔA(20×)/ΔA(10×) = {ratio}");
-    // Relaxed as far as the explicit run, at both steps.
-    assert!((asp_1 - asp_ex).abs() < 1e-3 && (asp_20 - asp_ex).abs() < 1e-2);
+    work.ring_areas(dt, &u, [&ring].into_iter(), nw);
+    let v = work.v[nw..].to_vec();
+    let flux_v = area_rate(&ring.points, &v);
+    assert!(
+        (flux_v - flux_u).abs() <= 1e-12 * scale,
+        "{flux_v:e} against {flux_u:e}"
+    );
+    let a0 = polygon_area(&ring.points);
+    let target = a0 + dt * flux_u;
+    let mut moved = ring.clone();
+    for (p, q) in moved.points.iter_mut().zip(&v) {
+        p[0] += dt * q[0];
+        p[1] += dt * q[1];
+    }
+    let straight = moved.points.clone();
+    assert!((polygon_area(&straight) - target).abs() > 1e-9 * a0);
+    work.keep_ring_areas([&mut moved].into_iter());
+    let a1 = polygon_area(&moved.points);
+    assert!(
+        (a1 - target).abs() <= 1e-13 * a0,
+        "{a1:e} against {target:e}"
+    );
+    let step = v.iter().map(|q| dt * q[0].hypot(q[1])).fold(0.0, f64::max);
+    let shift = moved
+        .points
+        .iter()
+        .zip(&straight)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .fold(0.0, f64::max);
+    // The straight-line step's area term is Δt²A(V): the shift is of
+    // order step²/R, far below the step.
+    assert!(
+        shift < 0.1 * step,
+        "shift {shift:e} against the step {step:e}"
+    );
 }
 
 /// The semi-implicit integrator has no divergence-free form: refused with

@@ -143,6 +143,11 @@ pub struct ImplicitWork {
     /// The factored dense matrices of the rings away from rest.
     dense: Vec<DenseSpd>,
     denses: usize,
+    /// Per ring, the area it is to have after the step,
+    /// `Aⁿ + ΔtΦ(Xⁿ; V)` ([`ImplicitWork::ring_areas`]) (cm²).
+    area_target: Vec<f64>,
+    /// Scratch of a ring's area gradient at `Xⁿ⁺¹`.
+    area_grad: Vec<[f64; 2]>,
     /// Scratch of the rings' frames and their frame components.
     frames: Vec<[f64; 2]>,
     local: [Vec<[f64; 2]>; 3],
@@ -992,6 +997,109 @@ impl ImplicitWork {
                     let z = self.zeta[k];
                     increment[k] = [z * (v[k][0] - u[k][0]), z * (v[k][1] - u[k][1])];
                 }
+            }
+        }
+    }
+
+    /// The rings' areas over the step, after [`ImplicitWork::solve`] and
+    /// [`ImplicitWork::link_correction`], from the fluid's point velocities
+    /// `u` (`U`) and the rings at `Xⁿ` (`first` the flat index of the
+    /// first ring point).
+    ///
+    /// **The correction carries no flux.** `V = U + C`, `C = −M̃ΔtHV` the
+    /// fluid's response to the force increment as `M̃` models it. The
+    /// fluid is incompressible: its response to any force passes through a
+    /// ring only by the kernel's leak, and `U` already carries that leak
+    /// for the forces at `Xⁿ`. `M̃` lets more through: it is taken in the
+    /// frames about the centroid, which stop being the ring's normals once
+    /// it deforms (an ellipse of axis ratio 1.5 at 20× the paper's Δt:
+    /// `ΔtΦ(C)/A = −2.6e-3` in the first step, against `ΔtΦ(U)/A = 4e-5`).
+    /// So `C`'s flux `Φ(C) = Σₖ ∂A/∂Xₖ·Cₖ` is removed along the area
+    /// gradient `g = ∂A/∂X`:
+    ///
+    /// ```text
+    /// V ← V − (Φ(C) / |g|²) g,     so that   Φ(V) = Φ(U).
+    /// ```
+    ///
+    /// Rigid motions (the links' part) carry no flux and are kept.
+    ///
+    /// **The target area.** Moving the points by `ΔtV` changes the area by
+    /// exactly `ΔtΦ(V) + Δt²A(V)` (the area is quadratic in the points);
+    /// the second term is the straight-line step's, not the flow's, and
+    /// sums to first order in Δt over a relaxation. Each ring's area after
+    /// the step is to be `Aⁿ + ΔtΦ(V)` ([`ImplicitWork::keep_ring_areas`]).
+    pub fn ring_areas<'r>(
+        &mut self,
+        dt: f64,
+        u: &[[f64; 2]],
+        rings: impl Iterator<Item = &'r Ring>,
+        first: usize,
+    ) {
+        self.area_target.clear();
+        let mut o = first;
+        for ring in rings {
+            let x = &ring.points;
+            let n = x.len();
+            let v = &mut self.v[o..o + n];
+            let (mut flux, mut gg) = (0.0, 0.0);
+            for k in 0..n {
+                let g = super::structure::area_gradient(x, k);
+                flux += g[0] * (v[k][0] - u[o + k][0]) + g[1] * (v[k][1] - u[o + k][1]);
+                gg += g[0] * g[0] + g[1] * g[1];
+            }
+            if gg > 0.0 {
+                let a = flux / gg;
+                for (k, q) in v.iter_mut().enumerate() {
+                    let g = super::structure::area_gradient(x, k);
+                    q[0] -= a * g[0];
+                    q[1] -= a * g[1];
+                }
+            }
+            let rate = super::structure::area_rate(x, v);
+            self.area_target
+                .push(super::structure::polygon_area(x) + dt * rate);
+            o += n;
+        }
+    }
+
+    /// After the points have moved to `Y = Xⁿ + ΔtV`: each ring onto the
+    /// area [`ImplicitWork::ring_areas`] set, along its area gradient at
+    /// `Y` — the projection method for an invariant (Hairer, Lubich &
+    /// Wanner, *Geometric Numerical Integration*, §IV.4), here for the
+    /// area the flow itself allows:
+    ///
+    /// ```text
+    /// Xⁿ⁺¹ = Y + β g(Y),   A(Y) + β|g|² + β²A(g) = Aⁿ + ΔtΦ(V),
+    /// ```
+    ///
+    /// the root of smaller size (`β = O(Δt²)`). The points move by
+    /// `O(Δt²|V|²/R)`; the area changes only by the flux of `V`.
+    pub fn keep_ring_areas<'r>(&mut self, rings: impl Iterator<Item = &'r mut Ring>) {
+        for (ring, &target) in rings.zip(&self.area_target) {
+            let y = &mut ring.points;
+            let n = y.len();
+            if n < 3 {
+                continue;
+            }
+            self.area_grad.clear();
+            self.area_grad
+                .extend((0..n).map(|k| super::structure::area_gradient(y, k)));
+            let g = &self.area_grad;
+            let r = super::structure::polygon_area(y) - target;
+            let gg: f64 = g.iter().map(|q| q[0] * q[0] + q[1] * q[1]).sum();
+            if gg <= 0.0 {
+                continue;
+            }
+            let ag = super::structure::polygon_area(g);
+            let disc = gg * gg - 4.0 * ag * r;
+            let beta = if disc > 0.0 {
+                -2.0 * r / (gg + disc.sqrt())
+            } else {
+                -r / gg
+            };
+            for (p, q) in y.iter_mut().zip(g) {
+                p[0] += beta * q[0];
+                p[1] += beta * q[1];
             }
         }
     }

@@ -801,6 +801,9 @@ impl Model {
         self.semi_implicit_velocity()?;
         let t6 = self.work.timers.lap(Stage::Implicit, t6);
         self.move_points()?;
+        // (semi-implicit) each ring onto Aⁿ + ΔtΦ(V): its area changes by the
+        // flux of V only, not by the straight-line step's Δt²A(V).
+        self.keep_ring_areas();
         let t7 = self.work.timers.lap(Stage::Move, t6);
         // 7. Substrate: advect–diffuse with uⁿ⁺¹, uptake at the new centroids
         // (with growth, on the biological clock instead).
@@ -1629,8 +1632,22 @@ impl Model {
         );
         let rings = self.state.cells.iter().map(|c| &c.ring);
         si.link_correction(p.dt, p.links.stiffness, rings, nw);
+        // The rings' area: the correction's flux removed, the target set.
+        let rings = self.state.cells.iter().map(|c| &c.ring);
+        si.ring_areas(p.dt, &w.vel, rings, nw);
         w.vel.copy_from_slice(&si.v);
         Ok(())
+    }
+
+    /// With `time.integrator = "semi-implicit"`, each ring onto the area
+    /// the flux of its `V` gives ([`implicit::ImplicitWork::keep_ring_areas`]);
+    /// nothing with the explicit integrator.
+    fn keep_ring_areas(&mut self) {
+        if self.params.integrator != implicit::Integrator::SemiImplicit {
+            return;
+        }
+        let rings = self.state.cells.iter_mut().map(|c| &mut c.ring);
+        self.work.implicit.keep_ring_areas(rings);
     }
 
     /// Step 6: `Xⁿ⁺¹ = Xⁿ + Δt U`, with the blow-up check on `U`.

@@ -247,6 +247,44 @@ impl Ring {
     }
 }
 
+/// The area a closed polygon encloses (cm²), positive counter-clockwise:
+/// the shoelace formula `A = ½ Σₘ Xₘ × Xₘ₊₁`, taken about the first point
+/// (the same quadratic form, since it is translation invariant, without
+/// the cancellation of coordinates far from the origin). Of any closed
+/// sequence of vectors, e.g. velocities: `A(V)`, the polygon's `Δt²`
+/// area change when its points move along straight lines.
+pub fn polygon_area(points: &[[f64; 2]]) -> f64 {
+    let Some(&o) = points.first() else {
+        return 0.0;
+    };
+    let n = points.len();
+    0.5 * (0..n)
+        .map(|m| cross(sub(points[m], o), sub(points[(m + 1) % n], o)))
+        .sum::<f64>()
+}
+
+/// `∂A/∂Xₖ = ½ (Yₖ₊₁ − Yₖ₋₁, Xₖ₋₁ − Xₖ₊₁)` of [`polygon_area`] (cm): the
+/// outward normal at point `k` times half its chord.
+#[inline]
+pub fn area_gradient(points: &[[f64; 2]], k: usize) -> [f64; 2] {
+    let n = points.len();
+    let (a, b) = (points[(k + n - 1) % n], points[(k + 1) % n]);
+    [0.5 * (b[1] - a[1]), 0.5 * (a[0] - b[0])]
+}
+
+/// `Φ = Σₖ ∂A/∂Xₖ · Vₖ` (cm²/s): the rate at which the polygon's area
+/// changes as its points move with `v`, the flux of `v` out through it.
+/// Moving the points by `ΔtV` changes the area by exactly
+/// `ΔtΦ + Δt² A(V)` ([`polygon_area`] of `v`).
+pub fn area_rate(points: &[[f64; 2]], v: &[[f64; 2]]) -> f64 {
+    (0..points.len())
+        .map(|k| {
+            let g = area_gradient(points, k);
+            g[0] * v[k][0] + g[1] * v[k][1]
+        })
+        .sum()
+}
+
 /// Mean of a set of points.
 pub fn centroid(points: &[[f64; 2]]) -> [f64; 2] {
     let n = points.len().max(1) as f64;
