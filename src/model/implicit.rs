@@ -55,6 +55,12 @@
 //! fluid through it: measured, +2.5 % flux past five attached cells at the
 //! paper's Δt, against 0.3 % mode by mode.
 //!
+//! **The rings' area.** `V`'s correction `V − U` is taken to carry no
+//! flux through its ring (the fluid is incompressible, and `U` carries the
+//! kernel's leak), and after the move each ring is projected back onto the
+//! area that the flux of `V` gives, removing the straight-line step's
+//! `Δt²A(V)` ([`ImplicitWork::ring_areas`], [`ImplicitWork::keep_ring_areas`]).
+//!
 //! **Links** couple the cells: after the structures, the cells' rigid
 //! velocities take the links implicitly ([`ImplicitWork::link_correction`]);
 //! a clump of cells linked many times over is otherwise the stiffest thing
