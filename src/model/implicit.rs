@@ -32,7 +32,9 @@
 //! margin [`MODE_MARGIN`] keeps `μ < 4/3`; neighbours couple through `M`'s
 //! off-diagonal blocks (`M ≤ 2 blockdiag(M)` for two structures, `k·` for
 //! `k` moving together), so with many structures the margin is not a proof
-//! but a measured choice (β = 1.1 blew up Fig. 2 at 20×, 1.5 did not). Soft modes
+//! but a measured choice (β = 1.1 for every structure blew up Fig. 2 at
+//! 20×, 1.5 did not). The straight walls take β = 1 ([`WALL_MODE_MARGIN`]),
+//! the bound for the channel's two walls alone. Soft modes
 //! (`ΔtH M̃ ≪ 1`) move with `V = U + O(Δt)`: first order like the explicit
 //! scheme, which it becomes as `Δt → 0`; equilibria are the explicit
 //! scheme's exactly (`V = 0` needs `U = 0`).
@@ -359,6 +361,17 @@ pub fn calibrate_ring(
 /// still relaxes by 1/β ≈ 2/3 of its way per step.
 pub const MODE_MARGIN: f64 = 1.5;
 
+/// Margin of a straight wall's measured modes ([`Modes::wall`]): 1, the
+/// bound for two blocks. The channel's two walls alone then have `μ =
+/// 1 ± σ`, `σ < 1` the singular values of their normalised coupling
+/// `M₁₁^{-1/2} M₁₂ M₂₂^{-1/2}` (`M` positive definite), so `|1 − μ| < 1`:
+/// stable, and a lone wall's stiff mode settles in one step. Against
+/// [`MODE_MARGIN`] it takes about a quarter of the error out of a cell
+/// near it (a cell 2 µm above the wall at 20×: +2.59 % too far in 0.02 s
+/// against +3.37 %); the cells' own margin stays 1.5, and with them the
+/// bound is measured (Fig. 2, 15 seeds at 20×), not proven.
+pub const WALL_MODE_MARGIN: f64 = 1.0;
+
 type C64 = num_complex::Complex64;
 
 /// A planned transform of the modes' length.
@@ -378,7 +391,8 @@ type Plan = std::sync::Arc<dyn rustfft::Fft<f64>>;
 /// `M̂` is measured once, by one fluid step from rest under a unit force at
 /// each probe point along each axis of its frame, averaged over the probes
 /// (the kernel's weights depend a little on the sub-grid position), times
-/// [`MODE_MARGIN`]; `Ĥ₀` by differentiating the elastic forces at rest.
+/// the margin ([`WALL_MODE_MARGIN`] for a wall, [`MODE_MARGIN`] for a
+/// ring); `Ĥ₀` by differentiating the elastic forces at rest.
 /// Every mode then gets its own drag: the few the fluid moves well (a
 /// wall's long waves, a ring's strain), and the many it barely moves (a
 /// ring narrower than the kernel changes its area or its high modes only
@@ -461,6 +475,7 @@ impl Modes {
 
     fn assemble(
         n: usize,
+        margin: f64,
         mobility: Vec<[C64; 4]>,
         hessian: Vec<[C64; 4]>,
         fwd: std::sync::Arc<dyn rustfft::Fft<f64>>,
@@ -469,7 +484,7 @@ impl Modes {
     ) -> Modes {
         let mobility = mobility
             .into_iter()
-            .map(|m| m.map(|c| MODE_MARGIN * c))
+            .map(|m| m.map(|c| margin * c))
             .collect();
         Modes {
             n,
@@ -527,7 +542,15 @@ impl Modes {
                 .map(|x| C64::new(x, 0.0))
             })
             .collect();
-        Some(Self::assemble(n, mobility, hessian, fwd, inv, scratch))
+        Some(Self::assemble(
+            n,
+            WALL_MODE_MARGIN,
+            mobility,
+            hessian,
+            fwd,
+            inv,
+            scratch,
+        ))
     }
 
     /// The modes of a ring of the scenario's cells: `ring` at its reference
@@ -573,7 +596,7 @@ impl Modes {
             }
             to_frames(&xy, out);
         });
-        Self::assemble(n, mobility, hessian, fwd, inv, scratch)
+        Self::assemble(n, MODE_MARGIN, mobility, hessian, fwd, inv, scratch)
     }
 
     /// Points of the structure.
