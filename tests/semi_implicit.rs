@@ -11,6 +11,7 @@ use biofilm_ib::model::Model;
 use biofilm_ib::numerics::chain::ChainMatrix;
 use biofilm_ib::numerics::units::UM;
 use biofilm_ib::scenario::Scenario;
+use biofilm_ib::studies::integrators as si;
 
 /// A small deterministic generator for the random matrices.
 struct Lcg(u64);
@@ -141,23 +142,8 @@ fn semi(dt: f64) -> Vec<String> {
 #[test]
 fn channel_flow_at_twenty_times_the_step_reaches_the_explicit_steady_state() {
     let end = vec!["time.end_s=0.004".to_string()];
-    let run = |sets: Vec<String>| {
-        let sc = scenario("channel-flow", &[end.clone(), sets].concat());
-        let mut m = Model::from_scenario(&sc).unwrap();
-        for _ in 0..sc.end_step() {
-            m.step().expect("stable");
-        }
-        let (_, u_max) = biofilm_ib::studies::validation::channel_profile(&m);
-        let wall = m
-            .state
-            .walls
-            .iter()
-            .map(|w| w.max_displacement())
-            .fold(0.0, f64::max);
-        (u_max / UM, wall / UM)
-    };
-    let (u_ex, wall_ex) = run(vec![]);
-    let (u_si, wall_si) = run(semi(2.5e-5));
+    let (u_ex, wall_ex) = si::channel_u_max(&[], None).unwrap();
+    let (u_si, wall_si) = si::channel_u_max(&[], Some(2.5e-5)).unwrap();
     assert!(
         ((u_si - u_ex) / u_ex).abs() < 1e-6,
         "u_max {u_si} µm/s against explicit {u_ex} µm/s"
@@ -175,29 +161,12 @@ fn channel_flow_at_twenty_times_the_step_reaches_the_explicit_steady_state() {
     assert!((0..sc.end_step()).any(|_| m.step().is_err()));
 }
 
-/// The lone swimmer's net velocity over `periods` flagellar periods.
-fn swimmer(sets: Vec<String>, periods: u32) -> (f64, f64) {
-    let sc = scenario("lone-swimmer", &sets);
-    let mut m = Model::from_scenario(&sc).unwrap();
-    let steps = (periods as f64 * sc.motility.flagellar_period_s / sc.time.dt_s).round() as u64;
-    let c0 = m.state.cells[0].ring.centroid();
-    for _ in 0..steps {
-        m.step().expect("stable");
-    }
-    let d = m
-        .params
-        .grid
-        .min_image(c0, m.state.cells[0].ring.centroid());
-    let t = m.time();
-    (d[0] / t / UM, d[1] / t / UM)
-}
-
 /// The lone swimmer at 20× the paper's Δt swims at the explicit run's
 /// speed, within 5 % (the bound), straight.
 #[test]
 fn lone_swimmer_at_twenty_times_the_step_keeps_its_speed() {
-    let (ux, _) = swimmer(vec![], 2);
-    let (us, vs) = swimmer(semi(2.5e-5), 2);
+    let (ux, _) = si::swimmer_velocity(&[], None).unwrap();
+    let (us, vs) = si::swimmer_velocity(&[], Some(2.5e-5)).unwrap();
     eprintln!(
         "lone swimmer: explicit {ux:.3} µm/s, semi-implicit at 20×: {us:.3} µm/s (lateral {vs:.3})"
     );
@@ -292,21 +261,13 @@ fn implicit_force_increment_is_the_elastic_forces_derivative() {
 /// steps it was −1.4e-2 at 20×, growing in proportion to Δt.
 #[test]
 fn ellipse_area_change_at_large_steps_is_no_worse_than_explicit() {
-    let run = |mut sets: Vec<String>, n: usize| {
-        sets.push(format!("domain.nx={n}"));
-        sets.push(format!("domain.ny={n}"));
-        let sc = scenario("ellipse-relaxation", &sets);
-        let mut m = Model::from_scenario(&sc).unwrap();
-        let a0 = m.state.cells[0].ring.area();
-        for _ in 0..sc.end_step() {
-            m.step().expect("stable");
-        }
-        let r = &m.state.cells[0].ring;
-        ((r.area() - a0) / a0, r.aspect_ratio())
+    let run = |n: usize, dt: Option<f64>| {
+        let grid = [format!("domain.nx={n}"), format!("domain.ny={n}")];
+        si::ellipse_area_change(&grid, dt).unwrap()
     };
     for (n, times) in [(64, &[1.0, 10.0, 20.0][..]), (128, &[1.0, 10.0][..])] {
-        let (da_ex, asp_ex) = run(vec![], n);
-        let semis: Vec<(f64, f64)> = times.iter().map(|&k| run(semi(k * 1e-6), n)).collect();
+        let (da_ex, asp_ex) = run(n, None);
+        let semis: Vec<(f64, f64)> = times.iter().map(|&k| run(n, Some(k * 1e-6))).collect();
         let das: Vec<String> = semis.iter().map(|s| format!("{:.3e}", s.0)).collect();
         eprintln!("ellipse {n}²: ΔA/A explicit {da_ex:.3e}; semi-implicit {das:?} at {times:?}×");
         for (&k, &(da, asp)) in times.iter().zip(&semis) {
@@ -486,21 +447,8 @@ fn automatic_step_follows_the_integrator() {
 /// drag per ring instead of its modes, +4 %).
 #[test]
 fn attached_cells_block_the_flow_as_in_the_explicit_run() {
-    let flux = |sets: Vec<String>| {
-        let base = vec![
-            "motility.swimming=false".to_string(),
-            "inflow.enabled=false".to_string(),
-            "time.end_s=0.06".to_string(),
-        ];
-        let sc = scenario("fig2-motile-strong", &[base, sets].concat());
-        let mut m = Model::from_scenario(&sc).unwrap();
-        for _ in 0..sc.end_step() {
-            m.step().expect("stable");
-        }
-        (m.flow_rate(), m.state.links.len())
-    };
-    let (q_ex, l_ex) = flux(vec![]);
-    let (q_si, l_si) = flux(semi(2.5e-5));
+    let (q_ex, l_ex) = si::held_cells_flux(&[], None).unwrap();
+    let (q_si, l_si) = si::held_cells_flux(&[], Some(2.5e-5)).unwrap();
     eprintln!("flux: explicit {q_ex:e}, semi-implicit at 20× {q_si:e}; links {l_ex} / {l_si}");
     assert!(
         ((q_si - q_ex) / q_ex).abs() < 0.02,
@@ -617,4 +565,37 @@ fn near_wall_report_from_the_cli() {
     let rows = |name: &str| text.lines().filter(|l| l.starts_with(name)).count();
     assert_eq!((rows("| explicit |"), rows("| semi-implicit |")), (1, 3));
     assert!(!text.contains("FFT pairs"), "the rest of the report ran");
+}
+
+/// `integrators --accuracy --doc PATH` writes only the accuracy table:
+/// one row per case, and on the ellipse the semi-implicit area change no
+/// larger than the explicit one (the "no worse than explicit").
+#[test]
+fn accuracy_report_from_the_cli() {
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("accuracy.md");
+    common::run_code(
+        &["integrators", "--accuracy", "--doc", path.to_str().unwrap()],
+        0,
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.starts_with("# Accuracy at a large step"));
+    assert!(text.contains("Generated by `biofilm-ib integrators --accuracy"));
+    assert!(!text.contains("FFT pairs"), "the rest of the report ran");
+    let row = |case: &str| -> Vec<f64> {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("| {case}")))
+            .unwrap_or_else(|| panic!("no row {case} in\n{text}"));
+        line.split('|')
+            .filter_map(|c| c.trim().parse::<f64>().ok())
+            .collect()
+    };
+    // Δt, value, Δt, ×, value, relative difference.
+    let e = row("ellipse, 64²");
+    assert_eq!(e.len(), 6, "{e:?}");
+    assert_eq!(e[3], 20.0);
+    assert!(e[4].abs() <= e[1].abs(), "{e:?}");
+    let s = row("lone swimmer");
+    assert!(s[5].abs() < 0.05, "{s:?}");
 }

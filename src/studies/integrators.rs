@@ -1,10 +1,13 @@
 //! The explicit and the semi-implicit integrators side by side
 //! (`biofilm-ib integrators`, docs/INTEGRATORS.md): the work of Fig. 2 in
 //! FFT pairs per paper step, the two alternated block by block in one
-//! process; the whole Fig. 2 run at 20× the paper's Δt; and on finer grids
-//! the largest Δt each survives and its wall time for 0.1 s.
+//! process; the whole Fig. 2 run at 20× the paper's Δt; on finer grids
+//! the largest Δt each survives and its wall time for 0.1 s; and the
+//! accuracy at a large step on the small cases the issue names
+//! ([`accuracy`]).
 
 use crate::model::Model;
+use crate::numerics::units::UM;
 use crate::scenario::Scenario;
 use crate::studies::bench::{effective_clock_ghz, fft_pair_us, CLOCK_CHAIN};
 use std::time::Instant;
@@ -250,7 +253,6 @@ pub fn near_wall(
             }
             m.step().map_err(|e| e.to_string())?;
         }
-        let um = crate::numerics::units::UM;
         let mut cells = Vec::new();
         for (id, a) in x0 {
             let c = m
@@ -260,7 +262,7 @@ pub fn near_wall(
                 .find(|c| c.id == id)
                 .ok_or_else(|| format!("cell {id} left the channel before {} s", window_s.1))?;
             let b = c.ring.centroid();
-            cells.push(((b[0] - a[0]) / um, b[1] / um - LOWER_WALL_UM));
+            cells.push(((b[0] - a[0]) / UM, b[1] / UM - LOWER_WALL_UM));
         }
         rows.push((integrator.to_string(), dt, cells));
     }
@@ -305,6 +307,191 @@ pub fn near_wall_markdown(n: &NearWall) -> String {
             }
         }
         s.push('\n');
+    }
+    s
+}
+
+/// `preset` with `sets`, with the explicit integrator at the preset's Δt,
+/// or with the semi-implicit one at `dt` (s) when given.
+fn case_scenario(preset: &str, sets: &[String], dt: Option<f64>) -> Result<Scenario, String> {
+    let mut all = sets.to_vec();
+    if let Some(dt) = dt {
+        all.push(format!("time.dt_s={dt:e}"));
+        all.push("time.integrator=\"semi-implicit\"".into());
+    }
+    Scenario::load(preset, &all).map_err(|e| e.to_string())
+}
+
+/// [`case_scenario`]'s model, run to its end.
+fn run_case(preset: &str, sets: &[String], dt: Option<f64>) -> Result<Model, String> {
+    let sc = case_scenario(preset, sets, dt)?;
+    let mut m = model(&sc)?;
+    for _ in 0..sc.end_step() {
+        m.step().map_err(|e| e.to_string())?;
+    }
+    Ok(m)
+}
+
+/// `channel-flow` to 4 ms (steady): the plane Poiseuille maximum (µm/s)
+/// and the walls' largest displacement from their anchors (µm).
+pub fn channel_u_max(sets: &[String], dt: Option<f64>) -> Result<(f64, f64), String> {
+    let sets = [sets, &["time.end_s=0.004".to_string()]].concat();
+    let m = run_case("channel-flow", &sets, dt)?;
+    let (_, u_max) = crate::studies::validation::channel_profile(&m);
+    let wall = m
+        .state
+        .walls
+        .iter()
+        .map(|w| w.max_displacement())
+        .fold(0.0, f64::max);
+    Ok((u_max / UM, wall / UM))
+}
+
+/// `lone-swimmer` over two flagellar periods: its mean velocity along and
+/// across its direction (µm/s).
+pub fn swimmer_velocity(sets: &[String], dt: Option<f64>) -> Result<(f64, f64), String> {
+    let period = case_scenario("lone-swimmer", sets, dt)?
+        .motility
+        .flagellar_period_s;
+    let sets = [sets, &[format!("time.end_s={:e}", 2.0 * period)]].concat();
+    let sc = case_scenario("lone-swimmer", &sets, dt)?;
+    let mut m = model(&sc)?;
+    let c0 = m.state.cells[0].ring.centroid();
+    for _ in 0..sc.end_step() {
+        m.step().map_err(|e| e.to_string())?;
+    }
+    let d = m
+        .params
+        .grid
+        .min_image(c0, m.state.cells[0].ring.centroid());
+    let t = m.time();
+    Ok((d[0] / t / UM, d[1] / t / UM))
+}
+
+/// Fig. 2's channel with its first cells attached and held (no swimming,
+/// no insertion) for 0.06 s: the flux past them (µm²/s) and the links.
+pub fn held_cells_flux(sets: &[String], dt: Option<f64>) -> Result<(f64, usize), String> {
+    let base = [
+        "motility.swimming=false".to_string(),
+        "inflow.enabled=false".to_string(),
+        "time.end_s=0.06".to_string(),
+    ];
+    let m = run_case("fig2-motile-strong", &[&base[..], sets].concat(), dt)?;
+    Ok((m.flow_rate() / (UM * UM), m.state.links.len()))
+}
+
+/// `ellipse-relaxation` to its end: the ring's relative area change and
+/// its final aspect ratio.
+pub fn ellipse_area_change(sets: &[String], dt: Option<f64>) -> Result<(f64, f64), String> {
+    let sc = case_scenario("ellipse-relaxation", sets, dt)?;
+    let mut m = model(&sc)?;
+    let a0 = m.state.cells[0].ring.area();
+    for _ in 0..sc.end_step() {
+        m.step().map_err(|e| e.to_string())?;
+    }
+    let r = &m.state.cells[0].ring;
+    Ok(((r.area() - a0) / a0, r.aspect_ratio()))
+}
+
+/// One row of [`accuracy`].
+#[derive(Clone, Debug)]
+pub struct AccuracyRow {
+    /// The case and what is measured, with its unit.
+    pub case: String,
+    /// The explicit integrator's Δt (s) and value.
+    pub explicit: (f64, f64),
+    /// The semi-implicit integrator's Δt (s) and value.
+    pub semi: (f64, f64),
+}
+
+/// The issue's accuracy cases at a large step, explicit at each preset's
+/// Δt against semi-implicit at a multiple of it: the channel flow's
+/// steady maximum, the lone swimmer's speed, the flux past Fig. 2's first
+/// cells held still, and the relaxing ellipse's area on the preset's 64²,
+/// on 128² (at 10×: 20× is beyond its CFL bound) and with bending and
+/// rest-length springs (a ring that relaxes slowly).
+pub fn accuracy() -> Result<Vec<AccuracyRow>, String> {
+    let none: &[String] = &[];
+    let mut rows = Vec::new();
+    let mut row = |case: &str, ex: (f64, f64), si: (f64, f64)| {
+        rows.push(AccuracyRow {
+            case: case.into(),
+            explicit: ex,
+            semi: si,
+        });
+    };
+    let big = 20.0 * PAPER_DT;
+    let ex_dt = |preset: &str, sets: &[String]| -> Result<f64, String> {
+        Ok(Scenario::load(preset, sets)
+            .map_err(|e| e.to_string())?
+            .time
+            .dt_s)
+    };
+    let dt = ex_dt("channel-flow", none)?;
+    row(
+        "channel flow, u_max at 4 ms (µm/s)",
+        (dt, channel_u_max(none, None)?.0),
+        (big, channel_u_max(none, Some(big))?.0),
+    );
+    let dt = ex_dt("lone-swimmer", none)?;
+    row(
+        "lone swimmer, speed over 2 periods (µm/s)",
+        (dt, swimmer_velocity(none, None)?.0),
+        (big, swimmer_velocity(none, Some(big))?.0),
+    );
+    let dt = ex_dt("fig2-motile-strong", none)?;
+    row(
+        "Fig. 2's first cells held still, flux at 0.06 s (µm²/s)",
+        (dt, held_cells_flux(none, None)?.0),
+        (big, held_cells_flux(none, Some(big))?.0),
+    );
+    let slow = [
+        "cells.bending_modulus_dyn_cm=1e-9".to_string(),
+        "cells.rest_length_ratio=1.0".to_string(),
+    ];
+    let fine = ["domain.nx=128".to_string(), "domain.ny=128".to_string()];
+    for (case, sets, times) in [
+        ("ellipse, 64², area change ΔA/A", &[][..], 20.0),
+        ("ellipse, 128², area change ΔA/A", &fine[..], 10.0),
+        (
+            "ellipse with bending and rest lengths, 64², ΔA/A",
+            &slow[..],
+            20.0,
+        ),
+    ] {
+        let dt = ex_dt("ellipse-relaxation", sets)?;
+        row(
+            case,
+            (dt, ellipse_area_change(sets, None)?.0),
+            (times * dt, ellipse_area_change(sets, Some(times * dt))?.0),
+        );
+    }
+    Ok(rows)
+}
+
+/// The [`accuracy`] section of the report.
+pub fn accuracy_markdown(rows: &[AccuracyRow]) -> String {
+    let mut s = String::from(
+        "
+## Accuracy at a large step
+
+Each case explicit at its preset's Δt against semi-implicit at a multiple of it (docs/NUMERICS.md, \"The semi-implicit integrator\"; `tests/semi_implicit.rs` holds the bounds).
+
+| case | explicit: Δt (s) | value | semi-implicit: Δt (s) | × | value | semi / explicit − 1 |
+|---|---|---|---|---|---|---|
+",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {:.3e} | {:.6e} | {:.3e} | {:.0} | {:.6e} | {:+.2e} |\n",
+            r.case,
+            r.explicit.0,
+            r.explicit.1,
+            r.semi.0,
+            r.semi.0 / r.explicit.0,
+            r.semi.1,
+            r.semi.1 / r.explicit.1 - 1.0
+        ));
     }
     s
 }
