@@ -123,7 +123,9 @@ pub struct ImplicitWork {
     /// The implicit force increment `−ΔtHV` of every structure point
     /// (dyn/cm): what the elastic forces change by over the step, to first
     /// order, which the next step's `F(Xⁿ⁺¹)` gives the fluid. Filled by
-    /// [`ImplicitWork::solve`] when `want_increment` (diagnostics, tests).
+    /// [`ImplicitWork::solve`] when `want_increment` (diagnostics, tests),
+    /// for the solve's `V` (before [`ImplicitWork::ring_areas`] and the
+    /// links' correction).
     pub increment: Vec<[f64; 2]>,
     /// Compute `increment` too (off in a run: it costs two more transforms
     /// per mode-solved structure).
@@ -1041,7 +1043,7 @@ impl ImplicitWork {
     /// ring only by the kernel's leak, and `U` already carries that leak
     /// for the forces at `Xⁿ`. `M̃` lets more through: it is taken in the
     /// frames about the centroid, which stop being the ring's normals once
-    /// it deforms (an ellipse of axis ratio 1.5 at 20× the paper's Δt:
+    /// it deforms (an ellipse of axis ratio 1.5 at Δt = 2e-5 s:
     /// `ΔtΦ(C)/A = −2.6e-3` in the first step, against `ΔtΦ(U)/A = 4e-5`).
     /// So `C`'s flux `Φ(C) = Σₖ ∂A/∂Xₖ·Cₖ` is removed along the area
     /// gradient `g = ∂A/∂X`:
