@@ -115,4 +115,12 @@ fn versus_report_sets_two_schemes_side_by_side() {
     let md = reproduce::versus_markdown(&a, &b, &[], &versus, "test machine", Some(0.002));
     assert!(md.contains("| fig2-motile-strong | 1 |"), "{md}");
     assert!(md.contains("`fluid.scheme=divergence-free`"), "{md}");
+    // One seed a side: the outcomes are summarised, and the permutation
+    // p-value of one run against one is 1 (both labellings as extreme).
+    assert!(md.contains("## Outcomes over the seeds"), "{md}");
+    let flux = md
+        .lines()
+        .find(|l| l.starts_with("| fig2-motile-strong | flux end / start |"))
+        .unwrap_or_else(|| panic!("{md}"));
+    assert!(flux.ends_with("| 1.000 |"), "{flux}");
 }

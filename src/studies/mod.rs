@@ -7,5 +7,6 @@ pub mod convergence;
 pub mod growth;
 pub mod integrators;
 pub mod reproduce;
+pub mod stats;
 pub mod sweep;
 pub mod validation;

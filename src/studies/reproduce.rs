@@ -1112,6 +1112,56 @@ pub fn gallery_markdown(
     s
 }
 
+/// The outcomes of each experiment's runs, as counted in "Seed by seed",
+/// summarised over the seeds of each setting: median and range, and the
+/// rank-sum permutation p-value of the two settings
+/// ([`crate::studies::stats::rank_sum_p`]).
+fn outcomes_over_seeds(base: &[RunResult], other: &[RunResult]) -> String {
+    use crate::studies::stats::{median, rank_sum_p};
+    const OUTCOMES: [(&str, &str); 6] = [
+        ("cells_inserted", "cells introduced"),
+        ("cells_end", "cells at the end"),
+        ("wall_linked_end", "wall-linked at the end"),
+        ("links_formed", "links formed"),
+        ("links_broken", "links broken"),
+        ("flux_end_ratio", "flux end / start"),
+    ];
+    let mut s = String::from(
+        "\n## Outcomes over the seeds\n\nEach outcome of \"Seed by seed\" over the seeds of each setting: median (smallest – largest), and `p`, the two-sided permutation p-value of the Mann–Whitney rank sum (exact up to 20,000 relabellings of the pooled runs, else 20,000 drawn with a fixed seed). A small `p` (below 0.05, say) means the seeds tell the two settings apart. A large one means the difference is within the seed-to-seed spread, at this many seeds; it does not show that the settings agree.\n\n| experiment | outcome | base | versus | p |\n|---|---|---|---|---|\n",
+    );
+    let summary = |v: &[f64]| {
+        let v: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+        if v.is_empty() {
+            return "–".to_string();
+        }
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        format!("{} ({} – {})", fmt(median(&v)), fmt(lo), fmt(hi))
+    };
+    for e in EXPERIMENTS {
+        if !base.iter().chain(other).any(|r| r.preset == e.preset) {
+            continue;
+        }
+        for (key, name) in OUTCOMES {
+            let (a, b) = (values(base, e.preset, key), values(other, e.preset, key));
+            if a.iter().chain(&b).all(|x| x.is_nan()) {
+                continue;
+            }
+            let p = rank_sum_p(&a, &b).map_or("–".to_string(), |p| format!("{p:.3}"));
+            s.push_str(&format!(
+                "| {} | {name} | {} | {} | {p} |\n",
+                e.preset,
+                summary(&a),
+                summary(&b)
+            ));
+        }
+    }
+    s
+}
+
 /// The report of `reproduce --versus KEY=VALUE`: the paper's findings
 /// checked on the base runs and on the runs with the settings `versus`,
 /// side by side, and the cells' mean enclosed-area drift in each
@@ -1172,6 +1222,7 @@ pub fn versus_markdown(
             }
         ));
     }
+    s.push_str(&outcomes_over_seeds(base, other));
     s.push_str("\n## The cells' mean enclosed area\n\nThe mean enclosed area of the cells in the channel against a newborn ring's (a regular N-gon of radius R; `mean_cell_area_um2` of diagnostics.csv), at the end of the run and its largest departure during it, seed by seed.\n\n| experiment | base: end | base: largest | versus: end | versus: largest |\n|---|---|---|---|---|\n");
     let pct = |v: Vec<f64>| {
         v.iter()
