@@ -1150,7 +1150,11 @@ fn outcomes_over_seeds(base: &[RunResult], other: &[RunResult]) -> String {
             if a.iter().chain(&b).all(|x| x.is_nan()) {
                 continue;
             }
-            let p = rank_sum_p(&a, &b).map_or("–".to_string(), |p| format!("{p:.3}"));
+            let p = match rank_sum_p(&a, &b) {
+                None => "–".to_string(),
+                Some(p) if p < 1e-3 => "< 0.001".to_string(),
+                Some(p) => format!("{p:.3}"),
+            };
             s.push_str(&format!(
                 "| {} | {name} | {} | {} | {p} |\n",
                 e.preset,
