@@ -133,6 +133,36 @@ fn semi(dt: f64) -> Vec<String> {
     ]
 }
 
+/// An `ImplicitWork` prepared at `dt` for the walls of `m` and `rings`
+/// (the cosine kernel's weights at their points), solved for random point
+/// velocities `U` of amplitude `amp` (cm/s) from `seed`; returns it and `U`.
+fn solved_work(
+    m: &Model,
+    rings: &[biofilm_ib::model::structure::Ring],
+    dt: f64,
+    want_increment: bool,
+    (seed, amp): (u64, f64),
+) -> (biofilm_ib::model::implicit::ImplicitWork, Vec<[f64; 2]>) {
+    use biofilm_ib::model::implicit::{ImplicitWork, Weights};
+    use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
+    let (grid, walls) = (m.params.grid, &m.state.walls);
+    let mut x: Vec<[f64; 2]> = walls.iter().flat_map(|w| w.points.clone()).collect();
+    x.extend(rings.iter().flat_map(|r| r.points.clone()));
+    let np = x.len();
+    let mut w = vec![KernelWeights::default(); np];
+    compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
+    let mut work = ImplicitWork::default();
+    work.want_increment = want_increment;
+    work.prepare(&grid, 1.0, dt, Weights::Kernel(&w), walls, rings.iter(), np)
+        .unwrap();
+    let mut rng = Lcg(seed);
+    let u: Vec<[f64; 2]> = (0..np)
+        .map(|_| [rng.next() * amp, rng.next() * amp])
+        .collect();
+    work.solve(&u);
+    (work, u)
+}
+
 /// The channel's walls at 20× the paper's Δt, which the explicit scheme
 /// cannot take (it blows up at 2×): the flow reaches the same plane
 /// Poiseuille maximum as the explicit run at the paper's Δt, to the
@@ -181,11 +211,8 @@ fn lone_swimmer_at_twenty_times_the_step_keeps_its_speed() {
 /// the whole Hessian).
 #[test]
 fn implicit_force_increment_is_the_elastic_forces_derivative() {
-    use biofilm_ib::model::implicit::{ImplicitWork, Weights};
-    use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
     let sc = scenario("lone-swimmer", &semi(2.5e-5));
     let m = Model::from_scenario(&sc).unwrap();
-    let grid = m.params.grid;
     let mut rings: Vec<_> = m.state.cells.iter().map(|c| c.ring.clone()).collect();
     // A second ring, stretched, for springs away from their rest length
     // (without bending, whose Gauss–Newton part is not its whole Hessian
@@ -197,23 +224,10 @@ fn implicit_force_increment_is_the_elastic_forces_derivative() {
     }
     rings.push(stretched);
     let walls = &m.state.walls;
-    let mut x: Vec<[f64; 2]> = walls.iter().flat_map(|w| w.points.clone()).collect();
-    x.extend(rings.iter().flat_map(|r| r.points.clone()));
-    let np = x.len();
-    let mut w = vec![KernelWeights::default(); np];
-    compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
-    let mut work = ImplicitWork::default();
-    work.want_increment = true;
     // A step short enough that ζ + ΔtH is well conditioned (cond ≈ 10),
     // so that the finite differences along the solved V are accurate.
     let dt = 1e-7;
-    work.prepare(&grid, 1.0, dt, Weights::Kernel(&w), walls, rings.iter(), np)
-        .unwrap();
-    let mut rng = Lcg(3);
-    let u: Vec<[f64; 2]> = (0..np)
-        .map(|_| [rng.next() * 100.0, rng.next() * 100.0])
-        .collect();
-    work.solve(&u);
+    let (work, _) = solved_work(&m, &rings, dt, true, (3, 100.0));
     let v = work.v.clone();
     let e = work.increment.clone();
     // Finite differences of the rings' forces along V.
@@ -301,42 +315,18 @@ fn ellipse_area_change_at_large_steps_is_no_worse_than_explicit() {
 /// area at `Aⁿ + ΔtΦ(U)` to rounding, moving the points by `O(Δt²)`.
 #[test]
 fn ring_areas_change_only_by_the_fluids_flux() {
-    use biofilm_ib::model::implicit::{ImplicitWork, Weights};
     use biofilm_ib::model::structure::{area_rate, polygon_area};
-    use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
     let sc = scenario("lone-swimmer", &semi(2.5e-5));
     let m = Model::from_scenario(&sc).unwrap();
-    let grid = m.params.grid;
     let mut ring = m.state.cells[0].ring.clone();
     let c = ring.centroid();
     for p in ring.points.iter_mut() {
         p[0] = c[0] + 1.4 * (p[0] - c[0]);
         p[1] = c[1] + (p[1] - c[1]) / 1.4;
     }
-    let walls = &m.state.walls;
-    let nw: usize = walls.iter().map(|w| w.len()).sum();
-    let mut x: Vec<[f64; 2]> = walls.iter().flat_map(|w| w.points.clone()).collect();
-    x.extend(ring.points.iter().copied());
-    let np = x.len();
-    let mut w = vec![KernelWeights::default(); np];
-    compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
-    let mut work = ImplicitWork::default();
+    let nw: usize = m.state.walls.iter().map(|w| w.len()).sum();
     let dt = 2.5e-5;
-    work.prepare(
-        &grid,
-        1.0,
-        dt,
-        Weights::Kernel(&w),
-        walls,
-        [&ring].into_iter(),
-        np,
-    )
-    .unwrap();
-    let mut rng = Lcg(11);
-    let u: Vec<[f64; 2]> = (0..np)
-        .map(|_| [rng.next() * 0.01, rng.next() * 0.01])
-        .collect();
-    work.solve(&u);
+    let (mut work, u) = solved_work(&m, std::slice::from_ref(&ring), dt, false, (11, 0.01));
     let n = ring.len();
     let v0 = work.v[nw..].to_vec();
     let flux_u = area_rate(&ring.points, &u[nw..]);
