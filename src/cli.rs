@@ -293,7 +293,7 @@ enum Command {
         #[arg(long)]
         near_wall: bool,
         /// Only the accuracy at a large step (seconds; the report's
-        /// accuracy table), e.g. `--accuracy --doc docs/semi-implicit/ACCURACY.md`.
+        /// accuracy table), e.g. `--accuracy --doc PATH`.
         #[arg(long, conflicts_with = "near_wall")]
         accuracy: bool,
     },

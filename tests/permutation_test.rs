@@ -40,8 +40,9 @@ fn subsets(n: usize, k: usize, from: usize, mask: &mut Vec<bool>, out: &mut dyn 
 /// Nine runs against nine: 48,620 relabellings, more than
 /// [`PERMUTATIONS`], so the test draws them. Its p-value is the full
 /// enumeration's within four standard errors of 20,000 draws, it is the
-/// same on every call, and two groups that do not overlap get the least
-/// p-value the draws allow.
+/// same on every call, and two groups that do not overlap get a p-value
+/// near the least the draws allow (2 of the 48,620 relabellings are as
+/// extreme, so 20,000 draws hit them about 0.8 times).
 #[test]
 fn drawn_p_values_match_full_enumeration() {
     let a: Vec<f64> = (0..9).map(|i| (i as f64 * 1.7).sin() + 0.4).collect();
@@ -81,10 +82,12 @@ fn drawn_p_values_match_full_enumeration() {
     );
     assert_eq!(rank_sum_p(&a, &b), Some(drawn));
     let apart: Vec<f64> = b.iter().map(|x| x + 10.0).collect();
-    assert_eq!(
-        rank_sum_p(&a, &apart),
-        Some(1.0 / (PERMUTATIONS + 1) as f64)
-    );
+    let p = rank_sum_p(&a, &apart).unwrap();
+    assert!(p <= 10.0 / (PERMUTATIONS + 1) as f64, "{p}");
+    // The order of the runs does not matter.
+    let mut shuffled = a.clone();
+    shuffled.reverse();
+    assert_eq!(rank_sum_p(&shuffled, &b), Some(drawn));
 }
 
 #[test]

@@ -308,8 +308,8 @@ fn ellipse_area_change_at_large_steps_is_no_worse_than_explicit() {
     }
 }
 
-/// The two area steps on their own, on a ring stretched to an ellipse
-/// and random fluid velocities: after `ring_areas` the correction
+/// The two area steps on their own, on two rings stretched to ellipses (the
+/// second clockwise) and random fluid velocities: after `ring_areas` the correction
 /// `V − U` carries no flux through the ring (`Φ(V) = Φ(U)` to rounding),
 /// and after the points move by `ΔtV`, `keep_ring_areas` puts the ring's
 /// area at `Aⁿ + ΔtΦ(U)` to rounding, moving the points by `O(Δt²)`.
@@ -324,57 +324,80 @@ fn ring_areas_change_only_by_the_fluids_flux() {
         p[0] = c[0] + 1.4 * (p[0] - c[0]);
         p[1] = c[1] + (p[1] - c[1]) / 1.4;
     }
+    // A second ring 8 µm along, its points in the other order (clockwise,
+    // negative area): the offsets and the orientation.
+    let mut other = ring.clone();
+    other.translate([8.0 * UM, 0.0]);
+    other.points.reverse();
+    let rings = [ring, other];
     let nw: usize = m.state.walls.iter().map(|w| w.len()).sum();
     let dt = 2.5e-5;
-    let (mut work, u) = solved_work(&m, std::slice::from_ref(&ring), dt, false, (11, 0.01));
-    let n = ring.len();
-    let v0 = work.v[nw..].to_vec();
-    let flux_u = area_rate(&ring.points, &u[nw..]);
-    let scale: f64 = (0..n)
-        .map(|k| u[nw + k][0].hypot(u[nw + k][1]))
-        .sum::<f64>()
-        * 1e-4;
-    // The plain solve lets the correction through the ring.
-    let flux_v0 = area_rate(&ring.points, &v0);
-    assert!(
-        (flux_v0 - flux_u).abs() > 1e-3 * scale,
-        "{flux_v0:e} against {flux_u:e}"
-    );
-    work.ring_areas(dt, &u, [&ring].into_iter(), nw);
-    let v = work.v[nw..].to_vec();
-    let flux_v = area_rate(&ring.points, &v);
-    assert!(
-        (flux_v - flux_u).abs() <= 1e-12 * scale,
-        "{flux_v:e} against {flux_u:e}"
-    );
-    let a0 = polygon_area(&ring.points);
-    let target = a0 + dt * flux_u;
-    let mut moved = ring.clone();
-    for (p, q) in moved.points.iter_mut().zip(&v) {
-        p[0] += dt * q[0];
-        p[1] += dt * q[1];
+    let (mut work, u) = solved_work(&m, &rings, dt, false, (11, 0.01));
+    let v0 = work.v.clone();
+    work.ring_areas(dt, &u, rings.iter(), nw);
+    let v = work.v.clone();
+    let mut moved = rings.clone();
+    let mut o = nw;
+    let mut straight = Vec::new();
+    let mut targets = Vec::new();
+    for (ring, after) in rings.iter().zip(moved.iter_mut()) {
+        let n = ring.len();
+        let r = o..o + n;
+        let flux_u = area_rate(&ring.points, &u[r.clone()]);
+        let scale: f64 = u[r.clone()].iter().map(|q| q[0].hypot(q[1])).sum::<f64>() * 1e-4;
+        // The plain solve lets the correction through the ring …
+        let flux_v0 = area_rate(&ring.points, &v0[r.clone()]);
+        assert!(
+            (flux_v0 - flux_u).abs() > 1e-3 * scale,
+            "{flux_v0:e} against {flux_u:e}"
+        );
+        // … ring_areas does not.
+        let flux_v = area_rate(&ring.points, &v[r.clone()]);
+        assert!(
+            (flux_v - flux_u).abs() <= 1e-12 * scale,
+            "{flux_v:e} against {flux_u:e}"
+        );
+        for (p, q) in after.points.iter_mut().zip(&v[r]) {
+            p[0] += dt * q[0];
+            p[1] += dt * q[1];
+        }
+        let a0 = polygon_area(&ring.points);
+        targets.push((a0 + dt * flux_u, a0));
+        assert!((polygon_area(&after.points) - targets.last().unwrap().0).abs() > 1e-9 * a0.abs());
+        straight.push(after.points.clone());
+        o += n;
     }
-    let straight = moved.points.clone();
-    assert!((polygon_area(&straight) - target).abs() > 1e-9 * a0);
-    work.keep_ring_areas([&mut moved].into_iter());
-    let a1 = polygon_area(&moved.points);
     assert!(
-        (a1 - target).abs() <= 1e-13 * a0,
-        "{a1:e} against {target:e}"
+        polygon_area(&rings[1].points) < 0.0,
+        "the second ring is clockwise"
     );
-    let step = v.iter().map(|q| dt * q[0].hypot(q[1])).fold(0.0, f64::max);
-    let shift = moved
-        .points
-        .iter()
-        .zip(&straight)
-        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
-        .fold(0.0, f64::max);
-    // The straight-line step's area term is Δt²A(V): the shift is of
-    // order step²/R, far below the step.
-    assert!(
-        shift < 0.1 * step,
-        "shift {shift:e} against the step {step:e}"
-    );
+    work.keep_ring_areas(moved.iter_mut());
+    for ((after, line), (target, a0)) in moved.iter().zip(&straight).zip(&targets) {
+        let a1 = polygon_area(&after.points);
+        assert!(
+            (a1 - target).abs() <= 1e-13 * a0.abs(),
+            "{a1:e} against {target:e}"
+        );
+        // The straight-line step's area term is Δt²A(V): the projection
+        // moves the points by about step²/R, against a step of 0.1–1 % of
+        // the radius here.
+        let step = v.iter().map(|q| dt * q[0].hypot(q[1])).fold(0.0, f64::max);
+        let shift = after
+            .points
+            .iter()
+            .zip(line)
+            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+            .fold(0.0, f64::max);
+        let radius = 1.4 * sc.cells.radius_um * UM;
+        eprintln!(
+            "shift {shift:e}, step {step:e}, step²/R {:e}",
+            step * step / radius
+        );
+        assert!(
+            shift < 10.0 * step * step / radius,
+            "shift {shift:e}, step {step:e}"
+        );
+    }
 }
 
 /// The semi-implicit integrator has no divergence-free form: refused with
@@ -508,11 +531,13 @@ fn semi_implicit_resume_is_bit_for_bit() {
 /// proportion to Δt — the walls' and the cell's implicit parts each see
 /// the other's fluid only a step late (docs/NUMERICS.md, "Where the
 /// semi-implicit integrator is first order"). Measured at 128×64 from
-/// 0.01 s to 0.03 s: +0.70 % of the explicit travel at 4×, +3.41 % at 20×.
-/// Bounds: the 20× error below 5 % (it is what Fig. 2's weaker occlusion
-/// comes from, so a growth here is a regression), and the ratio of the two
-/// errors within ±40 % of the steps' ratio 5 (first order, not worse).
-/// A cell 10 µm from the wall (the channel's middle): +0.11 %; bound 0.3 %.
+/// 0.01 s to 0.03 s: +0.52 % of the explicit travel at 4×, +2.59 % at 20×
+/// (+0.69 % and +3.37 % with the walls' margin at 1.5, as the rings').
+/// Bounds: the 20× error below 3 % (it is what Fig. 2's weaker occlusion
+/// comes from, so a growth here is a regression; the walls at margin 1.5
+/// would fail it), and the ratio of the two errors within ±40 % of the
+/// steps' ratio 5 (first order, not worse). A cell 10 µm from the wall
+/// (the channel's middle): +0.10 %; bound 0.3 %.
 #[test]
 fn near_wall_cell_error_is_first_order_in_the_step() {
     let n =
@@ -528,7 +553,7 @@ fn near_wall_cell_error_is_first_order_in_the_step() {
         100.0 * e20,
         100.0 * err(2, 2)
     );
-    assert!(e20.abs() < 0.05, "20×: {e20:e}");
+    assert!(e20.abs() < 0.03, "20×: {e20:e}");
     let ratio = e20 / e4;
     assert!((3.0..7.0).contains(&ratio), "error ratio 20×/4× = {ratio}");
     assert!(err(2, 2).abs() < 3e-3, "middle: {:e}", err(2, 2));

@@ -62,6 +62,8 @@
 //! kernel's leak), and after the move each ring is projected back onto the
 //! area that the flux of `V` gives, removing the straight-line step's
 //! `Δt²A(V)` ([`ImplicitWork::ring_areas`], [`ImplicitWork::keep_ring_areas`]).
+//! A ring's area mode is then explicit, moved by the leak alone, and falls
+//! outside the stability argument above: measured stable, not proven.
 //!
 //! **Links** couple the cells: after the structures, the cells' rigid
 //! velocities take the links implicitly ([`ImplicitWork::link_correction`]);
@@ -156,7 +158,7 @@ pub struct ImplicitWork {
     /// Per ring, the area it is to have after the step,
     /// `Aⁿ + ΔtΦ(Xⁿ; V)` ([`ImplicitWork::ring_areas`]) (cm²).
     area_target: Vec<f64>,
-    /// Scratch of a ring's area gradient at `Xⁿ⁺¹`.
+    /// Scratch of a ring's area gradient (at `Xⁿ`, then at `Xⁿ⁺¹`).
     area_grad: Vec<[f64; 2]>,
     /// Scratch of the rings' frames and their frame components.
     frames: Vec<[f64; 2]>,
@@ -364,10 +366,12 @@ pub fn calibrate_ring(
 pub const MODE_MARGIN: f64 = 1.5;
 
 /// Margin of a straight wall's measured modes ([`Modes::wall`]): 1, the
-/// bound for two blocks. The channel's two walls alone then have `μ =
-/// 1 ± σ`, `σ < 1` the singular values of their normalised coupling
-/// `M₁₁^{-1/2} M₁₂ M₂₂^{-1/2}` (`M` positive definite), so `|1 − μ| < 1`:
-/// stable, and a lone wall's stiff mode settles in one step. Against
+/// bound for two blocks. With `M̃` the true wall blocks, the channel's two
+/// walls alone have `μ = 1 ± σ`, `σ < 1` the singular values of their
+/// normalised coupling `M₁₁^{-1/2} M₁₂ M₂₂^{-1/2}` (`M` positive
+/// definite), so `|1 − μ| < 1`: stable, and a lone wall's stiff mode
+/// settles in one step. The measured `M̂` is averaged over two probe
+/// points, so this holds only approximately. Against
 /// [`MODE_MARGIN`] it takes about a quarter of the error out of a cell
 /// near it (a cell 2 µm above the wall at 20×: +2.59 % too far in 0.02 s
 /// against +3.37 %); the cells' own margin stays 1.5, and with them the
@@ -1072,21 +1076,25 @@ impl ImplicitWork {
             let x = &ring.points;
             let n = x.len();
             let v = &mut self.v[o..o + n];
+            self.area_grad.clear();
+            self.area_grad
+                .extend((0..n).map(|k| super::structure::area_gradient(x, k)));
+            let g = &self.area_grad;
+            let dot = |a: &[f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
             let (mut flux, mut gg) = (0.0, 0.0);
             for k in 0..n {
-                let g = super::structure::area_gradient(x, k);
-                flux += g[0] * (v[k][0] - u[o + k][0]) + g[1] * (v[k][1] - u[o + k][1]);
-                gg += g[0] * g[0] + g[1] * g[1];
+                flux += dot(&g[k], [v[k][0] - u[o + k][0], v[k][1] - u[o + k][1]]);
+                gg += dot(&g[k], g[k]);
             }
             if gg > 0.0 {
                 let a = flux / gg;
-                for (k, q) in v.iter_mut().enumerate() {
-                    let g = super::structure::area_gradient(x, k);
-                    q[0] -= a * g[0];
-                    q[1] -= a * g[1];
+                for (q, gk) in v.iter_mut().zip(g) {
+                    q[0] -= a * gk[0];
+                    q[1] -= a * gk[1];
                 }
             }
-            let rate = super::structure::area_rate(x, v);
+            // Φ(V) (`structure::area_rate`), with the gradient at hand.
+            let rate: f64 = g.iter().zip(v.iter()).map(|(gk, q)| dot(gk, *q)).sum();
             self.area_target
                 .push(super::structure::polygon_area(x) + dt * rate);
             o += n;
@@ -1123,7 +1131,7 @@ impl ImplicitWork {
             }
             let ag = super::structure::polygon_area(g);
             let disc = gg * gg - 4.0 * ag * r;
-            let beta = if disc > 0.0 {
+            let beta = if disc >= 0.0 {
                 -2.0 * r / (gg + disc.sqrt())
             } else {
                 -r / gg

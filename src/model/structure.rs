@@ -264,7 +264,8 @@ pub fn polygon_area(points: &[[f64; 2]]) -> f64 {
 }
 
 /// `∂A/∂Xₖ = ½ (Yₖ₊₁ − Yₖ₋₁, Xₖ₋₁ − Xₖ₊₁)` of [`polygon_area`] (cm): the
-/// outward normal at point `k` times half its chord.
+/// normal at point `k` (outward for a counter-clockwise polygon) times half
+/// its chord.
 #[inline]
 pub fn area_gradient(points: &[[f64; 2]], k: usize) -> [f64; 2] {
     let n = points.len();

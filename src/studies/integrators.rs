@@ -435,7 +435,7 @@ pub fn accuracy() -> Result<Vec<AccuracyRow>, String> {
     );
     let dt = ex_dt("lone-swimmer", none)?;
     row(
-        "lone swimmer, speed over 2 periods (µm/s)",
+        "lone swimmer, velocity along x over 2 periods (µm/s)",
         (dt, swimmer_velocity(none, None)?.0),
         (big, swimmer_velocity(none, Some(big))?.0),
     );

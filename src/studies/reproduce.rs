@@ -1146,8 +1146,13 @@ fn outcomes_over_seeds(base: &[RunResult], other: &[RunResult]) -> String {
             continue;
         }
         for (key, name) in OUTCOMES {
-            let (a, b) = (values(base, e.preset, key), values(other, e.preset, key));
-            if a.iter().chain(&b).all(|x| x.is_nan()) {
+            let finite =
+                |v: Vec<f64>| -> Vec<f64> { v.into_iter().filter(|x| !x.is_nan()).collect() };
+            let (a, b) = (
+                finite(values(base, e.preset, key)),
+                finite(values(other, e.preset, key)),
+            );
+            if a.is_empty() && b.is_empty() {
                 continue;
             }
             let p = match rank_sum_p(&a, &b) {

@@ -43,7 +43,13 @@ pub fn rank_sum_p(a: &[f64], b: &[f64]) -> Option<f64> {
     // A relabelling counts when its |U − centre| reaches the observed one
     // (less a rounding margin: U is a multiple of ½).
     let observed = (mann_whitney_u(a, b) - centre).abs() - 1e-9;
-    let pooled: Vec<f64> = a.iter().chain(b).copied().collect();
+    let exact = binomial(n, na).is_some_and(|c| c <= PERMUTATIONS);
+    let mut pooled: Vec<f64> = a.iter().chain(b).copied().collect();
+    if !exact {
+        // Drawn relabellings of the sorted runs, so that the p-value does
+        // not depend on the order the runs came in.
+        pooled.sort_by(|x, y| x.total_cmp(y));
+    }
     let u_of = |mask: &[bool]| {
         let (x, y): (Vec<f64>, Vec<f64>) = {
             let mut x = Vec::with_capacity(na);
@@ -60,7 +66,7 @@ pub fn rank_sum_p(a: &[f64], b: &[f64]) -> Option<f64> {
         mann_whitney_u(&x, &y)
     };
     let (mut hits, mut total) = (0usize, 0usize);
-    if binomial(n, na).is_some_and(|c| c <= PERMUTATIONS) {
+    if exact {
         // Every choice of the |a| labels, in lexicographic order.
         let mut idx: Vec<usize> = (0..na).collect();
         loop {
@@ -87,8 +93,7 @@ pub fn rank_sum_p(a: &[f64], b: &[f64]) -> Option<f64> {
     }
     // Drawn: the observed labelling counts as one more (Phipson & Smyth
     // 2010), so a p-value is never 0.
-    let drawn = total == PERMUTATIONS && binomial(n, na).is_none_or(|c| c > PERMUTATIONS);
-    Some(if drawn {
+    Some(if !exact {
         (hits + 1) as f64 / (total + 1) as f64
     } else {
         hits as f64 / total as f64
