@@ -308,6 +308,32 @@ fn ellipse_area_change_at_large_steps_is_no_worse_than_explicit() {
     }
 }
 
+/// Where a first-order part remains (docs/NUMERICS.md, "The ring's leak
+/// grows with Δt where the ring relaxes slowly"): the ellipse with bending
+/// and rest-length springs gains area by the kernel's leak of `U`, which
+/// grows with the step. Measured +3.41e-4 explicit against +3.82e-4 at 1×,
+/// +5.71e-4 at 20× (1.67 times). Bounds: same sign, within 1.3 times the
+/// explicit change at 1× and 2.2 times at 20×, and the 20× change the
+/// larger (first order, so this test fails if the remainder grows or if
+/// it is removed without the docs saying so).
+#[test]
+fn slow_ring_area_leak_grows_with_the_step_as_documented() {
+    let slow = [
+        "cells.bending_modulus_dyn_cm=1e-9".to_string(),
+        "cells.rest_length_ratio=1.0".to_string(),
+    ];
+    let (ex, _) = si::ellipse_area_change(&slow, None).unwrap();
+    let (s1, _) = si::ellipse_area_change(&slow, Some(1e-6)).unwrap();
+    let (s20, _) = si::ellipse_area_change(&slow, Some(2e-5)).unwrap();
+    eprintln!("slow ring ΔA/A: explicit {ex:.3e}; semi-implicit {s1:.3e} (1×), {s20:.3e} (20×)");
+    assert!(ex > 0.0 && s1 > 0.0 && s20 > 0.0, "{ex:e} {s1:e} {s20:e}");
+    assert!(s1 < 1.3 * ex, "1×: {s1:e} against {ex:e}");
+    assert!(
+        s20 < 2.2 * ex && s20 > 1.3 * s1,
+        "20×: {s20:e} against {ex:e}, 1× {s1:e}"
+    );
+}
+
 /// The two area steps on their own, on two rings stretched to ellipses (the
 /// second clockwise) and random fluid velocities: after `ring_areas` the correction
 /// `V − U` carries no flux through the ring (`Φ(V) = Φ(U)` to rounding),
