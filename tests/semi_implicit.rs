@@ -290,9 +290,11 @@ fn ellipse_area_change_at_large_steps_is_no_worse_than_explicit() {
                 da.abs() <= da_ex.abs(),
                 "{n}², {k}×: {da:e} against {da_ex:e}"
             );
-            // Relaxed as far as the explicit run.
+            // Relaxed as far as the explicit run (to 1e-3 at the preset's
+            // step, 1e-2 beyond).
+            let tol = if k == 1.0 { 1e-3 } else { 1e-2 };
             assert!(
-                (asp - asp_ex).abs() < 1e-2,
+                (asp - asp_ex).abs() < tol,
                 "{n}², {k}×: aspect {asp} against {asp_ex}"
             );
         }

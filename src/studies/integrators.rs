@@ -322,13 +322,19 @@ fn case_scenario(preset: &str, sets: &[String], dt: Option<f64>) -> Result<Scena
     Scenario::load(preset, &all).map_err(|e| e.to_string())
 }
 
+/// `steps` steps of `m`.
+fn advance(m: &mut Model, steps: u64) -> Result<(), String> {
+    for _ in 0..steps {
+        m.step().map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 /// [`case_scenario`]'s model, run to its end.
 fn run_case(preset: &str, sets: &[String], dt: Option<f64>) -> Result<Model, String> {
     let sc = case_scenario(preset, sets, dt)?;
     let mut m = model(&sc)?;
-    for _ in 0..sc.end_step() {
-        m.step().map_err(|e| e.to_string())?;
-    }
+    advance(&mut m, sc.end_step())?;
     Ok(m)
 }
 
@@ -350,16 +356,11 @@ pub fn channel_u_max(sets: &[String], dt: Option<f64>) -> Result<(f64, f64), Str
 /// `lone-swimmer` over two flagellar periods: its mean velocity along and
 /// across its direction (µm/s).
 pub fn swimmer_velocity(sets: &[String], dt: Option<f64>) -> Result<(f64, f64), String> {
-    let period = case_scenario("lone-swimmer", sets, dt)?
-        .motility
-        .flagellar_period_s;
-    let sets = [sets, &[format!("time.end_s={:e}", 2.0 * period)]].concat();
-    let sc = case_scenario("lone-swimmer", &sets, dt)?;
+    let sc = case_scenario("lone-swimmer", sets, dt)?;
+    let steps = (2.0 * sc.motility.flagellar_period_s / sc.time.dt_s).round() as u64;
     let mut m = model(&sc)?;
     let c0 = m.state.cells[0].ring.centroid();
-    for _ in 0..sc.end_step() {
-        m.step().map_err(|e| e.to_string())?;
-    }
+    advance(&mut m, steps)?;
     let d = m
         .params
         .grid
@@ -386,9 +387,7 @@ pub fn ellipse_area_change(sets: &[String], dt: Option<f64>) -> Result<(f64, f64
     let sc = case_scenario("ellipse-relaxation", sets, dt)?;
     let mut m = model(&sc)?;
     let a0 = m.state.cells[0].ring.area();
-    for _ in 0..sc.end_step() {
-        m.step().map_err(|e| e.to_string())?;
-    }
+    advance(&mut m, sc.end_step())?;
     let r = &m.state.cells[0].ring;
     Ok(((r.area() - a0) / a0, r.aspect_ratio()))
 }
@@ -472,14 +471,7 @@ pub fn accuracy() -> Result<Vec<AccuracyRow>, String> {
 /// The [`accuracy`] section of the report.
 pub fn accuracy_markdown(rows: &[AccuracyRow]) -> String {
     let mut s = String::from(
-        "
-## Accuracy at a large step
-
-Each case explicit at its preset's Δt against semi-implicit at a multiple of it (docs/NUMERICS.md, \"The semi-implicit integrator\"; `tests/semi_implicit.rs` holds the bounds).
-
-| case | explicit: Δt (s) | value | semi-implicit: Δt (s) | × | value | semi / explicit − 1 |
-|---|---|---|---|---|---|---|
-",
+        "\n## Accuracy at a large step\n\nEach case explicit at its preset's Δt against semi-implicit at a multiple of it (docs/NUMERICS.md, \"The semi-implicit integrator\"; `tests/semi_implicit.rs` holds the bounds).\n\n| case | explicit: Δt (s) | value | semi-implicit: Δt (s) | × | value | semi / explicit − 1 |\n|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s.push_str(&format!(

@@ -1129,8 +1129,8 @@ fn outcomes_over_seeds(base: &[RunResult], other: &[RunResult]) -> String {
     let mut s = String::from(
         "\n## Outcomes over the seeds\n\nEach outcome of \"Seed by seed\" over the seeds of each setting: median (smallest – largest), and `p`, the two-sided permutation p-value of the Mann–Whitney rank sum (exact up to 20,000 relabellings of the pooled runs, else 20,000 drawn with a fixed seed). A small `p` (below 0.05, say) means the seeds tell the two settings apart. A large one means the difference is within the seed-to-seed spread, at this many seeds; it does not show that the settings agree.\n\n| experiment | outcome | base | versus | p |\n|---|---|---|---|---|\n",
     );
+    // Of the seeds' finite values.
     let summary = |v: &[f64]| {
-        let v: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
         if v.is_empty() {
             return "–".to_string();
         }
@@ -1139,15 +1139,14 @@ fn outcomes_over_seeds(base: &[RunResult], other: &[RunResult]) -> String {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
                 (a.min(x), b.max(x))
             });
-        format!("{} ({} – {})", fmt(median(&v)), fmt(lo), fmt(hi))
+        format!("{} ({} – {})", fmt(median(v)), fmt(lo), fmt(hi))
     };
+    let finite = |v: Vec<f64>| -> Vec<f64> { v.into_iter().filter(|x| !x.is_nan()).collect() };
     for e in EXPERIMENTS {
         if !base.iter().chain(other).any(|r| r.preset == e.preset) {
             continue;
         }
         for (key, name) in OUTCOMES {
-            let finite =
-                |v: Vec<f64>| -> Vec<f64> { v.into_iter().filter(|x| !x.is_nan()).collect() };
             let (a, b) = (
                 finite(values(base, e.preset, key)),
                 finite(values(other, e.preset, key)),

@@ -14,9 +14,14 @@ pub const PERMUTATIONS: usize = 20_000;
 /// `U = Σ_{x∈a, y∈b} ([x < y] + ½[x = y])`: how often an `a` run lies below
 /// a `b` run (0 … |a|·|b|; half of it when the two do not differ).
 pub fn mann_whitney_u(a: &[f64], b: &[f64]) -> f64 {
+    u_statistic(a.iter().copied(), b.iter().copied())
+}
+
+/// [`mann_whitney_u`] of two groups given as iterators.
+fn u_statistic(a: impl Iterator<Item = f64>, b: impl Iterator<Item = f64> + Clone) -> f64 {
     let mut u = 0.0;
     for x in a {
-        for y in b {
+        for y in b.clone() {
             if x < y {
                 u += 1.0;
             } else if x == y {
@@ -50,27 +55,24 @@ pub fn rank_sum_p(a: &[f64], b: &[f64]) -> Option<f64> {
         // not depend on the order the runs came in.
         pooled.sort_by(|x, y| x.total_cmp(y));
     }
+    // U of a relabelling: the runs marked `true` as the first group.
     let u_of = |mask: &[bool]| {
-        let (x, y): (Vec<f64>, Vec<f64>) = {
-            let mut x = Vec::with_capacity(na);
-            let mut y = Vec::with_capacity(n - na);
-            for (v, &m) in pooled.iter().zip(mask) {
-                if m {
-                    x.push(*v);
-                } else {
-                    y.push(*v);
-                }
-            }
-            (x, y)
+        let group = |g: bool| {
+            pooled
+                .iter()
+                .zip(mask)
+                .filter(move |(_, &m)| m == g)
+                .map(|(v, _)| *v)
         };
-        mann_whitney_u(&x, &y)
+        u_statistic(group(true), group(false))
     };
     let (mut hits, mut total) = (0usize, 0usize);
     if exact {
         // Every choice of the |a| labels, in lexicographic order.
         let mut idx: Vec<usize> = (0..na).collect();
+        let mut mask = vec![false; n];
         loop {
-            let mut mask = vec![false; n];
+            mask.iter_mut().for_each(|m| *m = false);
             idx.iter().for_each(|&i| mask[i] = true);
             total += 1;
             hits += usize::from((u_of(&mask) - centre).abs() >= observed);
