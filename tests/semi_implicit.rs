@@ -428,6 +428,53 @@ fn ring_areas_change_only_by_the_fluids_flux() {
     }
 }
 
+/// A swimmer that crosses the periodic seam at 20× the paper's Δt (its
+/// ring is shifted by a period when its centroid leaves the box, between the
+/// rings' two area steps) moves and keeps its area exactly as its copy half
+/// a period along, which never reaches the seam: the box, the walls' points
+/// and the fixed-width delta are the same after a shift of 40 µm (64 h), so
+/// only rounding may tell the two runs apart.
+#[test]
+fn swimmer_across_the_seam_matches_its_copy_half_a_period_along() {
+    use biofilm_ib::model::structure::polygon_area;
+    let run = |x_um: f64| {
+        let mut sets = semi(2.5e-5);
+        sets.push(format!(
+            "initial_cells=[{{center_um=[{x_um}, 20.0], swim_direction_deg=0.0}}]"
+        ));
+        let mut m = Model::from_scenario(&scenario("lone-swimmer", &sets)).unwrap();
+        let mut out = Vec::new();
+        for _ in 0..40 {
+            for _ in 0..10 {
+                m.step().unwrap();
+            }
+            let ring = &m.state.cells[0].ring;
+            out.push((ring.centroid(), polygon_area(&ring.points)));
+        }
+        out
+    };
+    let (seam, copy) = (run(79.7), run(39.7));
+    let (c0, a0) = (seam[0].0, seam[0].1);
+    assert!(c0[0] > 79.7 * UM, "swims along +x: {:.3} µm", c0[0] / UM);
+    let last = seam.last().unwrap().0;
+    assert!(
+        last[0] < 1.0 * UM,
+        "crossed the seam and was shifted back into the box: {:.3} µm",
+        last[0] / UM
+    );
+    for ((cs, as_), (cc, ac)) in seam.iter().zip(&copy) {
+        let dx = (cs[0] - cc[0] - 40.0 * UM).rem_euclid(80.0 * UM);
+        let dx = dx.min(80.0 * UM - dx);
+        assert!(
+            dx.hypot(cs[1] - cc[1]) < 1e-9 * UM,
+            "centroids {:?} and {:?} µm",
+            [cs[0] / UM, cs[1] / UM],
+            [cc[0] / UM, cc[1] / UM]
+        );
+        assert!((as_ - ac).abs() < 1e-10 * a0, "areas {as_:e} and {ac:e}");
+    }
+}
+
 /// The semi-implicit integrator has no divergence-free form: refused with
 /// the key, before anything runs.
 #[test]
