@@ -262,7 +262,7 @@ pub fn set_target_shape(ring: &mut Ring, b: f64, rest_ratio: f64, p: &GrowthPara
                 .collect();
             // the polygon through these points has a little less than the
             // stadium's area: scale it to area b exactly
-            let a = shoelace(&pts);
+            let a = structure::shoelace_area(&pts);
             if a > 0.0 {
                 let k = (b / a).sqrt();
                 for q in &mut pts {
@@ -292,16 +292,6 @@ pub fn set_target_shape(ring: &mut Ring, b: f64, rest_ratio: f64, p: &GrowthPara
     ring.rest_length = fresh.rest_length;
     ring.rest_cross = fresh.rest_cross;
     ring.k = k;
-}
-
-fn shoelace(p: &[[f64; 2]]) -> f64 {
-    let n = p.len();
-    0.5 * (0..n)
-        .map(|m| {
-            let (a, b) = (p[m], p[(m + 1) % n]);
-            a[0] * b[1] - a[1] * b[0]
-        })
-        .sum::<f64>()
 }
 
 /// The EPS shell's thickness (cm) of a cell of biomass `b` and EPS `e`.
@@ -428,7 +418,7 @@ pub fn divide(
                             stadium_point(half_area, p.rod_width, th)
                         })
                         .collect();
-                    let a = shoelace(&pts);
+                    let a = structure::shoelace_area(&pts);
                     let kk = (half_area / a).sqrt();
                     let ext = pts.iter().map(|q| q[0].abs()).fold(0.0, f64::max) * kk;
                     let d = 1.05 * ext;

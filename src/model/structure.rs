@@ -138,12 +138,10 @@ impl Ring {
         centroid(&self.points)
     }
 
-    /// Enclosed area by the shoelace formula (cm²), positive counter-clockwise.
+    /// Enclosed area by the shoelace formula (cm²), positive counter-clockwise
+    /// ([`shoelace_area`]).
     pub fn area(&self) -> f64 {
-        let n = self.points.len();
-        0.5 * (0..n)
-            .map(|m| cross(self.points[m], self.points[(m + 1) % n]))
-            .sum::<f64>()
+        shoelace_area(&self.points)
     }
 
     /// Aspect ratio: the largest over the smallest distance of a point from
@@ -245,6 +243,17 @@ impl Ring {
             p[1] += d[1];
         }
     }
+}
+
+/// The shoelace formula `A = ½ Σₘ Xₘ × Xₘ₊₁` in absolute coordinates (cm²),
+/// positive counter-clockwise: the cells' reported and grown areas, kept in
+/// this form so that their numbers stay as they were; the semi-implicit area
+/// steps take [`polygon_area`], about the first point.
+pub fn shoelace_area(points: &[[f64; 2]]) -> f64 {
+    let n = points.len();
+    0.5 * (0..n)
+        .map(|m| cross(points[m], points[(m + 1) % n]))
+        .sum::<f64>()
 }
 
 /// The area a closed polygon encloses (cm²), positive counter-clockwise:
