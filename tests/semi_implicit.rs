@@ -407,8 +407,9 @@ fn ring_areas_change_only_by_the_fluids_flux() {
             "{a1:e} against {target:e}"
         );
         // The straight-line step's area term is Δt²A(V): the projection
-        // moves the points by about step²/R, against a step of 0.1–1 % of
-        // the radius here.
+        // moves the points by at most about step²/R, against a step of
+        // 0.1–1 % of the radius here (measured 0.007 and 0.087 step²/R for
+        // the two rings).
         let step = v.iter().map(|q| dt * q[0].hypot(q[1])).fold(0.0, f64::max);
         let shift = after
             .points
@@ -422,7 +423,7 @@ fn ring_areas_change_only_by_the_fluids_flux() {
             step * step / radius
         );
         assert!(
-            shift < 10.0 * step * step / radius,
+            shift < step * step / radius,
             "shift {shift:e}, step {step:e}"
         );
     }
