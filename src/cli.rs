@@ -201,7 +201,8 @@ enum Command {
         #[arg(long = "versus", value_name = "KEY=VALUE")]
         versus: Vec<String>,
         /// Write the report, to PATH or (without one)
-        /// docs/REPRODUCTION.md; its pictures go to `repro/` beside it.
+        /// docs/REPRODUCTION.md; its pictures go to `repro/` beside it
+        /// (`repro-<name>/` for a report of another name).
         #[arg(long, value_name = "PATH", num_args = 0..=1, default_missing_value = "docs/REPRODUCTION.md")]
         doc: Option<PathBuf>,
     },
@@ -1246,7 +1247,7 @@ fn reproduce(
             &results,
             &machine,
             end_s,
-            Some((&doc_dir.join("repro"), &doc_dir)),
+            Some((&doc_dir.join(pictures_dir_name(&doc)), &doc_dir)),
             conv.as_deref(),
             notes.as_deref(),
         );
@@ -1265,6 +1266,16 @@ fn reproduce(
         write_doc(&doc, &md)?;
     }
     Ok(0)
+}
+
+/// The folder beside a reproduction report that holds its pictures:
+/// `repro` for `REPRODUCTION.md`, `repro-<stem>` for any other name, so
+/// that two reports in one folder never write over each other's pictures.
+fn pictures_dir_name(doc: &std::path::Path) -> String {
+    match doc.file_stem().and_then(|s| s.to_str()) {
+        Some("REPRODUCTION") | None => "repro".into(),
+        Some(stem) => format!("repro-{}", stem.to_lowercase()),
+    }
 }
 
 /// Runs the experiments of `opts` into `out` with the progress `bar`:

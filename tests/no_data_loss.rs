@@ -262,3 +262,44 @@ fn no_command_writes_a_report_unless_asked_with_doc() {
         "validate wrote under docs/"
     );
 }
+
+/// Two reproduction reports in one folder keep their own pictures: a
+/// report of another name than REPRODUCTION.md draws into `repro-<name>/`
+/// and leaves the `repro/` of the REPRODUCTION.md beside it as it was.
+#[test]
+fn a_second_reproduction_report_leaves_the_first_ones_pictures() {
+    let d = tempfile::tempdir().unwrap();
+    let docs = d.path().join("docs");
+    std::fs::create_dir_all(docs.join("repro")).unwrap();
+    let mine = docs.join("repro").join("fig4-nonmotile-weak-t0.000.png");
+    std::fs::write(&mine, b"the first report's picture").unwrap();
+    let out = d.path().join("runs");
+    run_code(
+        &[
+            "reproduce",
+            "--out",
+            out.to_str().unwrap(),
+            "--seeds",
+            "1",
+            "--only",
+            "fig4-nonmotile-weak",
+            "--end-s",
+            "2.5e-5",
+            "--jobs",
+            "1",
+            "--doc",
+            docs.join("OTHER.md").to_str().unwrap(),
+        ],
+        0,
+    );
+    assert_eq!(std::fs::read(&mine).unwrap(), b"the first report's picture");
+    let drawn: Vec<_> = std::fs::read_dir(docs.join("repro-other"))
+        .expect("the second report's pictures")
+        .collect();
+    assert!(!drawn.is_empty());
+    let text = std::fs::read_to_string(docs.join("OTHER.md")).unwrap();
+    assert!(
+        text.contains("repro-other/"),
+        "the report links its own pictures"
+    );
+}
