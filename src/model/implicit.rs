@@ -132,6 +132,9 @@ pub struct ImplicitWork {
     /// Compute `increment` too (off in a run: it costs two more transforms
     /// per mode-solved structure).
     pub want_increment: bool,
+    /// The walls are held at their anchors (`time.walls = "no-slip"`,
+    /// [`super::no_slip`]): `V = 0` on them.
+    pub fixed_walls: bool,
     /// The ring the modes were measured on: its point constants, rest
     /// length and rest cross product; a ring that differs (grown, a rod)
     /// is solved by its banded matrix.
@@ -789,6 +792,8 @@ enum Kind {
     /// The rings' mode-by-mode mobility with the ring's own Hessian, in a
     /// dense matrix (`dense[i]`; a ring away from its rest shape).
     RingDense(usize),
+    /// Held where it is (a no-slip wall: `V = 0`).
+    Fixed,
 }
 
 /// Where the structure weights come from.
@@ -860,7 +865,7 @@ impl ImplicitWork {
         // The Gram rows only where a diagonal or scalar drag needs them.
         let modes_n = self.ring_modes.as_ref().map(Modes::len);
         let need_gram = (0..walls.len())
-            .any(|i| !self.wall_modes.get(i).is_some_and(|m| m.is_some()))
+            .any(|i| !self.fixed_walls && !self.wall_modes.get(i).is_some_and(|m| m.is_some()))
             || rings.clone().any(|r| Some(r.len()) != modes_n);
         if need_gram {
             self.gram_rows(grid, weights, np);
@@ -873,7 +878,10 @@ impl ImplicitWork {
         let mut o = 0;
         for (i, wall) in walls.iter().enumerate() {
             let n = wall.len();
-            if self.wall_modes.get(i).is_some_and(|m| m.is_some()) {
+            if self.fixed_walls {
+                self.zeta.extend(std::iter::repeat_n(0.0, n));
+                self.ranges.push((o, n, Kind::Fixed));
+            } else if self.wall_modes.get(i).is_some_and(|m| m.is_some()) {
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
                 self.ranges.push((o, n, Kind::Wall(i)));
             } else {
@@ -963,7 +971,11 @@ impl ImplicitWork {
         let mut chain = 0;
         for &(o, n, kind) in &self.ranges {
             let r = o..o + n;
-            if let Kind::Wall(i) = kind {
+            if kind == Kind::Fixed {
+                // Held at the anchors (the no-slip walls): no motion, no
+                // increment.
+                v[r].iter_mut().for_each(|x| *x = [0.0; 2]);
+            } else if let Kind::Wall(i) = kind {
                 let wm = self.wall_modes[i].as_mut().expect("a wall with modes");
                 let e = want.then(|| &mut increment[r.clone()]);
                 wm.solve(self.dt, &u[r.clone()], &mut v[r.clone()], e);

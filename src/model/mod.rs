@@ -15,6 +15,7 @@ pub mod growth;
 pub mod implicit;
 pub mod links;
 pub mod microbe;
+pub mod no_slip;
 pub mod structure;
 pub mod substrate;
 
@@ -53,6 +54,9 @@ pub struct Params {
     /// How the points are advanced: every force explicit, or the walls' and
     /// rings' elastic forces and the links implicit against a measured mobility.
     pub integrator: implicit::Integrator,
+    /// With the semi-implicit integrator, how the walls are held: tethered,
+    /// or at their anchors by the no-slip condition's force ([`no_slip`]).
+    pub walls: no_slip::Walls,
     /// Density (g/cm³).
     pub rho: f64,
     /// Viscosity (g/(cm·s)).
@@ -371,8 +375,26 @@ pub struct Workspace {
     growth: Option<GrowthWork>,
     /// The semi-implicit integrator's drag and structure matrices.
     implicit: implicit::ImplicitWork,
+    /// The walls' no-slip solve and its flow (`time.walls = "no-slip"`).
+    no_slip: Option<NoSlipWork>,
     /// Per-stage wall time.
     pub timers: StageTimers,
+}
+
+/// The walls' no-slip stage's workspace (`time.walls = "no-slip"`).
+#[derive(Debug)]
+struct NoSlipWork {
+    /// The walls' block-circulant mobility, inverted.
+    solve: no_slip::NoSlip,
+    /// The fluid of the multiplier's flow: from rest, advection off.
+    fluid: FluidSolver,
+    /// The flow `(Δt/ρ) E S Λ` (cm/s, grid order).
+    u: Vec<f64>,
+    v: Vec<f64>,
+    /// `S Λ` (dyn/cm³).
+    density: Vec<[f64; 2]>,
+    /// The flow at every point (cm/s).
+    vel: Vec<[f64; 2]>,
 }
 
 /// The growth stage's workspace: the source density and its flow, the
@@ -474,6 +496,7 @@ impl Model {
                 divisions: Vec::new(),
             }),
             implicit: implicit::ImplicitWork::default(),
+            no_slip: None,
             timers: StageTimers::default(),
         };
         let mut model = Model {
@@ -543,6 +566,38 @@ impl Model {
                     Some(_) => blob.interpolate(0, uv, stride, out),
                 }
             };
+        if p.walls == no_slip::Walls::NoSlip {
+            let anchors: Vec<[f64; 2]> = self
+                .state
+                .walls
+                .iter()
+                .flat_map(|w| w.anchors.iter().copied())
+                .collect();
+            weigh(&anchors, &mut kernel, &mut blob);
+            let solve =
+                no_slip::NoSlip::calibrate(&self.state.walls, grid.nx, grid.lx, |f, out| {
+                    mobility(&kernel, &blob, f, out)
+                })
+                .expect(
+                    "time.walls = \"no-slip\": the walls were checked when the model was built",
+                );
+            tracing::debug!(
+                "no-slip walls: {} unknowns a grid column, {} eigenvalues left out",
+                solve.block(),
+                solve.dropped()
+            );
+            let mut fluid = FluidSolver::with_backend(grid, p.rho, p.mu, p.dt, p.backend);
+            fluid.set_advection(false);
+            self.work.no_slip = Some(NoSlipWork {
+                solve,
+                fluid,
+                u: vec![0.0; grid.len()],
+                v: vec![0.0; grid.len()],
+                density: vec![[0.0; 2]; grid.len()],
+                vel: Vec::new(),
+            });
+            self.work.implicit.fixed_walls = true;
+        }
         let mut wall_modes = Vec::with_capacity(self.state.walls.len());
         for wall in &self.state.walls {
             weigh(&wall.anchors, &mut kernel, &mut blob);
@@ -720,9 +775,52 @@ impl Model {
         out
     }
 
-    /// The pressure of the last step (dyn/cm², zero mean, grid order).
+    /// The pressure of the last step (dyn/cm², zero mean, grid order), with
+    /// no-slip walls the multiplier's flow's included.
     pub fn pressure(&mut self, p: &mut [f64]) {
         self.work.fluid.pressure(p);
+        if let Some(ns) = self.work.no_slip.as_mut() {
+            let mut q = vec![0.0; p.len()];
+            ns.fluid.pressure(&mut q);
+            p.iter_mut().zip(&q).for_each(|(a, b)| *a += b);
+        }
+    }
+
+    /// The largest speed of the fluid `uⁿ` at the walls' points (cm/s),
+    /// interpolated with the scenario's kernel: the walls' slip. Tethered
+    /// walls slip by what their tethers let through; no-slip walls by
+    /// round-off ([`no_slip`]).
+    pub fn wall_slip(&self) -> f64 {
+        let p = &self.params;
+        let grid = p.grid;
+        let x: Vec<[f64; 2]> = self
+            .state
+            .walls
+            .iter()
+            .flat_map(|w| w.points.iter().copied())
+            .collect();
+        let uv: Vec<[f64; 2]> = self
+            .state
+            .u
+            .iter()
+            .zip(&self.state.v)
+            .map(|(&a, &b)| [a, b])
+            .collect();
+        let mut out = vec![[0.0; 2]; x.len()];
+        match &p.fixed_delta {
+            None => {
+                let mut kernel = vec![KernelWeights::default(); x.len()];
+                ib::compute_weights(p.kernel, &grid, &x, &mut kernel);
+                ib::interpolate(&grid, &kernel, &uv, grid.nx, &mut out);
+            }
+            Some(b) => {
+                let mut blob = BlobWeights::default();
+                blob.fit(b, x.len());
+                b.compute(&x, 0, &mut blob);
+                blob.interpolate(0, &uv, grid.nx, &mut out);
+            }
+        }
+        out.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max)
     }
 
     /// Simulated time (s).
@@ -796,6 +894,9 @@ impl Model {
         self.interpolate_velocity();
         self.interpolate_source_flow();
         let t6 = self.work.timers.lap(Stage::Interpolate, t5);
+        // (semi-implicit, no-slip walls) the walls' force Λ that cancels
+        // their velocity, M Λ = −J_w uⁿ⁺¹; its flow added to uⁿ⁺¹ and to U.
+        self.hold_walls();
         // (semi-implicit) the points' velocities with the walls' and rings'
         // elastic forces and the links implicit: (M̃⁻¹ + ΔtH)V = M̃⁻¹U.
         self.semi_implicit_velocity()?;
@@ -1588,6 +1689,49 @@ impl Model {
         let np = w.vel.len();
         let pairs = &w.pairs[..np];
         ib::interpolate_divergence_free(&self.params.grid, pairs, uv, stride, &mut w.vel);
+    }
+
+    /// With `time.walls = "no-slip"`: the walls' force `Λ` of
+    /// `M Λ = −J_w uⁿ⁺¹` ([`no_slip`]), its flow `(Δt/ρ) E S Λ` (one fluid
+    /// step from rest) added to `uⁿ⁺¹` and, interpolated with this step's
+    /// weights, to every point's `U`: the walls' points then have `U = 0` to
+    /// round-off; nothing otherwise.
+    fn hold_walls(&mut self) {
+        let w = &mut self.work;
+        let Some(ns) = w.no_slip.as_mut() else {
+            return;
+        };
+        let grid = &self.params.grid;
+        let nw: usize = self.state.walls.iter().map(|w| w.len()).sum();
+        ns.solve.solve(&w.vel[..nw]);
+        ns.density.fill([0.0; 2]);
+        let inv_area = 1.0 / grid.cell_area();
+        match &self.params.fixed_delta {
+            None => ib::spread(grid, &w.weights[..nw], &ns.solve.force, &mut ns.density),
+            Some(_) => w
+                .blob_weights
+                .spread(0, &ns.solve.force, &mut ns.density, inv_area),
+        }
+        ns.u.fill(0.0);
+        ns.v.fill(0.0);
+        ns.fluid.step(&mut ns.u, &mut ns.v, &ns.density);
+        let np = w.vel.len();
+        ns.vel.resize(np, [0.0; 2]);
+        let (uv, stride) = (ns.fluid.packed_velocity(), ns.fluid.row_stride());
+        match &self.params.fixed_delta {
+            None => ib::interpolate(grid, &w.weights[..np], uv, stride, &mut ns.vel),
+            Some(_) => w.blob_weights.interpolate(0, uv, stride, &mut ns.vel),
+        }
+        for (v, s) in w.vel.iter_mut().zip(&ns.vel) {
+            v[0] += s[0];
+            v[1] += s[1];
+        }
+        for (u, &a) in self.state.u.iter_mut().zip(&ns.u) {
+            *u += a;
+        }
+        for (v, &b) in self.state.v.iter_mut().zip(&ns.v) {
+            *v += b;
+        }
     }
 
     /// With `time.integrator = "semi-implicit"`, replaces `U` by the

@@ -93,6 +93,7 @@ impl Model {
             grid,
             dt,
             integrator: sc.time.integrator,
+            walls: sc.time.walls,
             rho: sc.fluid.density_g_cm3,
             mu: sc.fluid.viscosity_g_cm_s,
             body_force: sc.fluid.body_force_dyn_per_cm3,
@@ -195,6 +196,16 @@ impl Model {
                 w.tether_modulus_dyn_per_cm3,
                 w.stretch_modulus_dyn_per_cm,
             ));
+        }
+
+        if params.walls == crate::model::no_slip::Walls::NoSlip {
+            crate::model::no_slip::NoSlip::layout(&walls, grid.nx, grid.lx).map_err(|why| {
+                invalid(
+                    "time.walls".into(),
+                    "\"no-slip\"".into(),
+                    format!("{why}; hold such walls with time.walls = \"tethered\""),
+                )
+            })?;
         }
 
         let seed = sc

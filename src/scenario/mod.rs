@@ -98,6 +98,12 @@ pub struct TimeSection {
     /// against a measured mobility, stable at much larger Δt; docs/NUMERICS.md,
     /// "The semi-implicit integrator").
     pub integrator: Integrator,
+    /// With the semi-implicit integrator, `"tethered"` (the walls' tethers
+    /// relaxed against a measured mobility; any wall) or `"no-slip"` (the
+    /// walls' points held at their anchors by the no-slip condition's
+    /// force, solved in the step; straight walls along x; docs/NUMERICS.md,
+    /// "The walls held by their no-slip condition").
+    pub walls: crate::model::no_slip::Walls,
 }
 
 /// `time.dt_s`: a number of seconds, or `"auto"` (read as NaN until
@@ -144,6 +150,7 @@ impl Default for TimeSection {
             end_s: 0.01,
             max_cfl: 0.5,
             integrator: Integrator::Explicit,
+            walls: crate::model::no_slip::Walls::Tethered,
         }
     }
 }
@@ -1364,6 +1371,15 @@ impl Scenario {
                     "has no divergence-free form yet (its drag is built from the standard kernel's weights): set fluid.scheme = \"standard\" or time.integrator = \"explicit\"",
                 ));
             }
+        }
+        if self.time.walls == crate::model::no_slip::Walls::NoSlip
+            && self.time.integrator != Integrator::SemiImplicit
+        {
+            return Err(invalid(
+                "time.walls",
+                "no-slip",
+                "holds the walls within the semi-implicit integrator's step: set time.integrator = \"semi-implicit\", or time.walls = \"tethered\"",
+            ));
         }
         if c.points != 0 && c.points < 3 {
             return Err(invalid(
