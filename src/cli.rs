@@ -861,9 +861,14 @@ fn integrators(
     let fail = |what: &'static str| move |e: String| anyhow::anyhow!("{what}: {e}");
     let near_wall = || {
         eprintln!("passive cells near a wall …");
-        si::near_wall(&[2.0, 5.0, 10.0], &[4.0, 10.0, 20.0], (0.01, 0.03))
-            .map(|n| si::near_wall_markdown(&n))
-            .map_err(fail("the passive cells near a wall"))
+        si::near_wall(
+            &[2.0, 5.0, 10.0],
+            &[4.0, 10.0, 20.0],
+            (0.01, 0.03),
+            &[4.0, 20.0],
+        )
+        .map(|n| si::near_wall_markdown(&n))
+        .map_err(fail("the passive cells near a wall"))
     };
     let accuracy = || {
         eprintln!("accuracy at a large step …");

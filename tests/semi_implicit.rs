@@ -616,9 +616,13 @@ fn semi_implicit_resume_is_bit_for_bit() {
 /// (the channel's middle): +0.10 %; bound 0.3 %.
 #[test]
 fn near_wall_cell_error_is_first_order_in_the_step() {
-    let n =
-        biofilm_ib::studies::integrators::near_wall(&[2.0, 5.0, 10.0], &[4.0, 20.0], (0.01, 0.03))
-            .expect("runs");
+    let n = biofilm_ib::studies::integrators::near_wall(
+        &[2.0, 5.0, 10.0],
+        &[4.0, 20.0],
+        (0.01, 0.03),
+        &[],
+    )
+    .expect("runs");
     let travel = |row: usize, cell: usize| n.rows[row].2[cell].0;
     let err = |row: usize, cell: usize| travel(row, cell) / travel(0, cell) - 1.0;
     let (e4, e20) = (err(1, 0), err(2, 0));

@@ -201,11 +201,13 @@ const LOWER_WALL_UM: f64 = 10.0;
 /// Passive cells (no swimming, links or inflow) in Fig. 2's channel, one
 /// per height in `heights_um` above the lower wall, 10 µm apart along it, carried by the flow from rest for
 /// `window_s.1`: explicit at the paper's Δt, then semi-implicit at each
-/// multiple in `factors`.
+/// multiple in `factors`, then semi-implicit with no-slip walls
+/// (`time.walls = "no-slip"`) at each multiple in `no_slip`.
 pub fn near_wall(
     heights_um: &[f64],
     factors: &[f64],
     window_s: (f64, f64),
+    no_slip: &[f64],
 ) -> Result<NearWall, String> {
     if !(0.0..window_s.1).contains(&window_s.0) {
         return Err(format!(
@@ -213,15 +215,17 @@ pub fn near_wall(
         ));
     }
     let mut rows = Vec::new();
-    let runs =
-        std::iter::once(("explicit", 1.0)).chain(factors.iter().map(|&f| ("semi-implicit", f)));
-    for (integrator, f) in runs {
+    let runs = std::iter::once(("explicit", "tethered", 1.0))
+        .chain(factors.iter().map(|&f| ("semi-implicit", "tethered", f)))
+        .chain(no_slip.iter().map(|&f| ("semi-implicit", "no-slip", f)));
+    for (integrator, walls, f) in runs {
         let dt = f * PAPER_DT;
         let mut sc = Scenario::load(
             "fig2-motile-strong",
             &[
                 format!("time.dt_s={dt:e}"),
                 format!("time.integrator=\"{integrator}\""),
+                format!("time.walls=\"{walls}\""),
                 format!("time.end_s={:e}", window_s.1),
                 "motility.swimming=false".into(),
                 "inflow.enabled=false".into(),
@@ -264,7 +268,11 @@ pub fn near_wall(
             let b = c.ring.centroid();
             cells.push(((b[0] - a[0]) / UM, b[1] / UM - LOWER_WALL_UM));
         }
-        rows.push((integrator.to_string(), dt, cells));
+        let name = match walls {
+            "no-slip" => format!("{integrator}, no-slip walls"),
+            _ => integrator.to_string(),
+        };
+        rows.push((name, dt, cells));
     }
     Ok(NearWall {
         heights_um: heights_um.to_vec(),
