@@ -203,6 +203,18 @@ fn docs_after(args: &[&str]) -> Vec<String> {
     files
 }
 
+/// One seed of Fig. 4 for 2.5e-5 s (20 steps), on one job: `reproduce`'s quickest slice.
+const REPRODUCE_SLICE: [&str; 8] = [
+    "--seeds",
+    "1",
+    "--only",
+    "fig4-nonmotile-weak",
+    "--end-s",
+    "2.5e-5",
+    "--jobs",
+    "1",
+];
+
 #[test]
 fn no_command_writes_a_report_unless_asked_with_doc() {
     let bench = [
@@ -219,19 +231,7 @@ fn no_command_writes_a_report_unless_asked_with_doc() {
     let mut asked = bench.to_vec();
     asked.push("--doc");
     assert_eq!(docs_after(&asked), ["PERFORMANCE.md"]);
-    let reproduce = [
-        "reproduce",
-        "--out",
-        "runs",
-        "--seeds",
-        "1",
-        "--only",
-        "fig4-nonmotile-weak",
-        "--end-s",
-        "2.5e-5",
-        "--jobs",
-        "1",
-    ];
+    let reproduce = [&["reproduce", "--out", "runs"][..], &REPRODUCE_SLICE[..]].concat();
     assert!(
         docs_after(&reproduce).is_empty(),
         "reproduce wrote under docs/"
@@ -274,24 +274,15 @@ fn a_second_reproduction_report_leaves_the_first_ones_pictures() {
     let mine = docs.join("repro").join("fig4-nonmotile-weak-t0.000.png");
     std::fs::write(&mine, b"the first report's picture").unwrap();
     let out = d.path().join("runs");
-    run_code(
-        &[
-            "reproduce",
-            "--out",
-            out.to_str().unwrap(),
-            "--seeds",
-            "1",
-            "--only",
-            "fig4-nonmotile-weak",
-            "--end-s",
-            "2.5e-5",
-            "--jobs",
-            "1",
-            "--doc",
-            docs.join("OTHER.md").to_str().unwrap(),
-        ],
-        0,
-    );
+    let other = docs.join("OTHER.md");
+    let (out, other) = (out.to_str().unwrap(), other.to_str().unwrap());
+    let args = [
+        &["reproduce", "--out", out][..],
+        &REPRODUCE_SLICE[..],
+        &["--doc", other][..],
+    ]
+    .concat();
+    run_code(&args, 0);
     assert_eq!(std::fs::read(&mine).unwrap(), b"the first report's picture");
     let drawn: Vec<_> = std::fs::read_dir(docs.join("repro-other"))
         .expect("the second report's pictures")

@@ -86,53 +86,16 @@ fn no_slip_channel_flow_reaches_the_explicit_steady_state() {
 /// the symbols are measured from the parameters alone.
 #[test]
 fn no_slip_resume_is_bit_for_bit() {
-    let d = tempfile::tempdir().unwrap();
-    let run = |out: &std::path::Path, end: &str| {
-        let out = out.to_str().unwrap().to_string();
-        common::run_code(
-            &[
-                "run",
-                "fig2-motile-strong",
-                "--out",
-                &out,
-                "--quiet",
-                "--end-s",
-                end,
-                "--set",
-                "time.dt_s=2.5e-5",
-                "--set",
-                "time.integrator=\"semi-implicit\"",
-                "--set",
-                "time.walls=\"no-slip\"",
-                "--set",
-                "output.interval_s=2.5e-4",
-            ],
-            0,
-        );
-    };
-    let (full, half) = (d.path().join("full"), d.path().join("half"));
-    run(&full, "0.02");
-    run(&half, "0.01");
-    common::run_code(
+    let ev = common::assert_resume_is_bit_for_bit(
+        "fig2-motile-strong",
         &[
-            "resume",
-            half.to_str().unwrap(),
-            "--quiet",
-            "--end-s",
-            "0.02",
+            "time.dt_s=2.5e-5",
+            "time.integrator=\"semi-implicit\"",
+            "time.walls=\"no-slip\"",
+            "output.interval_s=2.5e-4",
         ],
-        0,
     );
-    for f in [
-        "cells.csv",
-        "diagnostics.csv",
-        "events.csv",
-        "checkpoint.json",
-    ] {
-        let a = std::fs::read_to_string(full.join(f)).unwrap();
-        let b = std::fs::read_to_string(half.join(f)).unwrap();
-        assert!(a == b, "{f} differs after resume");
-    }
+    assert!(ev.contains("link_formed"), "the run formed links");
 }
 
 /// `time.walls = "no-slip"` needs the semi-implicit integrator, and walls

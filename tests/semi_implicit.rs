@@ -552,52 +552,14 @@ fn attached_cells_block_the_flow_as_in_the_explicit_run() {
 /// not on the state it resumes from.
 #[test]
 fn semi_implicit_resume_is_bit_for_bit() {
-    let d = tempfile::tempdir().unwrap();
-    let run = |out: &std::path::Path, end: &str| {
-        let out = out.to_str().unwrap().to_string();
-        common::run_code(
-            &[
-                "run",
-                "fig2-motile-strong",
-                "--out",
-                &out,
-                "--quiet",
-                "--end-s",
-                end,
-                "--set",
-                "time.dt_s=2.5e-5",
-                "--set",
-                "time.integrator=\"semi-implicit\"",
-                "--set",
-                "output.interval_s=2.5e-4",
-            ],
-            0,
-        );
-    };
-    let (full, half) = (d.path().join("full"), d.path().join("half"));
-    run(&full, "0.02");
-    run(&half, "0.01");
-    common::run_code(
+    let ev = common::assert_resume_is_bit_for_bit(
+        "fig2-motile-strong",
         &[
-            "resume",
-            half.to_str().unwrap(),
-            "--quiet",
-            "--end-s",
-            "0.02",
+            "time.dt_s=2.5e-5",
+            "time.integrator=\"semi-implicit\"",
+            "output.interval_s=2.5e-4",
         ],
-        0,
     );
-    for f in [
-        "cells.csv",
-        "diagnostics.csv",
-        "events.csv",
-        "checkpoint.json",
-    ] {
-        let a = std::fs::read_to_string(full.join(f)).unwrap();
-        let b = std::fs::read_to_string(half.join(f)).unwrap();
-        assert!(a == b, "{f} differs after resume");
-    }
-    let ev = std::fs::read_to_string(full.join("events.csv")).unwrap();
     assert!(ev.contains("link_formed"), "the run formed links");
 }
 

@@ -472,7 +472,8 @@ fn symbols(
 }
 
 impl Modes {
-    fn plan(n: usize) -> (Plan, Plan, Vec<C64>) {
+    /// Forward and inverse transforms of length `n`, and scratch for both.
+    pub(super) fn plan(n: usize) -> (Plan, Plan, Vec<C64>) {
         let mut planner = rustfft::FftPlanner::new();
         let fwd = planner.plan_fft_forward(n);
         let inv = planner.plan_fft_inverse(n);

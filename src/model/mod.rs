@@ -381,6 +381,12 @@ pub struct Workspace {
     pub timers: StageTimers,
 }
 
+/// Every wall's points (or anchors, as `of` picks), flat, walls in order:
+/// the order of the walls' points in the step's flat arrays.
+fn flat_wall_points(walls: &[Wall], of: impl Fn(&Wall) -> &Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    walls.iter().flat_map(|w| of(w).iter().copied()).collect()
+}
+
 /// The walls' no-slip stage's workspace (`time.walls = "no-slip"`).
 #[derive(Debug)]
 struct NoSlipWork {
@@ -567,12 +573,7 @@ impl Model {
                 }
             };
         if p.walls == no_slip::Walls::NoSlip {
-            let anchors: Vec<[f64; 2]> = self
-                .state
-                .walls
-                .iter()
-                .flat_map(|w| w.anchors.iter().copied())
-                .collect();
+            let anchors = flat_wall_points(&self.state.walls, |w| &w.anchors);
             weigh(&anchors, &mut kernel, &mut blob);
             let solve =
                 no_slip::NoSlip::calibrate(&self.state.walls, grid.nx, grid.lx, |f, out| {
@@ -793,12 +794,7 @@ impl Model {
     pub fn wall_slip(&self) -> f64 {
         let p = &self.params;
         let grid = p.grid;
-        let x: Vec<[f64; 2]> = self
-            .state
-            .walls
-            .iter()
-            .flat_map(|w| w.points.iter().copied())
-            .collect();
+        let x = flat_wall_points(&self.state.walls, |w| &w.points);
         let uv: Vec<[f64; 2]> = self
             .state
             .u

@@ -184,12 +184,7 @@ impl NoSlip {
         let layout = Self::layout(walls, nx, lx)?;
         let np: usize = walls.iter().map(|w| w.len()).sum();
         let b: usize = layout.iter().map(|l| 2 * l.1).sum();
-        let mut planner = rustfft::FftPlanner::new();
-        let fwd = planner.plan_fft_forward(nx);
-        let inv = planner.plan_fft_inverse(nx);
-        let len = fwd
-            .get_inplace_scratch_len()
-            .max(inv.get_inplace_scratch_len());
+        let (fwd, inv, scratch) = super::implicit::Modes::plan(nx);
         let mut me = NoSlip {
             nx,
             b,
@@ -200,7 +195,7 @@ impl NoSlip {
             fwd,
             inv,
             buf: vec![C64::new(0.0, 0.0); b * nx],
-            scratch: vec![C64::new(0.0, 0.0); len],
+            scratch,
             xy: vec![0.0; 4 * b],
             force: vec![[0.0; 2]; np],
         };

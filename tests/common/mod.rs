@@ -65,3 +65,43 @@ pub fn last_row_step(csv: &str) -> u64 {
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("no step in the last row of {:?}", csv.lines().last()))
 }
+
+/// Runs `preset` with `sets` (`KEY=VALUE`) to 0.02 s in one go, and to
+/// 0.01 s then resumed to 0.02 s; asserts that cells.csv, diagnostics.csv,
+/// events.csv and checkpoint.json are the same bytes; returns the whole
+/// run's events.csv.
+pub fn assert_resume_is_bit_for_bit(preset: &str, sets: &[&str]) -> String {
+    let d = tempfile::tempdir().unwrap();
+    let run = |out: &Path, end: &str| {
+        let out = out.to_str().unwrap();
+        let mut args = vec!["run", preset, "--out", out, "--quiet", "--end-s", end];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        run_code(&args, 0);
+    };
+    let (full, half) = (d.path().join("full"), d.path().join("half"));
+    run(&full, "0.02");
+    run(&half, "0.01");
+    run_code(
+        &[
+            "resume",
+            half.to_str().unwrap(),
+            "--quiet",
+            "--end-s",
+            "0.02",
+        ],
+        0,
+    );
+    for f in [
+        "cells.csv",
+        "diagnostics.csv",
+        "events.csv",
+        "checkpoint.json",
+    ] {
+        let a = std::fs::read_to_string(full.join(f)).unwrap();
+        let b = std::fs::read_to_string(half.join(f)).unwrap();
+        assert!(a == b, "{f} differs after resume");
+    }
+    std::fs::read_to_string(full.join("events.csv")).unwrap()
+}
