@@ -656,3 +656,23 @@ fn accuracy_report_from_the_cli() {
     let s = row("lone swimmer");
     assert!(s[5].abs() < 0.05, "{s:?}");
 }
+
+/// Grown cells (rest shapes unlike the measured ring's) take the scalar
+/// drag path, which needs the Gram rows: the growth channel runs with the
+/// semi-implicit integrator instead of indexing an empty array.
+#[test]
+fn semi_implicit_runs_the_growth_channel() {
+    let sc = scenario(
+        "growth-channel",
+        &[
+            "time.integrator=\"semi-implicit\"".to_string(),
+            "fluid.scheme=\"standard\"".to_string(),
+            "time.end_s=0.002".to_string(),
+        ],
+    );
+    let mut m = Model::from_scenario(&sc).unwrap();
+    for _ in 0..sc.end_step() {
+        m.step().unwrap();
+    }
+    assert!(m.state.cells.iter().all(|c| c.ring.area().is_finite()));
+}

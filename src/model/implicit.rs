@@ -867,7 +867,9 @@ impl ImplicitWork {
         let modes_n = self.ring_modes.as_ref().map(Modes::len);
         let need_gram = (0..walls.len())
             .any(|i| !self.fixed_walls && !self.wall_modes.get(i).is_some_and(|m| m.is_some()))
-            || rings.clone().any(|r| Some(r.len()) != modes_n);
+            || rings
+                .clone()
+                .any(|r| Some(r.len()) != modes_n || !like_calibration(r, self.modes_ring));
         if need_gram {
             self.gram_rows(grid, weights, np);
         }
