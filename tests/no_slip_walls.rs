@@ -20,11 +20,11 @@ fn semi(dt: f64, walls: &str) -> Vec<String> {
 
 /// Fig. 2 at 20× the paper's Δt for 0.015 s (cells swimming, linking and
 /// entering): with no-slip walls the fluid's speed at every wall point
-/// after the last step is round-off, below 1e-9 of the channel's
-/// 1000 µm/s (the symbols are inverted on their range, with eigenvalues
-/// down to 1e-10 of the largest, so round-off can grow by up to 1e10 from
-/// 1e-16); the points never leave their anchors. The tethered walls at the
-/// same step slip by far more (measured 4e-3 of it), so the bound tells the two apart.
+/// after the last step is round-off (measured 6.5e-16 cm/s, 6.5e-15 of the
+/// channel's 1000 µm/s); the bound, 1e-9 of it, leaves room for round-off
+/// through the inverse, whose smallest eigenvalue kept is 5e-8 of the
+/// largest. The points never leave their anchors. The tethered walls at
+/// the same step slip by 4.0e-4 cm/s, so the bound tells the two apart.
 #[test]
 fn no_slip_walls_leave_the_fluid_at_rest_at_their_points() {
     let run = |walls: &str| {

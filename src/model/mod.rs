@@ -600,7 +600,13 @@ impl Model {
             self.work.implicit.fixed_walls = true;
         }
         let mut wall_modes = Vec::with_capacity(self.state.walls.len());
-        for wall in &self.state.walls {
+        // (no-slip walls are held, not relaxed: no modes to measure)
+        let relaxed = if p.walls == no_slip::Walls::NoSlip {
+            &[][..]
+        } else {
+            &self.state.walls[..]
+        };
+        for wall in relaxed {
             weigh(&wall.anchors, &mut kernel, &mut blob);
             let modes = implicit::Modes::wall(wall, |f, out| mobility(&kernel, &blob, f, out));
             wall_modes.push(modes);
@@ -637,6 +643,14 @@ impl Model {
     /// it would have taken, bit for bit.
     pub fn restore(&mut self, state: State) {
         self.state = state;
+        // No-slip walls stand on their anchors, where their mobility was
+        // measured (a tethered run resumed with time.walls = "no-slip"
+        // leaves them where the tethers held them).
+        if self.work.no_slip.is_some() {
+            for w in &mut self.state.walls {
+                w.points.clone_from(&w.anchors);
+            }
+        }
         self.work.density_is_body = false;
         self.source_flow_from_state();
     }
@@ -658,6 +672,9 @@ impl Model {
     /// only ([`crate::numerics::fluid::FluidSolver::set_threads`]).
     pub fn set_threads(&mut self, threads: usize) {
         self.work.fluid.set_threads(threads);
+        if let Some(ns) = self.work.no_slip.as_mut() {
+            ns.fluid.set_threads(threads);
+        }
     }
 
     /// Runs the step on the vector kernels of `backend` from now on (the
@@ -670,6 +687,12 @@ impl Model {
         fluid.set_advection(p.advection);
         fluid.set_threads(threads);
         self.work.fluid = fluid;
+        if let Some(ns) = self.work.no_slip.as_mut() {
+            let mut f = FluidSolver::with_backend(p.grid, p.rho, p.mu, p.dt, backend);
+            f.set_advection(false);
+            f.set_threads(threads);
+            ns.fluid = f;
+        }
         self.params.backend = backend;
     }
 

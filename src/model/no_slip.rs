@@ -39,11 +39,15 @@
 //! back and one `2b × 2b` real product per mode.
 //!
 //! `M` is symmetric positive semidefinite (`J` is `S`'s adjoint times the
-//! cell area), but singular: opposite uniform normal forces on two walls
-//! are a pressure gradient, which the projection removes, so they move no
-//! fluid. Each symbol is inverted on its range (eigenvalues above
-//! [`RANGE_CUTOFF`] of the largest), which leaves those forces out; the
-//! velocity they would act on is zero in an incompressible flow.
+//! cell area), but singular. The kernel is a tensor product and each wall
+//! lies on one grid line's worth of y, so per Fourier mode a wall's `p`
+//! points reach the grid through one profile per component: rank 2 a wall,
+//! not `2p`. And opposite uniform normal forces on two walls are a pressure
+//! gradient, which the projection removes. Each symbol is inverted on its
+//! range (eigenvalues above [`RANGE_CUTOFF`] of the largest), which leaves
+//! those forces out: they move no fluid, and the velocities they would act
+//! on are zero for an incompressible flow (not with growth's sources,
+//! whose net flux through a wall no wall force can cancel).
 //!
 //! **Cost.** One more fluid step from rest per step (its FFT pair) for the
 //! field `(Δt/ρ)ESΛ`, one more interpolation at every point, and the mode
@@ -276,10 +280,11 @@ impl NoSlip {
         self.b
     }
 
-    /// Eigenvalues left out of the inverse, over all modes (the null space
-    /// and the modes below [`RANGE_CUTOFF`]).
+    /// Eigenvalues of the complex symbols left out of the inverse, over all
+    /// modes (the null space and the modes below [`RANGE_CUTOFF`]).
     pub fn dropped(&self) -> usize {
-        self.dropped
+        // each complex eigenvalue is counted twice in the real form
+        self.dropped / 2
     }
 
     /// The wall points' force `Λ` (into [`NoSlip::force`], dyn/cm) that
