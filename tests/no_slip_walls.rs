@@ -64,18 +64,17 @@ fn no_slip_walls_leave_the_fluid_at_rest_at_their_points() {
 }
 
 /// The empty channel at 20× the paper's Δt: with no-slip walls the flow
-/// reaches the explicit run's plane Poiseuille maximum (measured 999.98
-/// µm/s at 128×64) to 1e-4. The tethered walls' points sit 1e-7 of the
-/// channel's height off their anchors at steady state (their tethers hold
-/// a force), no-slip ones exactly on them: the two steady states differ
-/// by that much, not by the step.
+/// reaches the explicit run's plane Poiseuille maximum (999.98059 µm/s at
+/// 128×64) to 7e-13 (measured); bound 1e-9. At steady state both walls
+/// hold the fluid still at their points, so the two maxima differ only by
+/// where the tethered points sit, a round-off's worth in the empty channel.
 #[test]
 fn no_slip_channel_flow_reaches_the_explicit_steady_state() {
     let (u_ex, _) = si::channel_u_max(&[], None).unwrap();
     let (u_ns, wall) = si::channel_u_max(&["time.walls=\"no-slip\"".into()], Some(2.5e-5)).unwrap();
     eprintln!("u_max explicit {u_ex} µm/s, no-slip {u_ns} µm/s, wall {wall} µm");
     assert!(
-        ((u_ns - u_ex) / u_ex).abs() < 1e-4,
+        ((u_ns - u_ex) / u_ex).abs() < 1e-9,
         "u_max {u_ns} µm/s against explicit {u_ex} µm/s"
     );
     assert_eq!(wall, 0.0, "no-slip walls stay on their anchors");

@@ -520,7 +520,9 @@ impl Model {
     /// With the semi-implicit integrator, the mobilities it solves with,
     /// measured by fluid steps from rest on a fluid of its own (the run's is
     /// not touched), on each wall at its anchors ([`implicit::Modes::wall`],
-    /// 4 steps a straight wall) and on a lone ring of the scenario's cells at
+    /// 4 steps a straight wall; with `time.walls = "no-slip"` instead the
+    /// walls together, [`no_slip::NoSlip::calibrate`], 8 steps for the
+    /// channel's two) and on a lone ring of the scenario's cells at
     /// the box centre ([`implicit::Modes::ring`], 2N steps;
     /// [`implicit::calibrate_rigid`], 3; [`implicit::calibrate_ring`], 40),
     /// so that the result depends on the parameters alone and a resumed run
