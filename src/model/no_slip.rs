@@ -92,6 +92,11 @@ pub struct NoSlip {
     layout: Vec<(usize, usize, isize)>,
     /// Wall points in all.
     np: usize,
+    /// Per channel `c` (an unknown of the block: wall, point in the column,
+    /// component), its component; and per `(c, column s)`, at `c·nx + s`,
+    /// the flat wall point it reads and writes (built once).
+    component: Vec<usize>,
+    gather: Vec<usize>,
     /// Per mode, the `2b × 2b` real form of `−M̂(m)⁺`, row-major.
     inverse: Vec<f64>,
     /// Modes' eigenvalues left out, over all modes.
@@ -194,6 +199,8 @@ impl NoSlip {
             b,
             layout,
             np,
+            component: Vec::new(),
+            gather: Vec::new(),
             inverse: Vec::new(),
             dropped: 0,
             fwd,
@@ -206,6 +213,12 @@ impl NoSlip {
         // The unknowns of a block: (wall, point in the column, component).
         let unknowns: Vec<(usize, usize, usize)> = (0..me.layout.len())
             .flat_map(|k| (0..me.layout[k].1).flat_map(move |j| [(k, j, 0), (k, j, 1)]))
+            .collect();
+        me.component = unknowns.iter().map(|u| u.2).collect();
+        me.gather = unknowns
+            .iter()
+            .flat_map(|&(k, j, _)| (0..nx).map(move |s| (k, s, j)))
+            .map(|(k, s, j)| me.point(k, s, j))
             .collect();
         // sym[m][r * b + c]: response at unknown r to a unit force at c.
         let mut sym = vec![C64::new(0.0, 0.0); nx * b * b];
@@ -293,18 +306,12 @@ impl NoSlip {
     pub fn solve(&mut self, u: &[[f64; 2]]) {
         assert_eq!(u.len(), self.np, "one velocity per wall point");
         let (nx, b) = (self.nx, self.b);
-        let mut c = 0;
-        for k in 0..self.layout.len() {
-            for j in 0..self.layout[k].1 {
-                for d in 0..2 {
-                    for s in 0..nx {
-                        self.buf[c * nx + s] = C64::new(u[self.point(k, s, j)][d], 0.0);
-                    }
-                    let ch = &mut self.buf[c * nx..(c + 1) * nx];
-                    self.fwd.process_with_scratch(ch, &mut self.scratch);
-                    c += 1;
-                }
+        for (c, &d) in self.component.iter().enumerate() {
+            let ch = &mut self.buf[c * nx..(c + 1) * nx];
+            for (x, &q) in ch.iter_mut().zip(&self.gather[c * nx..]) {
+                *x = C64::new(u[q][d], 0.0);
             }
+            self.fwd.process_with_scratch(ch, &mut self.scratch);
         }
         let n2 = 2 * b;
         let (x, y) = self.xy.split_at_mut(n2);
@@ -327,18 +334,11 @@ impl NoSlip {
             }
         }
         let scale = 1.0 / nx as f64;
-        let mut c = 0;
-        for k in 0..self.layout.len() {
-            for j in 0..self.layout[k].1 {
-                for d in 0..2 {
-                    let ch = &mut self.buf[c * nx..(c + 1) * nx];
-                    self.inv.process_with_scratch(ch, &mut self.scratch);
-                    for s in 0..nx {
-                        let q = self.point(k, s, j);
-                        self.force[q][d] = scale * self.buf[c * nx + s].re;
-                    }
-                    c += 1;
-                }
+        for (c, &d) in self.component.iter().enumerate() {
+            let ch = &mut self.buf[c * nx..(c + 1) * nx];
+            self.inv.process_with_scratch(ch, &mut self.scratch);
+            for (x, &q) in ch.iter().zip(&self.gather[c * nx..]) {
+                self.force[q][d] = scale * x.re;
             }
         }
     }
