@@ -62,10 +62,36 @@ fn reproduce_runs_measures_reuses_and_reports() {
     // The report: the checks, a table per experiment with a row per seed.
     let md = reproduce::markdown(&r, "test machine", Some(0.002), None, None, None);
     assert!(md.contains("shortened to 0.002 s"));
+    assert!(md.contains("(128×64, Δt = 1.25e-6 s, **shortened"), "{md}");
     assert!(md.contains("## Fig. 2 (§4.1.1) — `fig2-motile-strong`"));
     assert!(md.contains("## Fig. 3 (§4.1.2) — `fig3-motile-weak`"));
     assert_eq!(md.matches("| mean ± sd |").count(), 2);
     assert!(md.contains("strong links occlude the channel"));
+}
+
+/// The report states the grid and step the runs had, not the presets':
+/// `--set time.dt_s=…` used to leave "Δt = 1.25e-6 s" in its first line.
+#[test]
+fn the_report_names_the_step_that_was_set() {
+    let out = tempfile::tempdir().unwrap();
+    let opts = Options {
+        seeds: vec![1],
+        jobs: 1,
+        end_s: Some(0.002),
+        only: vec!["fig2-motile-strong".into()],
+        sets: vec![
+            "time.integrator=\"semi-implicit\"".into(),
+            "time.dt_s=2.5e-5".into(),
+            "domain.nx=64".into(),
+            "domain.ny=32".into(),
+        ],
+        ..Default::default()
+    };
+    let r = reproduce::run(out.path(), &opts, &|_, _, _| {}).unwrap();
+    assert_eq!(r[0].steps, 80);
+    let md = reproduce::markdown(&r, "test machine", Some(0.002), None, None, None);
+    assert!(md.contains("(64×32, Δt = 2.5e-5 s, **shortened"), "{md}");
+    assert!(!md.contains("1.25e-6"), "{md}");
 }
 
 #[test]

@@ -152,6 +152,10 @@ pub struct RunResult {
     pub time_s: f64,
     /// Steps.
     pub steps: u64,
+    /// The run's grid (`[nx, ny]`) and time step (s), from its scenario.
+    pub grid: [usize; 2],
+    /// See `grid`.
+    pub dt_s: f64,
     /// Named measurements (see the module documentation).
     pub m: BTreeMap<&'static str, f64>,
     /// Over time, at the figure's panel times: `[t (s), cells in the
@@ -526,6 +530,8 @@ pub fn measure(preset: &'static str, seed: u64, dir: &Path) -> Result<RunResult,
         wall_s: summary["wall_s"].as_f64().unwrap_or(f64::NAN),
         time_s: t_end,
         steps: summary["final_step"].as_u64().unwrap_or(0),
+        grid: [sc.domain.nx, sc.domain.ny],
+        dt_s: sc.time.dt_s,
         m,
     })
 }
@@ -907,6 +913,24 @@ fn panel_pictures(
     out
 }
 
+/// The grids and time steps the runs used, as "128×64, Δt = 1.25e-6 s"
+/// (each distinct pair once, in the order first met): what `--set` gave
+/// them, not what the presets say.
+fn grids_and_steps(results: &[RunResult]) -> String {
+    let mut seen: Vec<String> = Vec::new();
+    for r in results {
+        let g = format!("{}×{}, Δt = {:e} s", r.grid[0], r.grid[1], r.dt_s);
+        if !seen.contains(&g) {
+            seen.push(g);
+        }
+    }
+    if seen.is_empty() {
+        "no runs".into()
+    } else {
+        seen.join("; ")
+    }
+}
+
 /// `docs/REPRODUCTION.md`: every experiment's measurements per seed beside
 /// the paper's claim, the checks, pictures of the first seed at the paper's
 /// panel times (copied into `pics`), wall-clock times, and the convergence
@@ -931,7 +955,8 @@ pub fn markdown(
         v
     };
     s.push_str(&format!(
-        "Machine: {machine}. Every experiment runs its preset (128×64, Δt = 1.25e-6 s, {}) with seeds {}; each run is one thread. Measurements are defined in `src/studies/reproduce.rs`.\n\n",
+        "Machine: {machine}. Every experiment runs its preset ({}, {}) with seeds {}; each run is one thread. Measurements are defined in `src/studies/reproduce.rs`.\n\n",
+        grids_and_steps(results),
         match shortened_to {
             Some(t) => format!("**shortened to {t} s**, so the findings below do not stand for the paper's runs"),
             None => "the paper's durations".into(),
