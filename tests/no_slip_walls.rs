@@ -63,6 +63,39 @@ fn no_slip_walls_leave_the_fluid_at_rest_at_their_points() {
     assert!(off_t > 0.0);
 }
 
+/// Walls given along −x (the upper wall's vertices reversed, then both):
+/// one grid spacing is then `−p` points, and the block-circulant solve
+/// must walk them the other way. Fig. 2 at 20× for 0.005 s (200 steps,
+/// the seven initial cells linking): the fluid at the wall points stays at
+/// rest to the bound of the first test (1e-9 of the channel's 0.1 cm/s),
+/// as along +x (measured 6.4e-16 and 6.2e-16 cm/s). With the index step's
+/// sign taken as +p for a −x wall (checked by breaking it) the run blows
+/// up within the 200 steps.
+#[test]
+fn no_slip_walls_given_along_minus_x_hold_too() {
+    let lower = "{vertices_um=[[0.0, 10.0], [80.0, 10.0]], substrate=\"insulated\"}";
+    let lower_rev = "{vertices_um=[[80.0, 10.0], [0.0, 10.0]], substrate=\"insulated\"}";
+    let upper_rev = "{vertices_um=[[80.0, 30.0], [0.0, 30.0]], substrate=\"insulated\"}";
+    for (lo, what) in [(lower, "upper reversed"), (lower_rev, "both reversed")] {
+        let mut sets = semi(2.5e-5, "no-slip");
+        sets.push("time.end_s=0.005".into());
+        sets.push(format!("walls=[{lo}, {upper_rev}]"));
+        let sc = Scenario::load("fig2-motile-strong", &sets).unwrap();
+        let w = &sc.walls;
+        assert!(w[1].vertices_um[0][0] > w[1].vertices_um[1][0], "{what}");
+        let mut m = Model::from_scenario(&sc).unwrap();
+        for _ in 0..sc.end_step() {
+            m.step().unwrap();
+        }
+        let slip = m.wall_slip();
+        eprintln!(
+            "{what}: slip {slip:.3e} cm/s, {} cells",
+            m.state.cells.len()
+        );
+        assert!(slip < 1e-9 * 0.1, "{what}: the walls slip by {slip:e} cm/s");
+    }
+}
+
 /// The empty channel at 20× the paper's Δt: with no-slip walls the flow
 /// reaches the explicit run's plane Poiseuille maximum (999.98059 µm/s at
 /// 128×64) to 7e-13 (measured); bound 1e-9. At steady state both walls
