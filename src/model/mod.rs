@@ -753,14 +753,18 @@ impl Model {
         integrator: implicit::Integrator,
     ) -> Vec<(&'static str, f64)> {
         let semi = integrator == implicit::Integrator::SemiImplicit;
-        let mut out = self.explicit_limits();
-        if semi {
-            out.retain(|(what, _)| what.starts_with("links") || what.starts_with("advection"));
-        }
-        out
+        self.explicit_limits()
+            .into_iter()
+            .filter(|&(_, _, stiff)| !(semi && stiff))
+            .map(|(what, limit, _)| (what, limit))
+            .collect()
     }
 
-    fn explicit_limits(&self) -> Vec<(&'static str, f64)> {
+    /// Every mechanism's explicit limit, and whether it is one of the stiff
+    /// elastic forces the semi-implicit integrator takes implicitly (the
+    /// rings' and the walls'; not the links, whose pull on the rings'
+    /// shapes stays explicit, nor advection).
+    fn explicit_limits(&self) -> Vec<(&'static str, f64, bool)> {
         let p = &self.params;
         let mu = p.mu;
         let mut out = Vec::new();
@@ -770,15 +774,18 @@ impl Model {
             out.push((
                 "ring stretching (cells.stretch_modulus_dyn_per_cm)",
                 125.0 * mu / p.ring_constants.stretch.max(1e-300),
+                true,
             ));
             out.push((
                 "ring bending (cells.bending_modulus_dyn_cm)",
                 125.0 * mu / bend.max(1e-300),
+                true,
             ));
             if p.links.cell_cell || p.links.cell_wall {
                 out.push((
                     "links (links.stiffness_dyn_per_cm2)",
                     1.25 * mu / p.links.stiffness.max(1e-300),
+                    false,
                 ));
             }
         }
@@ -789,15 +796,21 @@ impl Model {
             out.push((
                 "wall tethers (walls[].tether_modulus_dyn_per_cm3)",
                 3.75 * mu / stiffest(|w| w.tether).max(1e-300),
+                true,
             ));
             out.push((
                 "wall stretching (walls[].stretch_modulus_dyn_per_cm)",
                 125.0 * mu / stiffest(|w| w.stretch).max(1e-300),
+                true,
             ));
         }
         let g = p.grid;
         let u = (p.body_force.abs() * (g.ly * 0.5).powi(2) / (8.0 * mu)).max(1e-300);
-        out.push(("advection (fluid.body_force_dyn_per_cm3)", 0.5 * g.h() / u));
+        out.push((
+            "advection (fluid.body_force_dyn_per_cm3)",
+            0.5 * g.h() / u,
+            false,
+        ));
         out
     }
 
