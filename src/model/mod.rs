@@ -401,6 +401,9 @@ struct NoSlipWork {
     density: Vec<[f64; 2]>,
     /// The flow at every point (cm/s).
     vel: Vec<[f64; 2]>,
+    /// The multiplier flow's pressure (dyn/cm², grid order), for
+    /// [`Model::pressure`].
+    pressure: Vec<f64>,
 }
 
 /// The growth stage's workspace: the source density and its flow, the
@@ -598,6 +601,7 @@ impl Model {
                 v: vec![0.0; grid.len()],
                 density: vec![[0.0; 2]; grid.len()],
                 vel: Vec::new(),
+                pressure: vec![0.0; grid.len()],
             });
             self.work.implicit.fixed_walls = true;
         }
@@ -819,9 +823,8 @@ impl Model {
     pub fn pressure(&mut self, p: &mut [f64]) {
         self.work.fluid.pressure(p);
         if let Some(ns) = self.work.no_slip.as_mut() {
-            let mut q = vec![0.0; p.len()];
-            ns.fluid.pressure(&mut q);
-            p.iter_mut().zip(&q).for_each(|(a, b)| *a += b);
+            ns.fluid.pressure(&mut ns.pressure);
+            p.iter_mut().zip(&ns.pressure).for_each(|(a, b)| *a += b);
         }
     }
 
