@@ -141,6 +141,12 @@ fn versus_report_sets_two_schemes_side_by_side() {
     let md = reproduce::versus_markdown(&a, &b, &[], &versus, "test machine", Some(0.002));
     assert!(md.contains("| fig2-motile-strong | 1 |"), "{md}");
     assert!(md.contains("`fluid.scheme=divergence-free`"), "{md}");
+    // Fig. 2 alone checks no finding: a sentence says so, not an empty table.
+    assert!(
+        md.contains("None of the paper's findings can be checked"),
+        "{md}"
+    );
+    assert!(!md.contains("| finding | base |"), "{md}");
     // One seed a side: the outcomes are summarised, and the permutation
     // p-value of one run against one is 1 (both labellings as extreme).
     assert!(md.contains("## Outcomes over the seeds"), "{md}");

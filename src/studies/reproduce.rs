@@ -628,6 +628,9 @@ fn fmt(x: f64) -> String {
         "–".into()
     } else if (x == x.round() && x.abs() < 1e6) || x.abs() >= 100.0 {
         format!("{x:.0}")
+    } else if 2.0 * x == (2.0 * x).round() && x.abs() >= 1.0 {
+        // a median of an even count of whole numbers
+        format!("{x:.1}")
     } else if x.abs() >= 1.0 {
         format!("{x:.2}")
     } else {
@@ -1236,8 +1239,15 @@ pub fn versus_markdown(
             "- Every run shortened to {t} s: the verdicts do not stand for the paper's durations.\n"
         ));
     }
-    s.push_str("\n## Findings\n\n| finding | base | holds | versus | holds | moved |\n|---|---|---|---|---|---|\n");
+    s.push_str("\n## Findings\n\n");
     let (a, b) = (checks(base), checks(other));
+    if a.is_empty() {
+        s.push_str("None of the paper's findings can be checked on these experiments alone: each that involves them compares them with an experiment not run here. See \"Outcomes over the seeds\".\n");
+    } else {
+        s.push_str(
+            "| finding | base | holds | versus | holds | moved |\n|---|---|---|---|---|---|\n",
+        );
+    }
     for ca in &a {
         let cb = b.iter().find(|c| c.finding == ca.finding);
         let yes = |h: bool| if h { "yes" } else { "**no**" };
