@@ -69,23 +69,30 @@ fn reproduce_runs_measures_reuses_and_reports() {
     assert!(md.contains("strong links occlude the channel"));
 }
 
+/// Fig. 2, seed 1, its first 2 ms, one run at a time.
+fn fig2_seed1_for_2ms() -> Options {
+    Options {
+        seeds: vec![1],
+        jobs: 1,
+        end_s: Some(0.002),
+        only: vec!["fig2-motile-strong".into()],
+        ..Default::default()
+    }
+}
+
 /// The report states the grid and step the runs had, not the presets':
 /// `--set time.dt_s=…` used to leave "Δt = 1.25e-6 s" in its first line.
 #[test]
 fn the_report_names_the_step_that_was_set() {
     let out = tempfile::tempdir().unwrap();
     let opts = Options {
-        seeds: vec![1],
-        jobs: 1,
-        end_s: Some(0.002),
-        only: vec!["fig2-motile-strong".into()],
         sets: vec![
             "time.integrator=\"semi-implicit\"".into(),
             "time.dt_s=2.5e-5".into(),
             "domain.nx=64".into(),
             "domain.ny=32".into(),
         ],
-        ..Default::default()
+        ..fig2_seed1_for_2ms()
     };
     let r = reproduce::run(out.path(), &opts, &|_, _, _| {}).unwrap();
     assert_eq!(r[0].steps, 80);
@@ -112,13 +119,7 @@ fn an_unknown_experiment_is_refused() {
 #[test]
 fn versus_report_sets_two_schemes_side_by_side() {
     let out = tempfile::tempdir().unwrap();
-    let base = Options {
-        seeds: vec![1],
-        jobs: 1,
-        end_s: Some(0.002),
-        only: vec!["fig2-motile-strong".into()],
-        ..Default::default()
-    };
+    let base = fig2_seed1_for_2ms();
     let versus = vec!["fluid.scheme=divergence-free".to_string()];
     let other = Options {
         sets: versus.clone(),
