@@ -7,6 +7,7 @@
 
 mod common;
 
+use biofilm_ib::model::implicit::ImplicitScheme;
 use biofilm_ib::model::Model;
 use biofilm_ib::numerics::chain::ChainMatrix;
 use biofilm_ib::numerics::units::UM;
@@ -143,9 +144,29 @@ fn solved_work(
     want_increment: bool,
     (seed, amp): (u64, f64),
 ) -> (biofilm_ib::model::implicit::ImplicitWork, Vec<[f64; 2]>) {
+    let scheme = biofilm_ib::model::implicit::ImplicitScheme::BackwardEuler;
+    solved_work_by(
+        m,
+        &m.state.walls,
+        rings,
+        (dt, scheme),
+        want_increment,
+        (seed, amp),
+    )
+}
+
+/// [`solved_work`] for `walls` (e.g. none) and the scheme given.
+fn solved_work_by(
+    m: &Model,
+    walls: &[biofilm_ib::model::structure::Wall],
+    rings: &[biofilm_ib::model::structure::Ring],
+    (dt, scheme): (f64, biofilm_ib::model::implicit::ImplicitScheme),
+    want_increment: bool,
+    (seed, amp): (u64, f64),
+) -> (biofilm_ib::model::implicit::ImplicitWork, Vec<[f64; 2]>) {
     use biofilm_ib::model::implicit::{ImplicitWork, Weights};
     use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
-    let (grid, walls) = (m.params.grid, &m.state.walls);
+    let grid = m.params.grid;
     let mut x: Vec<[f64; 2]> = walls.iter().flat_map(|w| w.points.clone()).collect();
     x.extend(rings.iter().flat_map(|r| r.points.clone()));
     let np = x.len();
@@ -153,6 +174,7 @@ fn solved_work(
     compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
     let mut work = ImplicitWork::default();
     work.want_increment = want_increment;
+    work.scheme = scheme;
     work.prepare(&grid, 1.0, dt, Weights::Kernel(&w), walls, rings.iter(), np)
         .unwrap();
     let mut rng = Lcg(seed);
@@ -227,7 +249,19 @@ fn implicit_force_increment_is_the_elastic_forces_derivative() {
     // A step short enough that ζ + ΔtH is well conditioned (cond ≈ 10),
     // so that the finite differences along the solved V are accurate.
     let dt = 1e-7;
-    let (work, _) = solved_work(&m, &rings, dt, true, (3, 100.0));
+    for scheme in [ImplicitScheme::BackwardEuler, ImplicitScheme::Rosenbrock] {
+        let (work, _) = solved_work_by(&m, walls, &rings, (dt, scheme), true, (3, 100.0));
+        increment_is_the_derivative(walls, &rings, &work, dt);
+    }
+}
+
+/// The rings' part of [`implicit_force_increment_is_the_elastic_forces_derivative`].
+fn increment_is_the_derivative(
+    walls: &[biofilm_ib::model::structure::Wall],
+    rings: &[biofilm_ib::model::structure::Ring],
+    work: &biofilm_ib::model::implicit::ImplicitWork,
+    dt: f64,
+) {
     let v = work.v.clone();
     let e = work.increment.clone();
     // Finite differences of the rings' forces along V.
@@ -258,8 +292,72 @@ fn implicit_force_increment_is_the_elastic_forces_derivative() {
         }
         // Central differences would do better; one-sided ones at this ε are
         // good to ~1e-5 (measured 4e-6 and 1e-6).
-        assert!(err <= 1e-4 * scale, "ring {i}: {err:e} against {scale:e}");
+        assert!(
+            err <= 1e-4 * scale,
+            "{:?}, ring {i}: {err:e} against {scale:e}",
+            work.scheme
+        );
         o += n;
+    }
+}
+
+/// The Rosenbrock scheme is two backward-Euler solves with the stiffness
+/// scaled by γ: `V = γW₁ + (1 − γ)W₂`, `W₂ = R₁W₁`, `R₁ = (I + γZ)⁻¹`.
+/// With the diagonal drag `ζ = ρ/(Δt D)`, `Z = ΔtH/ζ ∝ Δt²`, so backward
+/// Euler at `√γ Δt` is `R₁`. Checked on Fig. 2's walls (γ of β = 1) and,
+/// separately, on a ring and a stretched ring (γ of β = 1.5), to
+/// rounding; and the two stages differ from one by far more than that.
+/// (The runs' walls and rings are solved mode by mode; those paths share
+/// the stage code, and the runs below measure them.)
+#[test]
+fn rosenbrock_is_two_backward_euler_solves() {
+    use biofilm_ib::model::implicit::{MODE_MARGIN, WALL_MODE_MARGIN};
+    let sc = scenario("fig2-motile-strong", &semi(2.5e-5));
+    let m = Model::from_scenario(&sc).unwrap();
+    let mut stretched = m.state.cells[0].ring.clone();
+    let c = stretched.centroid();
+    for p in stretched.points.iter_mut() {
+        p[0] = c[0] + 1.3 * (p[0] - c[0]);
+    }
+    let rings = [m.state.cells[1].ring.clone(), stretched];
+    let ros = ImplicitScheme::Rosenbrock;
+    let be = ImplicitScheme::BackwardEuler;
+    // A step short enough that the walls' and the rings' Z are of order
+    // one (at Fig. 2's 2.5e-5 s both are in the stiff limit, where the two
+    // schemes agree, R(z) → 1/z).
+    let dt = 5e-7;
+    for (walls, rings, margin) in [
+        (&m.state.walls[..], &[][..], WALL_MODE_MARGIN),
+        (&[][..], &rings[..], MODE_MARGIN),
+    ] {
+        let g = ros.gamma(margin);
+        let (v, u) = solved_work_by(&m, walls, rings, (dt, ros), false, (5, 0.1));
+        let (w1, _) = solved_work_by(&m, walls, rings, (g.sqrt() * dt, be), false, (5, 0.1));
+        // W₂ = R₁W₁: the same work solved again from W₁.
+        let mut w2 = solved_work_by(&m, walls, rings, (g.sqrt() * dt, be), false, (5, 0.1)).0;
+        w2.solve(&w1.v);
+        let (mut err, mut scale, mut apart, mut change) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for k in 0..u.len() {
+            for c in 0..2 {
+                let want = g * w1.v[k][c] + (1.0 - g) * w2.v[k][c];
+                err = err.max((v.v[k][c] - want).abs());
+                scale = scale.max(want.abs());
+                apart = apart.max((v.v[k][c] - w1.v[k][c]).abs());
+                change = change.max((w1.v[k][c] - u[k][c]).abs());
+            }
+        }
+        // To the factorisations' rounding (1.3e-8 measured at a step where
+        // the rings' Z reached 1e3).
+        assert!(
+            err <= 1e-7 * scale,
+            "β = {margin}: {err:e} against {scale:e}"
+        );
+        // The second stage changes what the first one did to U by a part
+        // of it, not by rounding.
+        assert!(
+            apart > 0.05 * change,
+            "β = {margin}: one stage is as good: {apart:e} against {change:e}"
+        );
     }
 }
 
@@ -491,6 +589,43 @@ fn semi_implicit_with_the_divergence_free_scheme_is_refused() {
     .to_string();
     assert!(
         e.contains("time.integrator") && e.contains("divergence-free"),
+        "{e}"
+    );
+}
+
+/// `time.implicit_scheme` names how the semi-implicit step is solved: set
+/// with the explicit integrator it is refused by key and value; unset it is
+/// Rosenbrock, and a run's scenario.toml leaves it out.
+#[test]
+fn implicit_scheme_is_the_semi_implicit_integrators_key() {
+    for scheme in ["rosenbrock", "backward-euler"] {
+        let e = Scenario::load(
+            "lone-swimmer",
+            &[format!("time.implicit_scheme=\"{scheme}\"")],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("time.implicit_scheme") && e.contains(scheme) && e.contains("semi-implicit"),
+            "{e}"
+        );
+    }
+    let sc = scenario("lone-swimmer", &semi(2.5e-5));
+    assert_eq!(sc.time.implicit_scheme, None);
+    let m = Model::from_scenario(&sc).unwrap();
+    assert_eq!(m.params.implicit_scheme, ImplicitScheme::Rosenbrock);
+    let e = Scenario::load(
+        "lone-swimmer",
+        &[
+            semi(2.5e-5),
+            vec!["time.implicit_scheme=\"crank-nicolson\"".into()],
+        ]
+        .concat(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("implicit_scheme") && e.contains("crank-nicolson"),
         "{e}"
     );
 }

@@ -39,6 +39,15 @@
 //! scheme, which it becomes as `Δt → 0`; equilibria are the explicit
 //! scheme's exactly (`V = 0` needs `U = 0`).
 //!
+//! **Two stages** ([`ImplicitScheme`], `time.implicit_scheme`). The formula
+//! above is backward Euler, `V = (I + Z)⁻¹U` with `Z = ΔtM̃H`. The default
+//! solves twice with one factorisation, `V = (I + γ²Z)(I + γZ)⁻²U` (a
+//! Rosenbrock method's repeated stage), which damps stiff modes alike and
+//! moves soft ones with the exact decay's second-order term, `γ` chosen
+//! for each structure's margin β. The scheme stays first order overall (the
+//! fluid sees `F(Xⁿ)` over the step); what the second stage removes is the
+//! over-damping `(β − ½)α²` of each soft mode of rate `α = ΔtMH`.
+//!
 //! **The mobility `M̃`**, measured once at the start (fluid steps from rest
 //! on a fluid of its own):
 //!
@@ -98,6 +107,60 @@ pub enum Integrator {
     SemiImplicit,
 }
 
+/// How the semi-implicit stage solves for `V` (scenario key
+/// `time.implicit_scheme`). With `Z = ΔtM̃H` a structure's stiffness
+/// against its modelled mobility, `V = R(Z)U`:
+///
+/// - backward Euler: `R(Z) = (I + Z)⁻¹`;
+/// - Rosenbrock: `R(Z) = (I + γ²Z)(I + γZ)⁻²`, two solves with one
+///   factorisation (ROS2's repeated stage, Verwer, Spee, Blom & Hundsdorfer,
+///   SIAM J. Sci. Comput. 20, 1999), `γ = 1 + √(1 − 1/(2β))` for a
+///   structure whose `M̃` is its measured mobility times β.
+///
+/// Both damp a stiff mode alike (`R(z) → 1/z`) and keep the stability
+/// bound `M ≤ 2M̃` (`zR(z) < 1`). For a soft mode, against the true
+/// one-step mobility `M = M̃/β`, a mode of rate `α = ΔtMH` is multiplied per
+/// step by `1 − α + (β − ½)α²` with backward Euler and by `1 − α + ½α² +
+/// O(α³)` — the exact decay's second-order term — with Rosenbrock.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ImplicitScheme {
+    /// One solve of `(M̃⁻¹ + ΔtH)V = M̃⁻¹U`.
+    BackwardEuler,
+    /// Two solves with `(M̃⁻¹ + γΔtH)`: `W₁ = R₁U`, `W₂ = R₁W₁`,
+    /// `V = γW₁ + (1 − γ)W₂` (`R₁ = (I + γZ)⁻¹`).
+    #[default]
+    Rosenbrock,
+}
+
+impl ImplicitScheme {
+    /// The scenario file's name of the scheme.
+    pub fn name(self) -> &'static str {
+        match self {
+            ImplicitScheme::BackwardEuler => "backward-euler",
+            ImplicitScheme::Rosenbrock => "rosenbrock",
+        }
+    }
+
+    /// `γ` of a structure whose modelled mobility is `margin` times its
+    /// measured one (1 for backward Euler).
+    pub fn gamma(self, margin: f64) -> f64 {
+        match self {
+            ImplicitScheme::BackwardEuler => 1.0,
+            ImplicitScheme::Rosenbrock => 1.0 + (1.0 - 0.5 / margin).max(0.0).sqrt(),
+        }
+    }
+
+    /// Solves in a structure: one stage for backward Euler, two for
+    /// Rosenbrock.
+    fn stages(self) -> usize {
+        match self {
+            ImplicitScheme::BackwardEuler => 1,
+            ImplicitScheme::Rosenbrock => 2,
+        }
+    }
+}
+
 /// Workspace of the semi-implicit stage.
 #[derive(Debug, Default)]
 pub struct ImplicitWork {
@@ -109,7 +172,7 @@ pub struct ImplicitWork {
     mats: Vec<ChainMatrix>,
     /// Each structure's first flat point, its point count, and how it is
     /// solved.
-    ranges: Vec<(usize, usize, Kind)>,
+    ranges: Vec<(usize, usize, Kind, f64)>,
     /// Chain matrices in use this step.
     chains: usize,
     /// Δt of the prepared matrices (s).
@@ -132,6 +195,8 @@ pub struct ImplicitWork {
     /// Compute `increment` too (off in a run: it costs two more transforms
     /// per mode-solved structure).
     pub want_increment: bool,
+    /// How `V` is solved for ([`ImplicitScheme`]).
+    pub scheme: ImplicitScheme,
     /// The walls are held at their anchors (`time.walls = "no-slip"`,
     /// [`super::no_slip`]): `V = 0` on them.
     pub fixed_walls: bool,
@@ -410,6 +475,8 @@ type Plan = std::sync::Arc<dyn rustfft::Fft<f64>>;
 /// relax tens of times too slowly, letting the fluid through the ring.
 pub struct Modes {
     n: usize,
+    /// β: `mobility` over the measured mobility.
+    margin: f64,
     /// `β M̂(θ_m)` per mode, row-major 2×2 (cm/s per dyn/cm).
     mobility: Vec<[C64; 4]>,
     /// `Ĥ₀(θ_m)` per mode, row-major 2×2 (dyn/cm²).
@@ -498,6 +565,7 @@ impl Modes {
             .collect();
         Modes {
             n,
+            margin,
             mobility,
             hessian,
             fwd,
@@ -647,9 +715,19 @@ impl Modes {
     }
 
     /// Solves the modes for `V` (`v`) from `U` (`u`), all in the
-    /// structure's frames; with `e`, also the force increment `−Δt H₀ V`.
-    fn solve(&mut self, dt: f64, u: &[[f64; 2]], v: &mut [[f64; 2]], e: Option<&mut [[f64; 2]]>) {
+    /// structure's frames, by `scheme`; with `e`, also the force increment
+    /// `−Δt H₀ V`.
+    fn solve(
+        &mut self,
+        dt: f64,
+        scheme: ImplicitScheme,
+        u: &[[f64; 2]],
+        v: &mut [[f64; 2]],
+        e: Option<&mut [[f64; 2]]>,
+    ) {
         let n = self.n;
+        let g = scheme.gamma(self.margin);
+        let two = scheme.stages() == 2;
         let [bx, by, ex, ey] = &mut self.buf;
         for j in 0..n {
             bx[j] = C64::new(u[j][0], 0.0);
@@ -658,18 +736,25 @@ impl Modes {
         self.fwd.process_with_scratch(bx, &mut self.scratch);
         self.fwd.process_with_scratch(by, &mut self.scratch);
         let one = C64::new(1.0, 0.0);
+        let gdt = g * dt;
         for m in 0..n {
             let c = &self.mobility[m];
             let h = &self.hessian[m];
-            let (r0, r1) = (bx[m], by[m]);
-            // A = I + Δt Ĉ Ĥ
-            let a00 = one + dt * (c[0] * h[0] + c[1] * h[2]);
-            let a01 = dt * (c[0] * h[1] + c[1] * h[3]);
-            let a10 = dt * (c[2] * h[0] + c[3] * h[2]);
-            let a11 = one + dt * (c[2] * h[1] + c[3] * h[3]);
+            // A = I + γΔt Ĉ Ĥ
+            let a00 = one + gdt * (c[0] * h[0] + c[1] * h[2]);
+            let a01 = gdt * (c[0] * h[1] + c[1] * h[3]);
+            let a10 = gdt * (c[2] * h[0] + c[3] * h[2]);
+            let a11 = one + gdt * (c[2] * h[1] + c[3] * h[3]);
             let det = a00 * a11 - a01 * a10;
-            let v0 = (a11 * r0 - a01 * r1) / det;
-            let v1 = (a00 * r1 - a10 * r0) / det;
+            let solve =
+                |r0: C64, r1: C64| ((a11 * r0 - a01 * r1) / det, (a00 * r1 - a10 * r0) / det);
+            let (mut v0, mut v1) = solve(bx[m], by[m]);
+            if two {
+                // V = γW₁ + (1 − γ)W₂, W₂ = A⁻¹W₁
+                let (w0, w1) = solve(v0, v1);
+                v0 = g * v0 + (1.0 - g) * w0;
+                v1 = g * v1 + (1.0 - g) * w1;
+            }
             bx[m] = v0;
             by[m] = v1;
             // Ê = −Δt Ĥ V̂
@@ -878,18 +963,20 @@ impl ImplicitWork {
         self.chains = 0;
         self.denses = 0;
         let scale = rho / dt;
+        let wall_gamma = self.scheme.gamma(WALL_MODE_MARGIN);
+        let ring_gamma = self.scheme.gamma(MODE_MARGIN);
         let mut o = 0;
         for (i, wall) in walls.iter().enumerate() {
             let n = wall.len();
             if self.fixed_walls {
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
-                self.ranges.push((o, n, Kind::Fixed));
+                self.ranges.push((o, n, Kind::Fixed, 1.0));
             } else if self.wall_modes.get(i).is_some_and(|m| m.is_some()) {
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
-                self.ranges.push((o, n, Kind::Wall(i)));
+                self.ranges.push((o, n, Kind::Wall(i), wall_gamma));
             } else {
-                self.start(n, 1, wall.closing.is_some(), scale, None, o);
-                self.assemble_wall(wall, dt);
+                self.start(n, 1, wall.closing.is_some(), scale, None, o, wall_gamma);
+                self.assemble_wall(wall, wall_gamma * dt);
                 self.finish(o)?;
             }
             o += n;
@@ -904,7 +991,7 @@ impl ImplicitWork {
             if modes && near_rest(ring) {
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
                 push_radial_frames(&ring.points, &mut self.frames);
-                self.ranges.push((o, n, Kind::Ring));
+                self.ranges.push((o, n, Kind::Ring, ring_gamma));
             } else if modes {
                 // (R B Rᵀ + Δt H) with B the modes' inverse mobility.
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
@@ -943,13 +1030,13 @@ impl ImplicitWork {
                         }
                     }
                 }
-                ring_hessian(d, ring, dt);
+                ring_hessian(d, ring, ring_gamma * dt);
                 d.factor().map_err(|_| Singular { first_point: o })?;
-                self.ranges.push((o, n, Kind::RingDense(i)));
+                self.ranges.push((o, n, Kind::RingDense(i), ring_gamma));
             } else {
                 self.frames.extend(std::iter::repeat_n([1.0, 0.0], n));
-                self.start(n, 2, true, scale, ring_mobility, o);
-                ring_hessian(self.current(), ring, dt);
+                self.start(n, 2, true, scale, ring_mobility, o, ring_gamma);
+                ring_hessian(self.current(), ring, ring_gamma * dt);
                 self.finish(o)?;
             }
             o += n;
@@ -972,7 +1059,8 @@ impl ImplicitWork {
         let want = self.want_increment;
         let (v, increment) = (&mut self.v, &mut self.increment);
         let mut chain = 0;
-        for &(o, n, kind) in &self.ranges {
+        let two = self.scheme.stages() == 2;
+        for &(o, n, kind, g) in &self.ranges {
             let r = o..o + n;
             if kind == Kind::Fixed {
                 // Held at the anchors (the no-slip walls): no motion, no
@@ -981,9 +1069,10 @@ impl ImplicitWork {
             } else if let Kind::Wall(i) = kind {
                 let wm = self.wall_modes[i].as_mut().expect("a wall with modes");
                 let e = want.then(|| &mut increment[r.clone()]);
-                wm.solve(self.dt, &u[r.clone()], &mut v[r.clone()], e);
+                wm.solve(self.dt, self.scheme, &u[r.clone()], &mut v[r.clone()], e);
             } else if let Kind::RingDense(i) = kind {
-                // rhs = B U; V = A⁻¹ rhs; −ΔtHV = B V − rhs = B (V − U).
+                // rhs = B U; W₁ = A⁻¹ rhs (A = B + γΔtH); with two stages
+                // W₂ = A⁻¹ B W₁ and V = γW₁ + (1 − γ)W₂.
                 let [lu, lv, le] = &mut self.local;
                 let frames = &self.frames[r.clone()];
                 lv.resize(n, [0.0; 2]);
@@ -997,9 +1086,31 @@ impl ImplicitWork {
                 for k in 0..n {
                     v[o + k] = [self.rhs[2 * k], self.rhs[2 * k + 1]];
                 }
+                // −ΔtHW₁ = B(W₁ − U)/γ, −ΔtHW₂ = B(W₂ − W₁)/γ, so
+                // −ΔtHV = B[(W₁ − U) + (V − W₁)/γ] (B(V − U) for one stage).
                 if want {
                     lu.clear();
                     lu.extend((o..o + n).map(|k| [v[k][0] - u[k][0], v[k][1] - u[k][1]]));
+                }
+                if two {
+                    circulant_mul(frames, &self.ring_inverse, &v[r.clone()], le, lv);
+                    self.rhs.clear();
+                    for b in lv.iter() {
+                        self.rhs.push(b[0]);
+                        self.rhs.push(b[1]);
+                    }
+                    self.dense[i].solve(&mut self.rhs);
+                    for k in 0..n {
+                        for c in 0..2 {
+                            let w1 = v[o + k][c];
+                            v[o + k][c] = g * w1 + (1.0 - g) * self.rhs[2 * k + c];
+                            if want {
+                                lu[k][c] += (v[o + k][c] - w1) / g;
+                            }
+                        }
+                    }
+                }
+                if want {
                     circulant_mul(
                         frames,
                         &self.ring_inverse,
@@ -1023,7 +1134,7 @@ impl ImplicitWork {
                 lu.extend(u[r.clone()].iter().zip(frames).map(|(q, f)| into(*q, *f)));
                 lv.resize(n, [0.0; 2]);
                 le.resize(n, [0.0; 2]);
-                modes.solve(self.dt, lu, lv, want.then_some(&mut le[..]));
+                modes.solve(self.dt, self.scheme, lu, lv, want.then_some(&mut le[..]));
                 for (k, f) in r.clone().zip(frames) {
                     v[k] = back(lv[k - o], *f);
                     if want {
@@ -1043,9 +1154,30 @@ impl ImplicitWork {
                 for k in r.clone() {
                     let j = 2 * (k - o);
                     v[k] = [self.rhs[j], self.rhs[j + 1]];
-                    // −ΔtHV = ζ(V − U)
-                    let z = self.zeta[k];
+                    // −ΔtHW₁ = ζ(W₁ − U)/γ
+                    let z = self.zeta[k] / g;
                     increment[k] = [z * (v[k][0] - u[k][0]), z * (v[k][1] - u[k][1])];
+                }
+                if two {
+                    self.rhs.clear();
+                    for k in r.clone() {
+                        let z = self.zeta[k];
+                        self.rhs.push(z * v[k][0]);
+                        self.rhs.push(z * v[k][1]);
+                    }
+                    m.solve(&mut self.rhs);
+                    for k in r.clone() {
+                        let j = 2 * (k - o);
+                        let w2 = [self.rhs[j], self.rhs[j + 1]];
+                        // −ΔtHV = γ(−ΔtHW₁) + (1 − γ)(−ΔtHW₂),
+                        // −ΔtHW₂ = ζ(W₂ − W₁)/γ
+                        let z = self.zeta[k] / g;
+                        for c in 0..2 {
+                            let e2 = z * (w2[c] - v[k][c]);
+                            increment[k][c] = g * increment[k][c] + (1.0 - g) * e2;
+                            v[k][c] = g * v[k][c] + (1.0 - g) * w2[c];
+                        }
+                    }
                 }
             }
         }
@@ -1208,98 +1340,107 @@ impl ImplicitWork {
             let p = positions[flat - first];
             [p[0] - cen[c][0], p[1] - cen[c][1]]
         };
-        let v0 = &self.v;
-        let dk = dt * k;
-        // Right-hand side and the preconditioner's blocks.
-        for &(ca, a, cb, b) in &self.link_ends {
-            let vb = v0[b];
-            let d0 = [v0[a][0] - vb[0], v0[a][1] - vb[1]];
-            let f = [-dk * d0[0], -dk * d0[1]];
-            let ra = lever(a, ca, &w.centroid);
-            add_wrench(&mut w.r[ca], ra, f, 1.0);
-            add_block(&mut w.pre[ca], ra, dk);
-            if let Some(cb) = cb {
-                let rb = lever(b, cb, &w.centroid);
-                add_wrench(&mut w.r[cb], rb, f, -1.0);
-                add_block(&mut w.pre[cb], rb, dk);
-            }
-        }
-        for m in w.pre.iter_mut() {
-            *m = inverse3(m);
-        }
         let dot = |a: &[[f64; 3]], b: &[[f64; 3]]| -> f64 {
             a.iter()
                 .zip(b)
                 .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
                 .sum()
         };
-        let b2 = dot(&w.r, &w.r);
-        if b2 == 0.0 {
-            w.positions = positions;
-            return;
-        }
         let apply_pre = |pre: &[[f64; 9]], r: &[[f64; 3]], z: &mut [[f64; 3]]| {
             for ((m, r), z) in pre.iter().zip(r).zip(z.iter_mut()) {
                 *z = mul3(m, r);
             }
         };
-        apply_pre(&w.pre, &w.r, &mut w.z);
-        w.p.copy_from_slice(&w.z);
-        let mut rz = dot(&w.r, &w.z);
+        // One pass for backward Euler; two for Rosenbrock, the second from
+        // W₁ = V⁰ + Rδ₁, adding (1 − γ)Rδ₂.
+        let g = self.scheme.gamma(MODE_MARGIN);
+        let dk = g * dt * k;
         w.iterations = 0;
-        for it in 0..RIGID_MAX_ITERATIONS {
-            // q = A p
-            for (q, p) in w.q.iter_mut().zip(&w.p) {
-                *q = mul3(&rigid.inv, p);
+        for pass in 0..self.scheme.stages() {
+            let v0 = &self.v;
+            for b in [&mut w.x, &mut w.r, &mut w.z, &mut w.p, &mut w.q] {
+                b.iter_mut().for_each(|x| *x = [0.0; 3]);
             }
+            w.pre.iter_mut().for_each(|m| *m = rigid.inv);
+            // Right-hand side and the preconditioner's blocks.
             for &(ca, a, cb, b) in &self.link_ends {
+                let vb = v0[b];
+                let d0 = [v0[a][0] - vb[0], v0[a][1] - vb[1]];
+                let f = [-dk * d0[0], -dk * d0[1]];
                 let ra = lever(a, ca, &w.centroid);
-                let mut d = rigid_velocity(&w.p[ca], ra);
-                let rb = cb.map(|cb| (cb, lever(b, cb, &w.centroid)));
-                if let Some((cb, rb)) = rb {
-                    let vb = rigid_velocity(&w.p[cb], rb);
-                    d = [d[0] - vb[0], d[1] - vb[1]];
-                }
-                let f = [dk * d[0], dk * d[1]];
-                add_wrench(&mut w.q[ca], ra, f, 1.0);
-                if let Some((cb, rb)) = rb {
-                    add_wrench(&mut w.q[cb], rb, f, -1.0);
+                add_wrench(&mut w.r[ca], ra, f, 1.0);
+                add_block(&mut w.pre[ca], ra, dk);
+                if let Some(cb) = cb {
+                    let rb = lever(b, cb, &w.centroid);
+                    add_wrench(&mut w.r[cb], rb, f, -1.0);
+                    add_block(&mut w.pre[cb], rb, dk);
                 }
             }
-            let alpha = rz / dot(&w.p, &w.q);
-            for i in 0..nc {
-                for c in 0..3 {
-                    w.x[i][c] += alpha * w.p[i][c];
-                    w.r[i][c] -= alpha * w.q[i][c];
-                }
+            for m in w.pre.iter_mut() {
+                *m = inverse3(m);
             }
-            w.iterations = it + 1;
-            if dot(&w.r, &w.r) <= 1e-20 * b2 {
+            let b2 = dot(&w.r, &w.r);
+            if b2 == 0.0 {
                 break;
             }
             apply_pre(&w.pre, &w.r, &mut w.z);
-            let rz_new = dot(&w.r, &w.z);
-            let beta = rz_new / rz;
-            rz = rz_new;
-            for (p, z) in w.p.iter_mut().zip(&w.z) {
-                for c in 0..3 {
-                    p[c] = z[c] + beta * p[c];
+            w.p.copy_from_slice(&w.z);
+            let mut rz = dot(&w.r, &w.z);
+            for _ in 0..RIGID_MAX_ITERATIONS {
+                // q = A p
+                for (q, p) in w.q.iter_mut().zip(&w.p) {
+                    *q = mul3(&rigid.inv, p);
+                }
+                for &(ca, a, cb, b) in &self.link_ends {
+                    let ra = lever(a, ca, &w.centroid);
+                    let mut d = rigid_velocity(&w.p[ca], ra);
+                    let rb = cb.map(|cb| (cb, lever(b, cb, &w.centroid)));
+                    if let Some((cb, rb)) = rb {
+                        let vb = rigid_velocity(&w.p[cb], rb);
+                        d = [d[0] - vb[0], d[1] - vb[1]];
+                    }
+                    let f = [dk * d[0], dk * d[1]];
+                    add_wrench(&mut w.q[ca], ra, f, 1.0);
+                    if let Some((cb, rb)) = rb {
+                        add_wrench(&mut w.q[cb], rb, f, -1.0);
+                    }
+                }
+                let alpha = rz / dot(&w.p, &w.q);
+                for i in 0..nc {
+                    for c in 0..3 {
+                        w.x[i][c] += alpha * w.p[i][c];
+                        w.r[i][c] -= alpha * w.q[i][c];
+                    }
+                }
+                w.iterations += 1;
+                if dot(&w.r, &w.r) <= 1e-20 * b2 {
+                    break;
+                }
+                apply_pre(&w.pre, &w.r, &mut w.z);
+                let rz_new = dot(&w.r, &w.z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                for (p, z) in w.p.iter_mut().zip(&w.z) {
+                    for c in 0..3 {
+                        p[c] = z[c] + beta * p[c];
+                    }
                 }
             }
-        }
-        // V = V⁰ + Rδ on every ring point.
-        let mut o = first;
-        for (c, (x, &n)) in w.x.iter().zip(&w.lens).enumerate() {
-            for k in o..o + n {
-                let r = [
-                    positions[k - first][0] - w.centroid[c][0],
-                    positions[k - first][1] - w.centroid[c][1],
-                ];
-                let dv = rigid_velocity(x, r);
-                self.v[k][0] += dv[0];
-                self.v[k][1] += dv[1];
+            // V += sRδ on every ring point (s = 1, then 1 − γ).
+            let scale = if pass == 0 { 1.0 } else { 1.0 - g };
+            let mut o = first;
+            for (c, (x, &n)) in w.x.iter().zip(&w.lens).enumerate() {
+                for k in o..o + n {
+                    let r = [
+                        positions[k - first][0] - w.centroid[c][0],
+                        positions[k - first][1] - w.centroid[c][1],
+                    ];
+                    let dv = rigid_velocity(x, r);
+                    self.v[k][0] += scale * dv[0];
+                    self.v[k][1] += scale * dv[1];
+                }
+                o += n;
             }
-            o += n;
         }
         w.positions = positions;
     }
@@ -1311,7 +1452,9 @@ impl ImplicitWork {
 
     /// Starts structure `self.ranges.len()`: `n` points from flat index `o`,
     /// `ζₖ` on both diagonal entries. `ring`: the ring drag's calibration,
-    /// for a ring; `None` for a wall (`ζₖ = ρ/(Δt Dₖ)`, `scale = ρ/Δt`).
+    /// for a ring; `None` for a wall (`ζₖ = ρ/(Δt Dₖ)`, `scale = ρ/Δt`);
+    /// `gamma` its scheme's `γ` ([`ImplicitScheme::gamma`]).
+    #[allow(clippy::too_many_arguments)]
     fn start(
         &mut self,
         n: usize,
@@ -1320,6 +1463,7 @@ impl ImplicitWork {
         scale: f64,
         ring: Option<RingMobility>,
         o: usize,
+        gamma: f64,
     ) {
         let s = self.chains;
         if self.mats.len() <= s {
@@ -1339,7 +1483,7 @@ impl ImplicitWork {
             m.add(2 * k + 1, 2 * k + 1, zeta);
             self.zeta.push(zeta);
         }
-        self.ranges.push((o, n, Kind::Chain));
+        self.ranges.push((o, n, Kind::Chain, gamma));
     }
 
     fn finish(&mut self, o: usize) -> Result<(), Singular> {

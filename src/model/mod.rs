@@ -57,6 +57,9 @@ pub struct Params {
     /// With the semi-implicit integrator, how the walls are held: tethered,
     /// or at their anchors by the no-slip condition's force ([`no_slip`]).
     pub walls: no_slip::Walls,
+    /// With the semi-implicit integrator, how `V` is solved for
+    /// ([`implicit::ImplicitScheme`]).
+    pub implicit_scheme: implicit::ImplicitScheme,
     /// Density (g/cm³).
     pub rho: f64,
     /// Viscosity (g/(cm·s)).
@@ -534,6 +537,7 @@ impl Model {
         if self.params.integrator != implicit::Integrator::SemiImplicit {
             return;
         }
+        self.work.implicit.scheme = self.params.implicit_scheme;
         let p = &self.params;
         let grid = p.grid;
         let ring = make_ring(p, [0.5 * grid.lx, 0.5 * grid.ly], 1.0, 0.0);

@@ -104,6 +104,13 @@ pub struct TimeSection {
     /// force, solved in the step; straight walls along x; docs/NUMERICS.md,
     /// "The walls held by their no-slip condition").
     pub walls: crate::model::no_slip::Walls,
+    /// With the semi-implicit integrator, how each structure's velocity is
+    /// solved for: `"rosenbrock"` (two solves with one factorisation,
+    /// second order in the soft modes; the default) or `"backward-euler"`
+    /// (one solve; docs/NUMERICS.md, "Two stages: the Rosenbrock scheme").
+    /// Unset: the default; set with the explicit integrator: refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub implicit_scheme: Option<crate::model::implicit::ImplicitScheme>,
 }
 
 /// `time.dt_s`: a number of seconds, or `"auto"` (read as NaN until
@@ -151,6 +158,7 @@ impl Default for TimeSection {
             max_cfl: 0.5,
             integrator: Integrator::Explicit,
             walls: crate::model::no_slip::Walls::Tethered,
+            implicit_scheme: None,
         }
     }
 }
@@ -1380,6 +1388,15 @@ impl Scenario {
                 "no-slip",
                 "holds the walls within the semi-implicit integrator's step: set time.integrator = \"semi-implicit\", or time.walls = \"tethered\"",
             ));
+        }
+        if let Some(s) = self.time.implicit_scheme {
+            if self.time.integrator != Integrator::SemiImplicit {
+                return Err(invalid(
+                    "time.implicit_scheme",
+                    s.name(),
+                    "is how the semi-implicit integrator solves its step: set time.integrator = \"semi-implicit\", or leave time.implicit_scheme out",
+                ));
+            }
         }
         if c.points != 0 && c.points < 3 {
             return Err(invalid(
