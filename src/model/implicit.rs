@@ -1445,7 +1445,8 @@ impl ImplicitWork {
         w.positions = positions;
     }
 
-    /// CG iterations of the last links' rigid solve.
+    /// CG iterations of the last links' rigid solve (both stages' with
+    /// Rosenbrock).
     pub fn rigid_iterations(&self) -> usize {
         self.rigid_work.iterations
     }
