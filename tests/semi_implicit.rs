@@ -307,8 +307,9 @@ fn increment_is_the_derivative(
 /// Euler at `√γ Δt` is `R₁`. Checked on Fig. 2's walls (γ of β = 1) and,
 /// separately, on a ring and a stretched ring (γ of β = 1.5), to
 /// rounding; and the two stages differ from one by far more than that.
-/// (The runs' walls and rings are solved mode by mode; those paths share
-/// the stage code, and the runs below measure them.)
+/// (The runs' walls and rings are solved mode by mode; the runs in this
+/// file — the swimmer, the ellipses, the near-wall cells — take that path
+/// with the default form.)
 #[test]
 fn rosenbrock_is_two_backward_euler_solves() {
     use biofilm_ib::model::implicit::{MODE_MARGIN, WALL_MODE_MARGIN};
@@ -612,8 +613,20 @@ fn implicit_scheme_is_the_semi_implicit_integrators_key() {
     }
     let sc = scenario("lone-swimmer", &semi(2.5e-5));
     assert_eq!(sc.time.implicit_scheme, None);
+    assert!(!sc.to_toml().contains("implicit_scheme"));
     let m = Model::from_scenario(&sc).unwrap();
     assert_eq!(m.params.implicit_scheme, ImplicitScheme::Rosenbrock);
+    let set = [
+        semi(2.5e-5),
+        vec!["time.implicit_scheme=\"backward-euler\"".into()],
+    ]
+    .concat();
+    let sc = scenario("lone-swimmer", &set);
+    assert!(sc
+        .to_toml()
+        .contains("implicit_scheme = \"backward-euler\""));
+    let m = Model::from_scenario(&sc).unwrap();
+    assert_eq!(m.params.implicit_scheme, ImplicitScheme::BackwardEuler);
     let e = Scenario::load(
         "lone-swimmer",
         &[

@@ -1075,14 +1075,9 @@ impl ImplicitWork {
                 // W₂ = A⁻¹ B W₁ and V = γW₁ + (1 − γ)W₂.
                 let [lu, lv, le] = &mut self.local;
                 let frames = &self.frames[r.clone()];
+                let stage = (frames, &self.ring_inverse[..], &self.dense[i]);
                 lv.resize(n, [0.0; 2]);
-                circulant_mul(frames, &self.ring_inverse, &u[r.clone()], le, lv);
-                self.rhs.clear();
-                for b in lv.iter() {
-                    self.rhs.push(b[0]);
-                    self.rhs.push(b[1]);
-                }
-                self.dense[i].solve(&mut self.rhs);
+                dense_solve(stage, &u[r.clone()], (le, lv), &mut self.rhs);
                 for k in 0..n {
                     v[o + k] = [self.rhs[2 * k], self.rhs[2 * k + 1]];
                 }
@@ -1093,13 +1088,7 @@ impl ImplicitWork {
                     lu.extend((o..o + n).map(|k| [v[k][0] - u[k][0], v[k][1] - u[k][1]]));
                 }
                 if two {
-                    circulant_mul(frames, &self.ring_inverse, &v[r.clone()], le, lv);
-                    self.rhs.clear();
-                    for b in lv.iter() {
-                        self.rhs.push(b[0]);
-                        self.rhs.push(b[1]);
-                    }
-                    self.dense[i].solve(&mut self.rhs);
+                    dense_solve(stage, &v[r.clone()], (le, lv), &mut self.rhs);
                     for k in 0..n {
                         for c in 0..2 {
                             let w1 = v[o + k][c];
@@ -1144,13 +1133,7 @@ impl ImplicitWork {
             } else {
                 let m = &mut self.mats[chain];
                 chain += 1;
-                self.rhs.clear();
-                for k in r.clone() {
-                    let z = self.zeta[k];
-                    self.rhs.push(z * u[k][0]);
-                    self.rhs.push(z * u[k][1]);
-                }
-                m.solve(&mut self.rhs);
+                drag_solve(m, &self.zeta[r.clone()], &u[r.clone()], &mut self.rhs);
                 for k in r.clone() {
                     let j = 2 * (k - o);
                     v[k] = [self.rhs[j], self.rhs[j + 1]];
@@ -1159,13 +1142,7 @@ impl ImplicitWork {
                     increment[k] = [z * (v[k][0] - u[k][0]), z * (v[k][1] - u[k][1])];
                 }
                 if two {
-                    self.rhs.clear();
-                    for k in r.clone() {
-                        let z = self.zeta[k];
-                        self.rhs.push(z * v[k][0]);
-                        self.rhs.push(z * v[k][1]);
-                    }
-                    m.solve(&mut self.rhs);
+                    drag_solve(m, &self.zeta[r.clone()], &v[r.clone()], &mut self.rhs);
                     for k in r.clone() {
                         let j = 2 * (k - o);
                         let w2 = [self.rhs[j], self.rhs[j + 1]];
@@ -1563,6 +1540,35 @@ fn ring_hessian(matrix: &mut impl Symmetric, ring: &Ring, dt: f64) {
             }
         }
     }
+}
+
+/// One stage of a structure solved by its banded matrix `m` (factored
+/// `ζ + γΔtH`): `rhs ← m⁻¹ ζx`, interleaved (x and y of each point).
+fn drag_solve(m: &mut ChainMatrix, zeta: &[f64], x: &[[f64; 2]], rhs: &mut Vec<f64>) {
+    rhs.clear();
+    for (z, q) in zeta.iter().zip(x) {
+        rhs.push(z * q[0]);
+        rhs.push(z * q[1]);
+    }
+    m.solve(rhs);
+}
+
+/// One stage of a ring solved by its dense matrix (factored `B + γΔtH`,
+/// `B` the modes' inverse mobility in the ring's `frames`): `rhs ← A⁻¹ Bx`,
+/// interleaved; `local` and `bx` are scratch.
+fn dense_solve(
+    (frames, blocks, matrix): (&[[f64; 2]], &[[f64; 4]], &DenseSpd),
+    x: &[[f64; 2]],
+    (local, bx): (&mut Vec<[f64; 2]>, &mut Vec<[f64; 2]>),
+    rhs: &mut Vec<f64>,
+) {
+    circulant_mul(frames, blocks, x, local, bx);
+    rhs.clear();
+    for b in bx.iter() {
+        rhs.push(b[0]);
+        rhs.push(b[1]);
+    }
+    matrix.solve(rhs);
 }
 
 /// `out_j = Σ_k R_j B(j − k) R_kᵀ x_k`: the circulant blocks `B` of a
