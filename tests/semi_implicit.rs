@@ -9,7 +9,7 @@ mod common;
 
 use biofilm_ib::model::implicit::ImplicitScheme;
 use biofilm_ib::model::Model;
-use biofilm_ib::numerics::chain::ChainMatrix;
+use biofilm_ib::numerics::chain::{ChainMatrix, DenseSpd};
 use biofilm_ib::numerics::units::UM;
 use biofilm_ib::scenario::Scenario;
 use biofilm_ib::studies::integrators as si;
@@ -108,6 +108,62 @@ fn chain_solve_matches_a_dense_solve() {
             "n={n} kd={kd} p={p}: error {err:e} of {scale:e}"
         );
     }
+}
+
+/// Random dense SPD matrices of the rings' sizes (`2N` unknowns, and sizes
+/// that are not multiples of the solve's four running sums), filled
+/// through `add` and `entries_mut` alike: the Cholesky solve equals the
+/// dense elimination, and an indefinite one is refused.
+#[test]
+fn dense_cholesky_matches_a_dense_solve() {
+    let mut rng = Lcg(11);
+    for n in [1, 2, 3, 5, 7, 24, 33, 48] {
+        let mut a = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            for j in 0..i {
+                let v = rng.next();
+                a[i][j] = v;
+                a[j][i] = v;
+            }
+        }
+        for i in 0..n {
+            a[i][i] = a[i].iter().map(|v| v.abs()).sum::<f64>() + 0.1 + rng.next().abs();
+        }
+        let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let reference = dense_solve(a.clone(), b.clone());
+        let scale = reference.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for through_entries in [false, true] {
+            let mut d = DenseSpd::default();
+            d.reset(n);
+            if through_entries {
+                for (e, v) in d.entries_mut().iter_mut().zip(a.iter().flatten()) {
+                    *e = *v;
+                }
+            } else {
+                for i in 0..n {
+                    for j in 0..=i {
+                        d.add(i, j, a[i][j]);
+                    }
+                }
+            }
+            d.factor().expect("SPD");
+            let mut x = b.clone();
+            d.solve(&mut x);
+            let err = x
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err <= 1e-12 * scale, "n={n}: error {err:e} of {scale:e}");
+        }
+    }
+    let mut d = DenseSpd::default();
+    d.reset(3);
+    d.add(0, 0, 1.0);
+    d.add(1, 0, 2.0);
+    d.add(1, 1, 1.0);
+    d.add(2, 2, 1.0);
+    assert!(d.factor().is_err());
 }
 
 /// A matrix that is not positive definite is refused, not solved.
@@ -823,4 +879,139 @@ fn semi_implicit_runs_the_growth_channel() {
         m.step().unwrap();
     }
     assert!(m.state.cells.iter().all(|c| c.ring.area().is_finite()));
+}
+
+/// The links' rigid solve (`ImplicitWork::link_correction`) assembles its
+/// matrix in blocks per linked pair of cells; here its result is checked
+/// against the equation written link by link. Fig. 2's seven first cells,
+/// linked point to point at random (several links between one pair, both
+/// orders of a pair, and links to a wall point), a random `V⁰`: the
+/// correction `V − V⁰` is a rigid motion `Rδ` of each cell, and `δ` solves
+/// `(M_R⁻¹ + ΔtRᵀK_LR)δ = −ΔtRᵀK_LV⁰` to the solve's 1e-10 (checked at
+/// 1e-8 of the right-hand side).
+#[test]
+fn links_rigid_solve_meets_its_equation_link_by_link() {
+    use biofilm_ib::model::implicit::{ImplicitWork, RigidMobility};
+    let sc = scenario("fig2-motile-strong", &semi(2.5e-5));
+    let m = Model::from_scenario(&sc).unwrap();
+    let rings: Vec<_> = m.state.cells.iter().map(|c| c.ring.clone()).collect();
+    let nw: usize = m.state.walls.iter().map(|w| w.len()).sum();
+    let nr: usize = rings.iter().map(|r| r.len()).sum();
+    let np = nw + nr;
+    let mut starts = vec![nw];
+    for r in &rings {
+        starts.push(starts.last().unwrap() + r.len());
+    }
+    let nc = rings.len();
+    let mut rng = Lcg(5);
+    let mut pick = |n: usize| (((rng.next() + 0.5) * n as f64) as usize).min(n - 1);
+    let mut ends = vec![];
+    for _ in 0..40 {
+        let ca = pick(nc);
+        let a = starts[ca] + pick(rings[ca].len());
+        if pick(5) == 0 {
+            ends.push((ca, a, None, pick(nw)));
+        } else {
+            let cb = (ca + 1 + pick(nc - 1)) % nc;
+            ends.push((ca, a, Some(cb), starts[cb] + pick(rings[cb].len())));
+        }
+    }
+    // A rigid mobility of the order of the calibrated one (µm-sized cell).
+    // Links 10× stiffer than the cells' drag over a step: strongly coupled.
+    let (dt, k) = (2.5e-5, 1.0e5);
+    let inv = [3.0e-1, 0.02, 0.0, 0.02, 2.5e-1, 0.0, 0.0, 0.0, 1.0e-9];
+    let mut work = ImplicitWork::default();
+    work.scheme = ImplicitScheme::BackwardEuler;
+    work.rigid = Some(RigidMobility { inv });
+    work.link_ends = ends.clone();
+    let mut rng = Lcg(9);
+    let v0: Vec<[f64; 2]> = (0..np)
+        .map(|_| [rng.next() * 0.01, rng.next() * 0.01])
+        .collect();
+    work.v = v0.clone();
+    work.link_correction(dt, k, rings.iter(), nw);
+    // δ of each cell from its first two points' corrections.
+    let cen: Vec<[f64; 2]> = rings.iter().map(|r| r.centroid()).collect();
+    let lever = |p: usize, c: usize| {
+        let q = rings[c].points[p - starts[c]];
+        [q[0] - cen[c][0], q[1] - cen[c][1]]
+    };
+    let mut delta = vec![[0.0f64; 3]; nc];
+    for c in 0..nc {
+        let (p, q) = (starts[c], starts[c] + 1);
+        let dv = |i: usize| [work.v[i][0] - v0[i][0], work.v[i][1] - v0[i][1]];
+        let (rp, rq) = (lever(p, c), lever(q, c));
+        // dv = W + Ω r^⊥: Ω from the difference of the two points.
+        let (dp, dq) = (dv(p), dv(q));
+        let dr = [rq[0] - rp[0], rq[1] - rp[1]];
+        let om =
+            ((dq[1] - dp[1]) * dr[0] - (dq[0] - dp[0]) * dr[1]) / (dr[0] * dr[0] + dr[1] * dr[1]);
+        delta[c] = [dp[0] + om * rp[1], dp[1] - om * rp[0], om];
+        // Every point of the cell moved by that rigid motion.
+        for i in starts[c]..starts[c + 1] {
+            let r = lever(i, c);
+            let want = [delta[c][0] - om * r[1], delta[c][1] + om * r[0]];
+            let got = dv(i);
+            let tol = 1e-9 * (want[0].abs() + want[1].abs()).max(1e-12);
+            assert!((got[0] - want[0]).abs() <= tol && (got[1] - want[1]).abs() <= tol);
+        }
+    }
+    // The equation, link by link.
+    let rigid_v = |c: usize, r: [f64; 2]| {
+        [
+            delta[c][0] - delta[c][2] * r[1],
+            delta[c][1] + delta[c][2] * r[0],
+        ]
+    };
+    let mut lhs: Vec<[f64; 3]> = delta
+        .iter()
+        .map(|d| {
+            let mut out = [0.0; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    out[i] += inv[i * 3 + j] * d[j];
+                }
+            }
+            out
+        })
+        .collect();
+    let mut rhs = vec![[0.0f64; 3]; nc];
+    let wrench = |out: &mut [f64; 3], r: [f64; 2], f: [f64; 2], s: f64| {
+        out[0] += s * f[0];
+        out[1] += s * f[1];
+        out[2] += s * (r[0] * f[1] - r[1] * f[0]);
+    };
+    for &(ca, a, cb, b) in &ends {
+        let ra = lever(a, ca);
+        let mut d = rigid_v(ca, ra);
+        let rb = cb.map(|cb| (cb, lever(b, cb)));
+        if let Some((cb, rb)) = rb {
+            let vb = rigid_v(cb, rb);
+            d = [d[0] - vb[0], d[1] - vb[1]];
+        }
+        let f = [dt * k * d[0], dt * k * d[1]];
+        let f0 = [
+            -dt * k * (v0[a][0] - v0[b][0]),
+            -dt * k * (v0[a][1] - v0[b][1]),
+        ];
+        wrench(&mut lhs[ca], ra, f, 1.0);
+        wrench(&mut rhs[ca], ra, f0, 1.0);
+        if let Some((cb, rb)) = rb {
+            wrench(&mut lhs[cb], rb, f, -1.0);
+            wrench(&mut rhs[cb], rb, f0, -1.0);
+        }
+    }
+    let norm = |v: &[[f64; 3]]| v.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+    let res: Vec<[f64; 3]> = lhs
+        .iter()
+        .zip(&rhs)
+        .map(|(l, r)| [l[0] - r[0], l[1] - r[1], l[2] - r[2]])
+        .collect();
+    assert!(norm(&rhs) > 0.0);
+    assert!(
+        norm(&res) <= 1e-8 * norm(&rhs),
+        "residual {:e} of {:e}",
+        norm(&res),
+        norm(&rhs)
+    );
 }

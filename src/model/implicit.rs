@@ -88,7 +88,7 @@
 // The linear algebra reads as its formulas, with indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::numerics::chain::{ChainMatrix, DenseSpd, NotPositive};
+use crate::numerics::chain::{dot4, ChainMatrix, DenseSpd, NotPositive};
 use crate::numerics::delta::{BlobWeights, KernelWeights};
 use crate::numerics::grid::Grid;
 use serde::{Deserialize, Serialize};
@@ -301,13 +301,6 @@ fn rigid_velocity(d: &[f64; 3], r: [f64; 2]) -> [f64; 2] {
     [d[0] - d[2] * r[1], d[1] + d[2] * r[0]]
 }
 
-/// Adds `sign · (f, r × f)` to a cell's generalised force.
-fn add_wrench(out: &mut [f64; 3], r: [f64; 2], f: [f64; 2], sign: f64) {
-    out[0] += sign * f[0];
-    out[1] += sign * f[1];
-    out[2] += sign * (r[0] * f[1] - r[1] * f[0]);
-}
-
 /// Adds `c gᵀg` to a 3×3 block, `g = [I | r^⊥]` the rigid map at lever `r`.
 fn add_block(m: &mut [f64; 9], r: [f64; 2], c: f64) {
     let (x, y) = (r[0], r[1]);
@@ -319,11 +312,18 @@ fn add_block(m: &mut [f64; 9], r: [f64; 2], c: f64) {
     }
 }
 
-fn mul3(m: &[f64; 9], v: &[f64; 3]) -> [f64; 3] {
+/// `c gₐᵀg_b`, `g = [I | r^⊥]` the rigid map at levers `ra`, `rb`.
+fn cross_block(ra: [f64; 2], rb: [f64; 2], c: f64) -> [f64; 9] {
     [
-        m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
-        m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
-        m[6] * v[0] + m[7] * v[1] + m[8] * v[2],
+        c,
+        0.0,
+        -c * rb[1],
+        0.0,
+        c,
+        c * rb[0],
+        -c * ra[1],
+        c * ra[0],
+        c * (ra[0] * rb[0] + ra[1] * rb[1]),
     ]
 }
 
@@ -745,9 +745,13 @@ impl Modes {
             let a01 = gdt * (c[0] * h[1] + c[1] * h[3]);
             let a10 = gdt * (c[2] * h[0] + c[3] * h[2]);
             let a11 = one + gdt * (c[2] * h[1] + c[3] * h[3]);
-            let det = a00 * a11 - a01 * a10;
-            let solve =
-                |r0: C64, r1: C64| ((a11 * r0 - a01 * r1) / det, (a00 * r1 - a10 * r0) / det);
+            let inv_det = one / (a00 * a11 - a01 * a10);
+            let solve = |r0: C64, r1: C64| {
+                (
+                    (a11 * r0 - a01 * r1) * inv_det,
+                    (a00 * r1 - a10 * r0) * inv_det,
+                )
+            };
             let (mut v0, mut v1) = solve(bx[m], by[m]);
             if two {
                 // V = γW₁ + (1 − γ)W₂, W₂ = A⁻¹W₁
@@ -853,14 +857,92 @@ struct RigidWork {
     centroid: Vec<[f64; 2]>,
     lens: Vec<usize>,
     positions: Vec<[f64; 2]>,
-    x: Vec<[f64; 3]>,
-    r: Vec<[f64; 3]>,
-    z: Vec<[f64; 3]>,
-    p: Vec<[f64; 3]>,
-    q: Vec<[f64; 3]>,
-    pre: Vec<[f64; 9]>,
+    // The CG's vectors.
+    x: Soa3,
+    r: Soa3,
+    z: Soa3,
+    p: Soa3,
+    q: Soa3,
+    /// The inverses of the diagonal blocks (the preconditioner).
+    pre: Soa9,
+    /// The matrix's diagonal blocks, one per cell, row-major (assembly).
+    diag9: Vec<[f64; 9]>,
+    /// The same blocks by entry.
+    diag: Soa9,
+    /// Its off-diagonal blocks, row-major: (row cell, column cell ≥ row
+    /// cell, block), one per linked pair after merging.
+    off: Vec<(usize, usize, [f64; 9])>,
+    /// The step's links, with their levers.
+    ends: Vec<LinkEnd>,
     /// CG iterations of the last step.
     iterations: usize,
+}
+
+/// The cells' 3-vectors `(W_x, W_y, Ω)` by component, each over the
+/// cells, so that the loops over cells vectorise.
+type Soa3 = [Vec<f64>; 3];
+
+/// The cells' 3×3 blocks by entry (row-major index), each over the cells.
+type Soa9 = [Vec<f64>; 9];
+
+/// Zeroes `v` for `n` cells.
+fn soa_zero<const K: usize>(v: &mut [Vec<f64>; K], n: usize) {
+    for c in v.iter_mut() {
+        c.clear();
+        c.resize(n, 0.0);
+    }
+}
+
+/// `out = m v`, cell by cell.
+fn soa_mul(m: &Soa9, v: &Soa3, out: &mut Soa3) {
+    let n = v[0].len();
+    let (v0, v1, v2) = (&v[0][..n], &v[1][..n], &v[2][..n]);
+    for (r, o) in out.iter_mut().enumerate() {
+        let (a, b, c) = (&m[3 * r][..n], &m[3 * r + 1][..n], &m[3 * r + 2][..n]);
+        let o = &mut o[..n];
+        for i in 0..n {
+            o[i] = a[i] * v0[i] + b[i] * v1[i] + c[i] * v2[i];
+        }
+    }
+}
+
+/// `Σ aᵢ·bᵢ` over the cells.
+fn soa_dot(a: &Soa3, b: &Soa3) -> f64 {
+    (0..3).map(|c| dot4(&a[c], &b[c])).sum()
+}
+
+/// Cell `i`'s 3-vector.
+fn soa_get(v: &Soa3, i: usize) -> [f64; 3] {
+    [v[0][i], v[1][i], v[2][i]]
+}
+
+/// Adds `sign · (f, r × f)` to cell `i`'s generalised force.
+fn soa_add_wrench(out: &mut Soa3, i: usize, r: [f64; 2], f: [f64; 2], sign: f64) {
+    out[0][i] += sign * f[0];
+    out[1][i] += sign * f[1];
+    out[2][i] += sign * (r[0] * f[1] - r[1] * f[0]);
+}
+
+/// Blocks by entry from `blocks`, one per cell.
+fn soa_blocks(blocks: impl Iterator<Item = [f64; 9]>, out: &mut Soa9) {
+    out.iter_mut().for_each(Vec::clear);
+    for m in blocks {
+        for (o, v) in out.iter_mut().zip(m) {
+            o.push(v);
+        }
+    }
+}
+
+/// One link of the links' rigid solve: flat point `a` of cell `ca` at
+/// lever `ra` from its centroid, to flat point `b`, of cell `end_b.0` at
+/// lever `end_b.1` (`None`: a wall point, held still).
+#[derive(Clone, Copy, Debug)]
+struct LinkEnd {
+    a: usize,
+    ca: usize,
+    ra: [f64; 2],
+    b: usize,
+    end_b: Option<(usize, [f64; 2])>,
 }
 
 /// Most CG iterations of the links' rigid solve.
@@ -1005,11 +1087,18 @@ impl ImplicitWork {
                 self.denses += 1;
                 let d = &mut self.dense[i];
                 d.reset(2 * n);
-                for j in 0..n {
+                let blocks = &self.ring_inverse[..n];
+                let a = d.entries_mut();
+                for (j, rows) in a.chunks_exact_mut(4 * n).enumerate() {
                     let fj = frames[j];
-                    for k in 0..n {
-                        let fk = frames[k];
-                        let b = &self.ring_inverse[(j + n - k) % n];
+                    let (r0, r1) = rows.split_at_mut(2 * n);
+                    for (k, ((fk, e0), e1)) in frames
+                        .iter()
+                        .zip(r0.chunks_exact_mut(2))
+                        .zip(r1.chunks_exact_mut(2))
+                        .enumerate()
+                    {
+                        let b = &blocks[if j >= k { j - k } else { j + n - k }];
                         // R_j B R_kᵀ, R = [[c, −s], [s, c]]
                         let rb = [
                             fj[0] * b[0] - fj[1] * b[2],
@@ -1017,17 +1106,10 @@ impl ImplicitWork {
                             fj[1] * b[0] + fj[0] * b[2],
                             fj[1] * b[1] + fj[0] * b[3],
                         ];
-                        let m = [
-                            rb[0] * fk[0] - rb[1] * fk[1],
-                            rb[0] * fk[1] + rb[1] * fk[0],
-                            rb[2] * fk[0] - rb[3] * fk[1],
-                            rb[2] * fk[1] + rb[3] * fk[0],
-                        ];
-                        for r in 0..2 {
-                            for c in 0..2 {
-                                d.add_one(2 * j + r, 2 * k + c, m[r * 2 + c]);
-                            }
-                        }
+                        e0[0] = rb[0] * fk[0] - rb[1] * fk[1];
+                        e0[1] = rb[0] * fk[1] + rb[1] * fk[0];
+                        e1[0] = rb[2] * fk[0] - rb[3] * fk[1];
+                        e1[1] = rb[2] * fk[1] + rb[3] * fk[0];
                     }
                 }
                 ring_hessian(d, ring, ring_gamma * dt);
@@ -1280,10 +1362,13 @@ impl ImplicitWork {
     /// stiffer than one link by as many times, and a clump of cells linked
     /// to each other moves in these rigid modes, which the fluid moves
     /// easily; the links' force on the rings' shapes stays explicit (the
-    /// shapes are barely mobile). Solved by conjugate gradients with each
-    /// cell's 3×3 block as preconditioner, to 1e-10 of the right-hand side.
-    /// `rings` are the cells' rings in order, `first` the flat index of the
-    /// first ring point.
+    /// shapes are barely mobile). The matrix is assembled once a step in
+    /// 3×3 blocks, a diagonal one per cell and an off-diagonal one per
+    /// linked pair of cells (`−γΔtk Σ gₐᵀg_b` over the pair's links,
+    /// `g = [I | r^⊥]` the rigid map at a link end's lever), and solved by
+    /// conjugate gradients with the diagonal blocks as preconditioner, to
+    /// 1e-10 of the right-hand side. `rings` are the cells' rings in order,
+    /// `first` the flat index of the first ring point.
     pub fn link_correction<'r>(
         &mut self,
         dt: f64,
@@ -1304,122 +1389,133 @@ impl ImplicitWork {
         w.positions.clear();
         w.positions
             .extend(rings.flat_map(|r| r.points.iter().copied()));
-        let (positions, w) = (std::mem::take(&mut w.positions), w);
         let nc = w.centroid.len();
-        for b in [&mut w.x, &mut w.r, &mut w.z, &mut w.p, &mut w.q] {
-            b.clear();
-            b.resize(nc, [0.0; 3]);
+        let g = self.scheme.gamma(MODE_MARGIN);
+        let dk = g * dt * k;
+        // The link ends' levers, and the matrix's blocks.
+        let lever = |flat: usize, c: usize| {
+            let p = w.positions[flat - first];
+            [p[0] - w.centroid[c][0], p[1] - w.centroid[c][1]]
+        };
+        w.diag9.clear();
+        w.diag9.resize(nc, rigid.inv);
+        w.ends.clear();
+        w.off.clear();
+        for &(ca, a, cb, b) in &self.link_ends {
+            let ra = lever(a, ca);
+            add_block(&mut w.diag9[ca], ra, dk);
+            let end_b = cb.map(|cb| {
+                let rb = lever(b, cb);
+                add_block(&mut w.diag9[cb], rb, dk);
+                // The block of row min(ca, cb), column max(ca, cb).
+                let ((i, ri), (j, rj)) = if ca <= cb {
+                    ((ca, ra), (cb, rb))
+                } else {
+                    ((cb, rb), (ca, ra))
+                };
+                w.off.push((i, j, cross_block(ri, rj, -dk)));
+                (cb, rb)
+            });
+            w.ends.push(LinkEnd {
+                a,
+                ca,
+                ra,
+                b,
+                end_b,
+            });
         }
-        w.pre.clear();
-        w.pre.resize(nc, rigid.inv);
-        // Flat point → its position, for the levers (rings only).
-        let lever = |flat: usize, c: usize, cen: &[[f64; 2]]| {
-            let p = positions[flat - first];
-            [p[0] - cen[c][0], p[1] - cen[c][1]]
-        };
-        let dot = |a: &[[f64; 3]], b: &[[f64; 3]]| -> f64 {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
-                .sum()
-        };
-        let apply_pre = |pre: &[[f64; 9]], r: &[[f64; 3]], z: &mut [[f64; 3]]| {
-            for ((m, r), z) in pre.iter().zip(r).zip(z.iter_mut()) {
-                *z = mul3(m, r);
+        w.off.sort_unstable_by_key(|e| (e.0, e.1));
+        w.off.dedup_by(|later, kept| {
+            let same = later.0 == kept.0 && later.1 == kept.1;
+            if same {
+                for (x, y) in kept.2.iter_mut().zip(&later.2) {
+                    *x += y;
+                }
+            }
+            same
+        });
+        soa_blocks(w.diag9.iter().copied(), &mut w.diag);
+        soa_blocks(w.diag9.iter().map(inverse3), &mut w.pre);
+        // q = A p from the blocks.
+        let apply = |diag: &Soa9, off: &[(usize, usize, [f64; 9])], p: &Soa3, q: &mut Soa3| {
+            soa_mul(diag, p, q);
+            for &(i, j, m) in off {
+                let (pi, pj) = (soa_get(p, i), soa_get(p, j));
+                for r in 0..3 {
+                    q[r][i] += m[3 * r] * pj[0] + m[3 * r + 1] * pj[1] + m[3 * r + 2] * pj[2];
+                    q[r][j] += m[r] * pi[0] + m[3 + r] * pi[1] + m[6 + r] * pi[2];
+                }
             }
         };
         // One pass for backward Euler; two for Rosenbrock, the second from
         // W₁ = V⁰ + Rδ₁, adding (1 − γ)Rδ₂.
-        let g = self.scheme.gamma(MODE_MARGIN);
-        let dk = g * dt * k;
         w.iterations = 0;
         for pass in 0..self.scheme.stages() {
             let v0 = &self.v;
             for b in [&mut w.x, &mut w.r, &mut w.z, &mut w.p, &mut w.q] {
-                b.iter_mut().for_each(|x| *x = [0.0; 3]);
+                soa_zero(b, nc);
             }
-            w.pre.iter_mut().for_each(|m| *m = rigid.inv);
-            // Right-hand side and the preconditioner's blocks.
-            for &(ca, a, cb, b) in &self.link_ends {
-                let vb = v0[b];
-                let d0 = [v0[a][0] - vb[0], v0[a][1] - vb[1]];
+            // Right-hand side −γΔt Rᵀ K_L V.
+            for e in &w.ends {
+                let vb = v0[e.b];
+                let d0 = [v0[e.a][0] - vb[0], v0[e.a][1] - vb[1]];
                 let f = [-dk * d0[0], -dk * d0[1]];
-                let ra = lever(a, ca, &w.centroid);
-                add_wrench(&mut w.r[ca], ra, f, 1.0);
-                add_block(&mut w.pre[ca], ra, dk);
-                if let Some(cb) = cb {
-                    let rb = lever(b, cb, &w.centroid);
-                    add_wrench(&mut w.r[cb], rb, f, -1.0);
-                    add_block(&mut w.pre[cb], rb, dk);
+                soa_add_wrench(&mut w.r, e.ca, e.ra, f, 1.0);
+                if let Some((cb, rb)) = e.end_b {
+                    soa_add_wrench(&mut w.r, cb, rb, f, -1.0);
                 }
             }
-            for m in w.pre.iter_mut() {
-                *m = inverse3(m);
-            }
-            let b2 = dot(&w.r, &w.r);
+            let b2 = soa_dot(&w.r, &w.r);
             if b2 == 0.0 {
                 break;
             }
-            apply_pre(&w.pre, &w.r, &mut w.z);
-            w.p.copy_from_slice(&w.z);
-            let mut rz = dot(&w.r, &w.z);
+            soa_mul(&w.pre, &w.r, &mut w.z);
+            for (p, z) in w.p.iter_mut().zip(&w.z) {
+                p.copy_from_slice(z);
+            }
+            let mut rz = soa_dot(&w.r, &w.z);
             for _ in 0..RIGID_MAX_ITERATIONS {
-                // q = A p
-                for (q, p) in w.q.iter_mut().zip(&w.p) {
-                    *q = mul3(&rigid.inv, p);
-                }
-                for &(ca, a, cb, b) in &self.link_ends {
-                    let ra = lever(a, ca, &w.centroid);
-                    let mut d = rigid_velocity(&w.p[ca], ra);
-                    let rb = cb.map(|cb| (cb, lever(b, cb, &w.centroid)));
-                    if let Some((cb, rb)) = rb {
-                        let vb = rigid_velocity(&w.p[cb], rb);
-                        d = [d[0] - vb[0], d[1] - vb[1]];
-                    }
-                    let f = [dk * d[0], dk * d[1]];
-                    add_wrench(&mut w.q[ca], ra, f, 1.0);
-                    if let Some((cb, rb)) = rb {
-                        add_wrench(&mut w.q[cb], rb, f, -1.0);
-                    }
-                }
-                let alpha = rz / dot(&w.p, &w.q);
-                for i in 0..nc {
-                    for c in 0..3 {
-                        w.x[i][c] += alpha * w.p[i][c];
-                        w.r[i][c] -= alpha * w.q[i][c];
+                apply(&w.diag, &w.off, &w.p, &mut w.q);
+                let alpha = rz / soa_dot(&w.p, &w.q);
+                for c in 0..3 {
+                    let (x, r) = (&mut w.x[c][..nc], &mut w.r[c][..nc]);
+                    let (p, q) = (&w.p[c][..nc], &w.q[c][..nc]);
+                    for i in 0..nc {
+                        x[i] += alpha * p[i];
+                        r[i] -= alpha * q[i];
                     }
                 }
                 w.iterations += 1;
-                if dot(&w.r, &w.r) <= 1e-20 * b2 {
+                if soa_dot(&w.r, &w.r) <= 1e-20 * b2 {
                     break;
                 }
-                apply_pre(&w.pre, &w.r, &mut w.z);
-                let rz_new = dot(&w.r, &w.z);
+                soa_mul(&w.pre, &w.r, &mut w.z);
+                let rz_new = soa_dot(&w.r, &w.z);
                 let beta = rz_new / rz;
                 rz = rz_new;
                 for (p, z) in w.p.iter_mut().zip(&w.z) {
-                    for c in 0..3 {
-                        p[c] = z[c] + beta * p[c];
+                    for (p, z) in p.iter_mut().zip(z) {
+                        *p = z + beta * *p;
                     }
                 }
             }
             // V += sRδ on every ring point (s = 1, then 1 − γ).
             let scale = if pass == 0 { 1.0 } else { 1.0 - g };
             let mut o = first;
-            for (c, (x, &n)) in w.x.iter().zip(&w.lens).enumerate() {
+            for (c, &n) in w.lens.iter().enumerate() {
+                let x = soa_get(&w.x, c);
                 for k in o..o + n {
                     let r = [
-                        positions[k - first][0] - w.centroid[c][0],
-                        positions[k - first][1] - w.centroid[c][1],
+                        w.positions[k - first][0] - w.centroid[c][0],
+                        w.positions[k - first][1] - w.centroid[c][1],
                     ];
-                    let dv = rigid_velocity(x, r);
+                    let dv = rigid_velocity(&x, r);
                     self.v[k][0] += scale * dv[0];
                     self.v[k][1] += scale * dv[1];
                 }
                 o += n;
             }
         }
-        w.positions = positions;
     }
 
     /// CG iterations of the last links' rigid solve (both stages' with
@@ -1589,8 +1685,12 @@ fn circulant_mul(
     );
     for j in 0..n {
         let mut z = [0.0; 2];
-        for (k, y) in local.iter().enumerate() {
-            let b = &blocks[(j + n - k) % n];
+        // B(j − k) for k = 0, 1, …: blocks j, j − 1, …, 0, n − 1, …, j + 1.
+        let bs = blocks[..=j]
+            .iter()
+            .rev()
+            .chain(blocks[j + 1..n].iter().rev());
+        for (b, y) in bs.zip(local.iter()) {
             z[0] += b[0] * y[0] + b[1] * y[1];
             z[1] += b[2] * y[0] + b[3] * y[1];
         }

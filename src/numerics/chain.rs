@@ -249,46 +249,71 @@ impl DenseSpd {
         }
     }
 
-    /// Cholesky in place.
+    /// The entries, row-major `n × n`, to fill before factoring (the
+    /// caller keeps the matrix symmetric).
+    pub fn entries_mut(&mut self) -> &mut [f64] {
+        &mut self.a
+    }
+
+    /// Cholesky `A = LLᵀ` in place, by rows (left-looking): row `i` of `L`
+    /// left of the diagonal is `Lᵢⱼ = (Aᵢⱼ − Lᵢ,..ⱼ·Lⱼ,..ⱼ)/Lⱼⱼ`, each a
+    /// dot product of two contiguous row prefixes (Golub & Van Loan,
+    /// §4.2.5), summed four at a time. Only the lower triangle is read;
+    /// it holds `L` after.
     pub fn factor(&mut self) -> Result<(), NotPositive> {
         let n = self.n;
         for j in 0..n {
-            let mut d = self.a[j * n + j];
-            for k in 0..j {
-                d -= self.a[j * n + k] * self.a[j * n + k];
-            }
+            let (head, rest) = self.a[..n * n].split_at_mut((j + 1) * n);
+            let rj = &mut head[j * n..];
+            let d = rj[j] - dot4(&rj[..j], &rj[..j]);
             if d.is_nan() || d <= 0.0 {
                 return Err(NotPositive(j));
             }
             let d = d.sqrt();
-            self.a[j * n + j] = d;
-            for i in j + 1..n {
-                let mut s = self.a[i * n + j];
-                for k in 0..j {
-                    s -= self.a[i * n + k] * self.a[j * n + k];
-                }
-                self.a[i * n + j] = s / d;
+            rj[j] = d;
+            let inv = 1.0 / d;
+            let rj = &rj[..j];
+            for row in rest.chunks_exact_mut(n) {
+                row[j] = (row[j] - dot4(&row[..j], rj)) * inv;
             }
         }
         Ok(())
     }
 
-    /// Solves `A x = b` in place after [`DenseSpd::factor`].
+    /// Solves `A x = b` in place after [`DenseSpd::factor`]: `Ly = b` by
+    /// row dot products, then `Lᵀx = y` by rows of `L` swept backward.
     pub fn solve(&self, b: &mut [f64]) {
         let n = self.n;
-        for i in 0..n {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= self.a[i * n + k] * b[k];
-            }
-            b[i] = s / self.a[i * n + i];
+        if n == 0 {
+            return;
         }
-        for i in (0..n).rev() {
-            let mut s = b[i];
-            for k in i + 1..n {
-                s -= self.a[k * n + i] * b[k];
+        for (i, row) in self.a.chunks_exact(n).enumerate().take(n) {
+            b[i] = (b[i] - dot4(&row[..i], &b[..i])) / row[i];
+        }
+        for (i, row) in self.a.chunks_exact(n).enumerate().take(n).rev() {
+            let x = b[i] / row[i];
+            b[i] = x;
+            for (y, l) in b[..i].iter_mut().zip(&row[..i]) {
+                *y -= l * x;
             }
-            b[i] = s / self.a[i * n + i];
         }
     }
+}
+
+/// `Σ aₖbₖ` in four running sums (so that it vectorises).
+pub fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4
+        .remainder()
+        .iter()
+        .zip(b4.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in a4.zip(b4) {
+        for c in 0..4 {
+            s[c] += x[c] * y[c];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
