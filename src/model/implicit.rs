@@ -1075,7 +1075,9 @@ impl ImplicitWork {
                 push_radial_frames(&ring.points, &mut self.frames);
                 self.ranges.push((o, n, Kind::Ring, ring_gamma));
             } else if modes {
-                // (R B Rᵀ + Δt H) with B the modes' inverse mobility.
+                // In the points' frames (x = R x'): B + γΔt RᵀHR, with B the
+                // modes' inverse mobility, the same for every ring, and H
+                // banded, so only its blocks turn.
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
                 let f0 = self.frames.len();
                 push_radial_frames(&ring.points, &mut self.frames);
@@ -1090,35 +1092,25 @@ impl ImplicitWork {
                 let blocks = &self.ring_inverse[..n];
                 let a = d.entries_mut();
                 for (j, rows) in a.chunks_exact_mut(4 * n).enumerate() {
-                    let fj = frames[j];
                     let (r0, r1) = rows.split_at_mut(2 * n);
-                    for (k, ((fk, e0), e1)) in frames
+                    // B(j − k) for k = 0, 1, …
+                    let bs = blocks[..=j]
                         .iter()
-                        .zip(r0.chunks_exact_mut(2))
-                        .zip(r1.chunks_exact_mut(2))
-                        .enumerate()
+                        .rev()
+                        .chain(blocks[j + 1..].iter().rev());
+                    for ((b, e0), e1) in bs.zip(r0.chunks_exact_mut(2)).zip(r1.chunks_exact_mut(2))
                     {
-                        let b = &blocks[if j >= k { j - k } else { j + n - k }];
-                        // R_j B R_kᵀ, R = [[c, −s], [s, c]]
-                        let rb = [
-                            fj[0] * b[0] - fj[1] * b[2],
-                            fj[0] * b[1] - fj[1] * b[3],
-                            fj[1] * b[0] + fj[0] * b[2],
-                            fj[1] * b[1] + fj[0] * b[3],
-                        ];
-                        e0[0] = rb[0] * fk[0] - rb[1] * fk[1];
-                        e0[1] = rb[0] * fk[1] + rb[1] * fk[0];
-                        e1[0] = rb[2] * fk[0] - rb[3] * fk[1];
-                        e1[1] = rb[2] * fk[1] + rb[3] * fk[0];
+                        e0.copy_from_slice(&b[..2]);
+                        e1.copy_from_slice(&b[2..]);
                     }
                 }
-                ring_hessian(d, ring, ring_gamma * dt);
+                ring_hessian(d, ring, ring_gamma * dt, Some(frames));
                 d.factor().map_err(|_| Singular { first_point: o })?;
                 self.ranges.push((o, n, Kind::RingDense(i), ring_gamma));
             } else {
                 self.frames.extend(std::iter::repeat_n([1.0, 0.0], n));
                 self.start(n, 2, true, scale, ring_mobility, o, ring_gamma);
-                ring_hessian(self.current(), ring, ring_gamma * dt);
+                ring_hessian(self.current(), ring, ring_gamma * dt, None);
                 self.finish(o)?;
             }
             o += n;
@@ -1195,21 +1187,20 @@ impl ImplicitWork {
                 let modes = self.ring_modes.as_mut().expect("ring modes");
                 let [lu, lv, le] = &mut self.local;
                 let frames = &self.frames[r.clone()];
-                let into = |q: [f64; 2], f: [f64; 2]| {
-                    [q[0] * f[0] + q[1] * f[1], -q[0] * f[1] + q[1] * f[0]]
-                };
-                let back = |q: [f64; 2], f: [f64; 2]| {
-                    [q[0] * f[0] - q[1] * f[1], q[0] * f[1] + q[1] * f[0]]
-                };
                 lu.clear();
-                lu.extend(u[r.clone()].iter().zip(frames).map(|(q, f)| into(*q, *f)));
+                lu.extend(
+                    u[r.clone()]
+                        .iter()
+                        .zip(frames)
+                        .map(|(q, f)| into_frame(*q, *f)),
+                );
                 lv.resize(n, [0.0; 2]);
                 le.resize(n, [0.0; 2]);
                 modes.solve(self.dt, self.scheme, lu, lv, want.then_some(&mut le[..]));
                 for (k, f) in r.clone().zip(frames) {
-                    v[k] = back(lv[k - o], *f);
+                    v[k] = out_of_frame(lv[k - o], *f);
                     if want {
-                        increment[k] = back(le[k - o], *f);
+                        increment[k] = out_of_frame(le[k - o], *f);
                     }
                 }
             } else {
@@ -1584,7 +1575,14 @@ impl ImplicitWork {
         for (m, &l0) in wall.rest_length.iter().enumerate() {
             let b = Wall::segment_of(&wall.points, wall.closing, m);
             let mp = if m + 1 == n { 0 } else { m + 1 };
-            add_spring(matrix, m, mp, b, l0, dt * wall.stretch);
+            add_spring(
+                matrix,
+                (m, mp),
+                ([1.0, 0.0], [1.0, 0.0]),
+                b,
+                l0,
+                dt * wall.stretch,
+            );
         }
     }
 }
@@ -1608,26 +1606,47 @@ impl Symmetric for DenseSpd {
 }
 
 /// `Δt H` of a ring: each segment's spring, and the Gauss–Newton part of
-/// each vertex's bending, `S_b ∇c ∇cᵀ` over its three points.
-fn ring_hessian(matrix: &mut impl Symmetric, ring: &Ring, dt: f64) {
+/// each vertex's bending, `S_b ∇c ∇cᵀ` over its three points; with
+/// `frames`, `Δt RᵀHR` in the points' frames (`R` block-diagonal, point
+/// `k`'s block `[[c, −s], [s, c]]` of `frames[k] = (c, s)`).
+fn ring_hessian(matrix: &mut impl Symmetric, ring: &Ring, dt: f64, frames: Option<&[[f64; 2]]>) {
     let p = &ring.points;
     let n = p.len();
     let sb = dt * ring.k.bend;
+    let frame = |k: usize| frames.map_or([1.0, 0.0], |f| f[k]);
     for m in 0..n {
         let mp = if m + 1 == n { 0 } else { m + 1 };
         let mm = if m == 0 { n - 1 } else { m - 1 };
         let b = [p[mp][0] - p[m][0], p[mp][1] - p[m][1]];
-        add_spring(matrix, m, mp, b, ring.rest_length[m], dt * ring.k.stretch);
+        let ends = (frame(m), frame(mp));
+        add_spring(
+            matrix,
+            (m, mp),
+            ends,
+            b,
+            ring.rest_length[m],
+            dt * ring.k.stretch,
+        );
         if sb > 0.0 {
             let a = [p[m][0] - p[mm][0], p[m][1] - p[mm][1]];
-            // ∇c of c = a × b at vertex m (as Ring::elastic_forces).
+            // ∇c of c = a × b at vertex m (as Ring::elastic_forces), each
+            // point's part turned by Rᵀ.
+            let turn = |k: usize, g: [f64; 2]| {
+                let f = frame(k);
+                [f[0] * g[0] + f[1] * g[1], -f[1] * g[0] + f[0] * g[1]]
+            };
+            let (gm, g0, gp) = (
+                turn(mm, [-b[1], b[0]]),
+                turn(m, [a[1] + b[1], -(a[0] + b[0])]),
+                turn(mp, [-a[1], a[0]]),
+            );
             let g = [
-                (2 * mm, -b[1]),
-                (2 * mm + 1, b[0]),
-                (2 * m, a[1] + b[1]),
-                (2 * m + 1, -(a[0] + b[0])),
-                (2 * mp, -a[1]),
-                (2 * mp + 1, a[0]),
+                (2 * mm, gm[0]),
+                (2 * mm + 1, gm[1]),
+                (2 * m, g0[0]),
+                (2 * m + 1, g0[1]),
+                (2 * mp, gp[0]),
+                (2 * mp + 1, gp[1]),
             ];
             for (x, &(i, gi)) in g.iter().enumerate() {
                 for &(j, gj) in &g[..=x] {
@@ -1649,22 +1668,57 @@ fn drag_solve(m: &mut ChainMatrix, zeta: &[f64], x: &[[f64; 2]], rhs: &mut Vec<f
     m.solve(rhs);
 }
 
-/// One stage of a ring solved by its dense matrix (factored `B + γΔtH`,
-/// `B` the modes' inverse mobility in the ring's `frames`): `rhs ← A⁻¹ Bx`,
-/// interleaved; `local` and `bx` are scratch.
+/// One stage of a ring solved by its dense matrix (factored `B + γΔtRᵀHR`
+/// in the points' `frames`, `B` the modes' inverse mobility): `rhs ← R A⁻¹
+/// B Rᵀx`, interleaved; `local` and `bx` are scratch.
 fn dense_solve(
     (frames, blocks, matrix): (&[[f64; 2]], &[[f64; 4]], &DenseSpd),
     x: &[[f64; 2]],
     (local, bx): (&mut Vec<[f64; 2]>, &mut Vec<[f64; 2]>),
     rhs: &mut Vec<f64>,
 ) {
-    circulant_mul(frames, blocks, x, local, bx);
+    local.clear();
+    local.extend(x.iter().zip(frames).map(|(q, f)| into_frame(*q, *f)));
+    bx.resize(frames.len(), [0.0; 2]);
+    circulant_local(blocks, local, bx);
     rhs.clear();
     for b in bx.iter() {
         rhs.push(b[0]);
         rhs.push(b[1]);
     }
     matrix.solve(rhs);
+    for (y, f) in rhs.chunks_exact_mut(2).zip(frames) {
+        let g = out_of_frame([y[0], y[1]], *f);
+        y.copy_from_slice(&g);
+    }
+}
+
+/// `Rᵀq`, `R = [[c, −s], [s, c]]` of the frame `f = (c, s)`.
+fn into_frame(q: [f64; 2], f: [f64; 2]) -> [f64; 2] {
+    [q[0] * f[0] + q[1] * f[1], -q[0] * f[1] + q[1] * f[0]]
+}
+
+/// `Rq`.
+fn out_of_frame(q: [f64; 2], f: [f64; 2]) -> [f64; 2] {
+    [q[0] * f[0] - q[1] * f[1], q[0] * f[1] + q[1] * f[0]]
+}
+
+/// `out_j = Σ_k B(j − k) y_k`: the circulant blocks `B` applied to `y`.
+fn circulant_local(blocks: &[[f64; 4]], y: &[[f64; 2]], out: &mut [[f64; 2]]) {
+    let n = y.len();
+    for (j, o) in out[..n].iter_mut().enumerate() {
+        let mut z = [0.0; 2];
+        // B(j − k) for k = 0, 1, …: blocks j, j − 1, …, 0, n − 1, …, j + 1.
+        let bs = blocks[..=j]
+            .iter()
+            .rev()
+            .chain(blocks[j + 1..n].iter().rev());
+        for (b, y) in bs.zip(y) {
+            z[0] += b[0] * y[0] + b[1] * y[1];
+            z[1] += b[2] * y[0] + b[3] * y[1];
+        }
+        *o = z;
+    }
 }
 
 /// `out_j = Σ_k R_j B(j − k) R_kᵀ x_k`: the circulant blocks `B` of a
@@ -1676,26 +1730,11 @@ fn circulant_mul(
     local: &mut Vec<[f64; 2]>,
     out: &mut [[f64; 2]],
 ) {
-    let n = frames.len();
     local.clear();
-    local.extend(
-        x.iter()
-            .zip(frames)
-            .map(|(q, f)| [q[0] * f[0] + q[1] * f[1], -q[0] * f[1] + q[1] * f[0]]),
-    );
-    for j in 0..n {
-        let mut z = [0.0; 2];
-        // B(j − k) for k = 0, 1, …: blocks j, j − 1, …, 0, n − 1, …, j + 1.
-        let bs = blocks[..=j]
-            .iter()
-            .rev()
-            .chain(blocks[j + 1..n].iter().rev());
-        for (b, y) in bs.zip(local.iter()) {
-            z[0] += b[0] * y[0] + b[1] * y[1];
-            z[1] += b[2] * y[0] + b[3] * y[1];
-        }
-        let f = frames[j];
-        out[j] = [z[0] * f[0] - z[1] * f[1], z[0] * f[1] + z[1] * f[0]];
+    local.extend(x.iter().zip(frames).map(|(q, f)| into_frame(*q, *f)));
+    circulant_local(blocks, local, out);
+    for (o, f) in out.iter_mut().zip(frames) {
+        *o = out_of_frame(*o, *f);
     }
 }
 
@@ -1703,7 +1742,14 @@ fn circulant_mul(
 /// its transverse part dropped when compressed) between points `a` and `b`
 /// (`+K` on the two diagonal blocks, `−K` off them) for the segment
 /// `d = X_b − X_a` of rest length `l0`.
-fn add_spring(m: &mut impl Symmetric, a: usize, b: usize, d: [f64; 2], l0: f64, k: f64) {
+fn add_spring(
+    m: &mut impl Symmetric,
+    (a, b): (usize, usize),
+    (fa, fb): ([f64; 2], [f64; 2]),
+    d: [f64; 2],
+    l0: f64,
+    k: f64,
+) {
     if k <= 0.0 {
         return;
     }
@@ -1723,14 +1769,45 @@ fn add_spring(m: &mut impl Symmetric, a: usize, b: usize, d: [f64; 2], l0: f64, 
             k * (t[1] * t[1] + q * (1.0 - t[1] * t[1])),
         ],
     ];
+    let (kaa, kbb, kba) = (
+        turn_block(fa, &kk, fa),
+        turn_block(fb, &kk, fb),
+        turn_block(fb, &kk, fa),
+    );
     for r in 0..2 {
         for c in 0..2 {
             // add() mirrors (i, j) to (j, i): give each symmetric pair once.
             if c <= r {
-                m.add(2 * a + r, 2 * a + c, kk[r][c]);
-                m.add(2 * b + r, 2 * b + c, kk[r][c]);
+                m.add(2 * a + r, 2 * a + c, kaa[r][c]);
+                m.add(2 * b + r, 2 * b + c, kbb[r][c]);
             }
-            m.add(2 * b + r, 2 * a + c, -kk[r][c]);
+            m.add(2 * b + r, 2 * a + c, -kba[r][c]);
         }
     }
+}
+
+/// `R_lᵀ K R_r` of the frames `fl = (c, s)`, `fr` (`R = [[c, −s], [s, c]]`).
+fn turn_block(fl: [f64; 2], k: &[[f64; 2]; 2], fr: [f64; 2]) -> [[f64; 2]; 2] {
+    // K R_r
+    let kr = [
+        [
+            k[0][0] * fr[0] + k[0][1] * fr[1],
+            -k[0][0] * fr[1] + k[0][1] * fr[0],
+        ],
+        [
+            k[1][0] * fr[0] + k[1][1] * fr[1],
+            -k[1][0] * fr[1] + k[1][1] * fr[0],
+        ],
+    ];
+    // R_lᵀ (K R_r), R_lᵀ = [[c, s], [−s, c]]
+    [
+        [
+            fl[0] * kr[0][0] + fl[1] * kr[1][0],
+            fl[0] * kr[0][1] + fl[1] * kr[1][1],
+        ],
+        [
+            -fl[1] * kr[0][0] + fl[0] * kr[1][0],
+            -fl[1] * kr[0][1] + fl[0] * kr[1][1],
+        ],
+    ]
 }
