@@ -52,6 +52,14 @@ fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
     x
 }
 
+/// The largest `|xᵢ − yᵢ|`.
+fn max_difference(x: &[f64], y: &[f64]) -> f64 {
+    x.iter()
+        .zip(y)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
 /// Random SPD matrices with the bordered band structure (`n` unknowns,
 /// half-bandwidth `kd`, border `p`): the chain solve equals the dense one.
 #[test]
@@ -97,11 +105,7 @@ fn chain_solve_matches_a_dense_solve() {
         c.factor().expect("SPD");
         let mut x = b;
         c.solve(&mut x);
-        let err = x
-            .iter()
-            .zip(&reference)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let err = max_difference(&x, &reference);
         let scale = reference.iter().map(|v| v.abs()).fold(0.0, f64::max);
         assert!(
             err <= 1e-12 * scale,
@@ -149,11 +153,7 @@ fn dense_cholesky_matches_a_dense_solve() {
             d.factor().expect("SPD");
             let mut x = b.clone();
             d.solve(&mut x);
-            let err = x
-                .iter()
-                .zip(&reference)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let err = max_difference(&x, &reference);
             assert!(err <= 1e-12 * scale, "n={n}: error {err:e} of {scale:e}");
         }
     }
