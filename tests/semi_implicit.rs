@@ -683,6 +683,16 @@ fn implicit_scheme_is_the_semi_implicit_integrators_key() {
         .contains("implicit_scheme = \"backward-euler\""));
     let m = Model::from_scenario(&sc).unwrap();
     assert_eq!(m.params.implicit_scheme, ImplicitScheme::BackwardEuler);
+    // Unset with the no-slip walls: backward Euler (Fig. 2 over 15 seeds
+    // occludes in 11 with it, in 6 with Rosenbrock); set, as set.
+    let no_slip = [semi(2.5e-5), vec!["time.walls=\"no-slip\"".into()]].concat();
+    let sc = scenario("fig2-motile-strong", &no_slip);
+    assert_eq!(sc.time.implicit_scheme, None);
+    let m = Model::from_scenario(&sc).unwrap();
+    assert_eq!(m.params.implicit_scheme, ImplicitScheme::BackwardEuler);
+    let ros = [no_slip, vec!["time.implicit_scheme=\"rosenbrock\"".into()]].concat();
+    let m = Model::from_scenario(&scenario("fig2-motile-strong", &ros)).unwrap();
+    assert_eq!(m.params.implicit_scheme, ImplicitScheme::Rosenbrock);
     let e = Scenario::load(
         "lone-swimmer",
         &[

@@ -94,7 +94,7 @@ impl Model {
             dt,
             integrator: sc.time.integrator,
             walls: sc.time.walls,
-            implicit_scheme: sc.time.implicit_scheme.unwrap_or_default(),
+            implicit_scheme: sc.time.scheme(),
             rho: sc.fluid.density_g_cm3,
             mu: sc.fluid.viscosity_g_cm_s,
             body_force: sc.fluid.body_force_dyn_per_cm3,

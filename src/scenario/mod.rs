@@ -106,9 +106,10 @@ pub struct TimeSection {
     pub walls: crate::model::no_slip::Walls,
     /// With the semi-implicit integrator, how each structure's velocity is
     /// solved for: `"rosenbrock"` (two solves with one factorisation,
-    /// second order in the soft modes; the default) or `"backward-euler"`
-    /// (one solve; docs/NUMERICS.md, "Two stages: the Rosenbrock scheme").
-    /// Unset: the default; set with the explicit integrator: refused.
+    /// second order in the soft modes) or `"backward-euler"` (one solve;
+    /// docs/NUMERICS.md, "Two stages: the Rosenbrock scheme"). Unset: the
+    /// default of the walls ([`TimeSection::scheme`]); set with the explicit
+    /// integrator: refused.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub implicit_scheme: Option<crate::model::implicit::ImplicitScheme>,
 }
@@ -1073,6 +1074,20 @@ impl Scenario {
 }
 
 impl TimeSection {
+    /// The semi-implicit step's form: `implicit_scheme` when set; unset,
+    /// Rosenbrock with the tethered walls and backward Euler with the
+    /// no-slip walls, the form that reproduces Fig. 2 more closely with
+    /// each (15–20 seeds at 20×; docs/NUMERICS.md, "Two stages: the
+    /// Rosenbrock scheme" and "The walls held by their no-slip condition").
+    pub fn scheme(&self) -> crate::model::implicit::ImplicitScheme {
+        use crate::model::implicit::ImplicitScheme;
+        use crate::model::no_slip::Walls;
+        self.implicit_scheme.unwrap_or(match self.walls {
+            Walls::Tethered => ImplicitScheme::Rosenbrock,
+            Walls::NoSlip => ImplicitScheme::BackwardEuler,
+        })
+    }
+
     /// Positive Δt, end time and CFL cap; at least one step.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let t = self;
