@@ -303,12 +303,8 @@ fn rigid_velocity(d: &[f64; 3], r: [f64; 2]) -> [f64; 2] {
 
 /// Adds `c gᵀg` to a 3×3 block, `g = [I | r^⊥]` the rigid map at lever `r`.
 fn add_block(m: &mut [f64; 9], r: [f64; 2], c: f64) {
-    let (x, y) = (r[0], r[1]);
-    let g = [[1.0, 0.0, -y], [0.0, 1.0, x], [-y, x, x * x + y * y]];
-    for i in 0..3 {
-        for j in 0..3 {
-            m[i * 3 + j] += c * g[i][j];
-        }
+    for (x, y) in m.iter_mut().zip(cross_block(r, r, c)) {
+        *x += y;
     }
 }
 
