@@ -902,30 +902,14 @@ fn semi_implicit_runs_the_growth_channel() {
 #[test]
 fn links_rigid_solve_meets_its_equation_link_by_link() {
     use biofilm_ib::model::implicit::{ImplicitWork, RigidMobility};
-    let sc = scenario("fig2-motile-strong", &semi(2.5e-5));
-    let m = Model::from_scenario(&sc).unwrap();
-    let rings: Vec<_> = m.state.cells.iter().map(|c| c.ring.clone()).collect();
-    let nw: usize = m.state.walls.iter().map(|w| w.len()).sum();
-    let nr: usize = rings.iter().map(|r| r.len()).sum();
-    let np = nw + nr;
-    let mut starts = vec![nw];
-    for r in &rings {
-        starts.push(starts.last().unwrap() + r.len());
-    }
+    let RandomLinks {
+        rings,
+        starts,
+        nw,
+        np,
+        ends,
+    } = random_links();
     let nc = rings.len();
-    let mut rng = Lcg(5);
-    let mut pick = |n: usize| (((rng.next() + 0.5) * n as f64) as usize).min(n - 1);
-    let mut ends = vec![];
-    for _ in 0..40 {
-        let ca = pick(nc);
-        let a = starts[ca] + pick(rings[ca].len());
-        if pick(5) == 0 {
-            ends.push((ca, a, None, pick(nw)));
-        } else {
-            let cb = (ca + 1 + pick(nc - 1)) % nc;
-            ends.push((ca, a, Some(cb), starts[cb] + pick(rings[cb].len())));
-        }
-    }
     // A rigid mobility of the order of the calibrated one (µm-sized cell).
     // Links 10× stiffer than the cells' drag over a step: strongly coupled.
     let (dt, k) = (2.5e-5, 1.0e5);
@@ -1023,5 +1007,304 @@ fn links_rigid_solve_meets_its_equation_link_by_link() {
         "residual {:e} of {:e}",
         norm(&res),
         norm(&rhs)
+    );
+}
+
+/// A ring strained beyond [`MODES_MAX_STRAIN`] is solved in a dense matrix
+/// assembled in its points' radial frames, `B + γΔtRᵀHR` (`B` the modes'
+/// inverse mobility). Here its `V` is checked against the same equation
+/// built in global coordinates from its definitions, `(RBRᵀ + γΔtH)W =
+/// RBRᵀU`, with `H` written independently: the springs' Hessian by central
+/// differences of the elastic forces (every spring stretched, where it is
+/// exact), the bending's Gauss–Newton part `S_b Σ ∇c∇cᵀ` with `∇c` by
+/// central differences of each vertex's cross product. Both forms, and the
+/// increment `−ΔtHV`. The mobility is a Gaussian kernel's (isotropic, so
+/// its blocks in the radial frames are rotations and the frames matter),
+/// scaled so that `B` and `γΔtH` are of one size.
+#[test]
+fn strained_ring_dense_solve_in_its_frames_meets_the_global_equation() {
+    use biofilm_ib::model::implicit::{
+        ImplicitWork, Modes, Weights, MODES_MAX_STRAIN, MODE_MARGIN,
+    };
+    use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
+    let sc = scenario("fig2-motile-strong", &semi(2.5e-5));
+    let m = Model::from_scenario(&sc).unwrap();
+    let grid = m.params.grid;
+    let rest = m.state.cells[0].ring.clone();
+    let n = rest.len();
+    let c = rest.centroid();
+    // Strained 30 % and 15 % along the axes, and jittered: every spring
+    // stretched, no symmetry left.
+    let mut ring = rest.clone();
+    let mut rng = Lcg(21);
+    for p in ring.points.iter_mut() {
+        p[0] = c[0] + 1.3 * (p[0] - c[0]) + 0.02 * UM * rng.next();
+        p[1] = c[1] + 1.15 * (p[1] - c[1]) + 0.02 * UM * rng.next();
+    }
+    let cross = |x: &[[f64; 2]], k: usize| {
+        let (km, kp) = ((k + n - 1) % n, (k + 1) % n);
+        let a = [x[k][0] - x[km][0], x[k][1] - x[km][1]];
+        let b = [x[kp][0] - x[k][0], x[kp][1] - x[k][1]];
+        a[0] * b[1] - a[1] * b[0]
+    };
+    let strain = (0..n)
+        .map(|k| (cross(&ring.points, k) / ring.rest_cross[k] - 1.0).abs())
+        .fold(0.0, f64::max);
+    assert!(strain > 2.0 * MODES_MAX_STRAIN, "not strained: {strain}");
+    // H: springs by differences of the forces of the ring without bending.
+    let nn = 2 * n;
+    let mut h = vec![vec![0.0; nn]; nn];
+    let mut springs = ring.clone();
+    springs.k.bend = 0.0;
+    let eps = 1e-7 * UM;
+    let (mut fp, mut fm) = (vec![[0.0; 2]; n], vec![[0.0; 2]; n]);
+    for j in 0..nn {
+        let mut moved = springs.clone();
+        moved.points[j / 2][j % 2] += eps;
+        moved.elastic_forces(&mut fp);
+        moved.points[j / 2][j % 2] -= 2.0 * eps;
+        moved.elastic_forces(&mut fm);
+        for i in 0..nn {
+            h[i][j] = -(fp[i / 2][i % 2] - fm[i / 2][i % 2]) / (2.0 * eps);
+        }
+    }
+    // … and the bending's Gauss–Newton part.
+    for k in 0..n {
+        let mut g = vec![0.0; nn];
+        for (j, gj) in g.iter_mut().enumerate() {
+            let mut x = ring.points.clone();
+            x[j / 2][j % 2] += eps;
+            let cp = cross(&x, k);
+            x[j / 2][j % 2] -= 2.0 * eps;
+            *gj = (cp - cross(&x, k)) / (2.0 * eps);
+        }
+        for i in 0..nn {
+            for j in 0..nn {
+                h[i][j] += ring.k.bend * g[i] * g[j];
+            }
+        }
+    }
+    let hmax = h.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
+    // The mobility: m (I/2 + Gaussian of width 0.6 R), at the rest ring.
+    let dt = 2.5e-5;
+    let mob = 1.0 / (dt * hmax);
+    let radius = (rest.points[0][0] - c[0]).hypot(rest.points[0][1] - c[1]);
+    let xs = rest.points.clone();
+    let gauss = |x: [f64; 2], y: [f64; 2]| {
+        let d2 = (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2);
+        (-d2 / (2.0 * (0.6 * radius).powi(2))).exp()
+    };
+    let probe = |f: &[[f64; 2]], out: &mut [[f64; 2]]| {
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = [0.5 * mob * f[j][0], 0.5 * mob * f[j][1]];
+            for (k, fk) in f.iter().enumerate() {
+                let w = mob * gauss(xs[j], xs[k]);
+                o[0] += w * fk[0];
+                o[1] += w * fk[1];
+            }
+        }
+    };
+    let blocks = Modes::ring(&rest, probe).inverse_blocks();
+    // RBRᵀ in global coordinates, R from the strained ring's radial frames.
+    let frame = |k: usize| {
+        let cc = ring.centroid();
+        let (dx, dy) = (ring.points[k][0] - cc[0], ring.points[k][1] - cc[1]);
+        let r = dx.hypot(dy);
+        [[dx / r, -dy / r], [dy / r, dx / r]]
+    };
+    let mut bg = vec![vec![0.0; nn]; nn];
+    for j in 0..n {
+        for k in 0..n {
+            let b = blocks[(j + n - k) % n];
+            let (rj, rk) = (frame(j), frame(k));
+            for p in 0..2 {
+                for q in 0..2 {
+                    // (R_j B R_kᵀ)[p][q] = Σ R_j[p][s] B[s][t] R_k[q][t]
+                    let mut s = 0.0;
+                    for a in 0..2 {
+                        for b2 in 0..2 {
+                            s += rj[p][a] * b[2 * a + b2] * rk[q][b2];
+                        }
+                    }
+                    bg[2 * j + p][2 * k + q] = s;
+                }
+            }
+        }
+    }
+    let mul = |a: &Vec<Vec<f64>>, x: &[f64]| -> Vec<f64> {
+        a.iter()
+            .map(|row| row.iter().zip(x).map(|(p, q)| p * q).sum())
+            .collect()
+    };
+    let mut rng = Lcg(22);
+    let u: Vec<[f64; 2]> = (0..n).map(|_| [rng.next(), rng.next()]).collect();
+    let uf: Vec<f64> = u.iter().flatten().copied().collect();
+    let mut w = vec![KernelWeights::default(); n];
+    compute_weights(DeltaKernel::Cosine, &grid, &ring.points, &mut w);
+    for scheme in [ImplicitScheme::BackwardEuler, ImplicitScheme::Rosenbrock] {
+        let g = scheme.gamma(MODE_MARGIN);
+        let a: Vec<Vec<f64>> = (0..nn)
+            .map(|i| (0..nn).map(|j| bg[i][j] + g * dt * h[i][j]).collect())
+            .collect();
+        let w1 = dense_solve(a.clone(), mul(&bg, &uf));
+        let want = match scheme {
+            ImplicitScheme::BackwardEuler => w1,
+            ImplicitScheme::Rosenbrock => {
+                let w2 = dense_solve(a, mul(&bg, &w1));
+                (0..nn).map(|i| g * w1[i] + (1.0 - g) * w2[i]).collect()
+            }
+        };
+        let want_e: Vec<f64> = mul(&h, &want).iter().map(|x| -dt * x).collect();
+        let mut work = ImplicitWork::default();
+        work.scheme = scheme;
+        work.want_increment = true;
+        work.ring_inverse = blocks.clone();
+        work.modes_ring = Some((ring.k, ring.rest_length[0], ring.rest_cross[0]));
+        work.ring_modes = Some(Modes::ring(&rest, probe));
+        work.prepare(
+            &grid,
+            1.0,
+            dt,
+            Weights::Kernel(&w),
+            &[],
+            std::iter::once(&ring),
+            n,
+        )
+        .unwrap();
+        work.solve(&u);
+        let got: Vec<f64> = work.v.iter().flatten().copied().collect();
+        let got_e: Vec<f64> = work.increment.iter().flatten().copied().collect();
+        let scale = want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let scale_e = want_e.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        // The solution moved well away from U: B and γΔtH are both felt.
+        assert!(
+            max_difference(&want, &uf) > 0.1 * scale,
+            "{scheme:?}: V ≈ U"
+        );
+        assert!(
+            max_difference(&got, &want) <= 1e-8 * scale,
+            "{scheme:?}: V off by {:e} of {scale:e}",
+            max_difference(&got, &want)
+        );
+        assert!(
+            max_difference(&got_e, &want_e) <= 1e-6 * scale_e,
+            "{scheme:?}: increment off by {:e} of {scale_e:e}",
+            max_difference(&got_e, &want_e)
+        );
+    }
+}
+
+/// Fig. 2's seven first cells linked point to point at random: forty links,
+/// among them links to a wall point, pairs linked in both orders and pairs
+/// linked several times (asserted, so that a changed draw cannot drop the
+/// cases that catch swapped levers or a block used untransposed).
+struct RandomLinks {
+    rings: Vec<biofilm_ib::model::structure::Ring>,
+    /// Each ring's first flat point, and one past the last ring's.
+    starts: Vec<usize>,
+    /// Wall points, and all points.
+    nw: usize,
+    np: usize,
+    ends: Vec<(usize, usize, Option<usize>, usize)>,
+}
+
+fn random_links() -> RandomLinks {
+    let sc = scenario("fig2-motile-strong", &semi(2.5e-5));
+    let m = Model::from_scenario(&sc).unwrap();
+    let rings: Vec<_> = m.state.cells.iter().map(|c| c.ring.clone()).collect();
+    let nw: usize = m.state.walls.iter().map(|w| w.len()).sum();
+    let nr: usize = rings.iter().map(|r| r.len()).sum();
+    let mut starts = vec![nw];
+    for r in &rings {
+        starts.push(starts.last().unwrap() + r.len());
+    }
+    let nc = rings.len();
+    let mut rng = Lcg(5);
+    let mut pick = |n: usize| (((rng.next() + 0.5) * n as f64) as usize).min(n - 1);
+    let mut ends = vec![];
+    for _ in 0..40 {
+        let ca = pick(nc);
+        let a = starts[ca] + pick(rings[ca].len());
+        if pick(5) == 0 {
+            ends.push((ca, a, None, pick(nw)));
+        } else {
+            let cb = (ca + 1 + pick(nc - 1)) % nc;
+            ends.push((ca, a, Some(cb), starts[cb] + pick(rings[cb].len())));
+        }
+    }
+    let pairs: Vec<(usize, usize)> = ends
+        .iter()
+        .filter_map(|&(ca, _, cb, _)| cb.map(|cb| (ca, cb)))
+        .collect();
+    assert!(ends.iter().any(|e| e.2.is_none()), "no link to a wall");
+    assert!(
+        pairs.iter().any(|&(a, b)| pairs.contains(&(b, a))),
+        "no pair linked in both orders"
+    );
+    assert!(
+        pairs
+            .iter()
+            .enumerate()
+            .any(|(i, p)| pairs[i + 1..].contains(p)),
+        "no pair linked twice in one order"
+    );
+    RandomLinks {
+        rings,
+        starts,
+        nw,
+        np: nw + nr,
+        ends,
+    }
+}
+
+/// The links' Rosenbrock form is two backward-Euler corrections with the
+/// stiffness scaled by γ (`ImplicitScheme::gamma` at the rings' margin): with
+/// `W₁ = V⁰ + Rδ₁` backward Euler's result at `γΔt` and `W₂` the same from
+/// `W₁`, the Rosenbrock result at Δt is `W₁ + (1 − γ)(W₂ − W₁)`, to the CG's
+/// tolerance; and it differs from one correction by far more than that.
+#[test]
+fn links_rosenbrock_is_two_backward_euler_corrections() {
+    use biofilm_ib::model::implicit::{ImplicitWork, RigidMobility, MODE_MARGIN};
+    let RandomLinks {
+        rings,
+        nw,
+        np,
+        ends,
+        ..
+    } = random_links();
+    let (dt, k) = (2.5e-5, 1.0e5);
+    let inv = [3.0e-1, 0.02, 0.0, 0.02, 2.5e-1, 0.0, 0.0, 0.0, 1.0e-9];
+    let mut rng = Lcg(9);
+    let v0: Vec<[f64; 2]> = (0..np)
+        .map(|_| [rng.next() * 0.01, rng.next() * 0.01])
+        .collect();
+    let correct = |scheme: ImplicitScheme, dt: f64, v: &[[f64; 2]]| {
+        let mut work = ImplicitWork::default();
+        work.scheme = scheme;
+        work.rigid = Some(RigidMobility { inv });
+        work.link_ends = ends.clone();
+        work.v = v.to_vec();
+        work.link_correction(dt, k, rings.iter(), nw);
+        work.v.iter().flatten().copied().collect::<Vec<f64>>()
+    };
+    let g = ImplicitScheme::Rosenbrock.gamma(MODE_MARGIN);
+    let be = ImplicitScheme::BackwardEuler;
+    let w1 = correct(be, g * dt, &v0);
+    let w1v: Vec<[f64; 2]> = w1.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+    let w2 = correct(be, g * dt, &w1v);
+    let ros = correct(ImplicitScheme::Rosenbrock, dt, &v0);
+    let want: Vec<f64> = (0..w1.len())
+        .map(|i| w1[i] + (1.0 - g) * (w2[i] - w1[i]))
+        .collect();
+    let v0f: Vec<f64> = v0.iter().flatten().copied().collect();
+    let change = max_difference(&w1, &v0f);
+    assert!(
+        max_difference(&ros, &want) <= 1e-8 * change,
+        "{:e} against a correction of {change:e}",
+        max_difference(&ros, &want)
+    );
+    assert!(
+        max_difference(&ros, &w1) > 1e-3 * change,
+        "the second correction did nothing"
     );
 }

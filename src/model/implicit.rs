@@ -41,7 +41,8 @@
 //!
 //! **Two stages** ([`ImplicitScheme`], `time.implicit_scheme`). The formula
 //! above is backward Euler, `V = (I + Z)⁻¹U` with `Z = ΔtM̃H`. The default
-//! solves twice with one factorisation, `V = (I + γ²Z)(I + γZ)⁻²U` (a
+//! with the tethered walls (backward Euler is the default with the no-slip
+//! ones, `TimeSection::scheme`) solves twice with one factorisation, `V = (I + γ²Z)(I + γZ)⁻²U` (a
 //! Rosenbrock method's repeated stage), which damps stiff modes alike and
 //! moves soft ones with the exact decay's second-order term, `γ` chosen
 //! for each structure's margin β. The scheme stays first order overall (the
@@ -1141,8 +1142,9 @@ impl ImplicitWork {
                 let e = want.then(|| &mut increment[r.clone()]);
                 wm.solve(self.dt, self.scheme, &u[r.clone()], &mut v[r.clone()], e);
             } else if let Kind::RingDense(i) = kind {
-                // rhs = B U; W₁ = A⁻¹ rhs (A = B + γΔtH); with two stages
-                // W₂ = A⁻¹ B W₁ and V = γW₁ + (1 − γ)W₂.
+                // rhs = B RᵀU; W₁ = R A⁻¹ rhs (A = B + γΔtRᵀHR, in the
+                // points' frames); with two stages W₂ = R A⁻¹ B RᵀW₁ and
+                // V = γW₁ + (1 − γ)W₂.
                 let [lu, lv, le] = &mut self.local;
                 let frames = &self.frames[r.clone()];
                 let stage = (frames, &self.ring_inverse[..], &self.dense[i]);
@@ -1341,10 +1343,11 @@ impl ImplicitWork {
     /// where the rigid velocities `δ = (W, Ω)` of all cells solve
     ///
     /// ```text
-    /// (M_R⁻¹ + Δt Rᵀ K_L R) δ = −Δt Rᵀ K_L V⁰
+    /// (M_R⁻¹ + γΔt Rᵀ K_L R) δ = −γΔt Rᵀ K_L V⁰
     /// ```
     ///
-    /// `K_L` the links' Hessian (`k (eₐ − e_b)(eₐ − e_b)ᵀ` per link, zero
+    /// (`γ = 1` for backward Euler; Rosenbrock's second pass solves the same
+    /// from `W₁ = V⁰ + Rδ₁` and adds `(1 − γ)Rδ₂`), `K_L` the links' Hessian (`k (eₐ − e_b)(eₐ − e_b)ᵀ` per link, zero
     /// rest length; a wall end holds still). A cell held by many links is
     /// stiffer than one link by as many times, and a clump of cells linked
     /// to each other moves in these rigid modes, which the fluid moves

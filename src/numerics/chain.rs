@@ -255,9 +255,9 @@ impl DenseSpd {
         &mut self.a
     }
 
-    /// Cholesky `A = LLᵀ` in place, by rows (left-looking): row `i` of `L`
-    /// left of the diagonal is `Lᵢⱼ = (Aᵢⱼ − Lᵢ,..ⱼ·Lⱼ,..ⱼ)/Lⱼⱼ`, each a
-    /// dot product of two contiguous row prefixes (Golub & Van Loan,
+    /// Cholesky `A = LLᵀ` in place, column by column (left-looking): column
+    /// `j` of `L` below the diagonal is `Lᵢⱼ = (Aᵢⱼ − Lᵢ,..ⱼ·Lⱼ,..ⱼ)/Lⱼⱼ`,
+    /// each a dot product of two contiguous row prefixes (Golub & Van Loan,
     /// §4.2.5), summed four at a time. Only the lower triangle is read;
     /// it holds `L` after.
     pub fn factor(&mut self) -> Result<(), NotPositive> {
