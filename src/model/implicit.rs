@@ -42,7 +42,8 @@
 //! **Two stages** ([`ImplicitScheme`], `time.implicit_scheme`). The formula
 //! above is backward Euler, `V = (I + Z)⁻¹U` with `Z = ΔtM̃H`. The default
 //! with the tethered walls (backward Euler is the default with the no-slip
-//! ones, `TimeSection::scheme`) solves twice with one factorisation, `V = (I + γ²Z)(I + γZ)⁻²U` (a
+//! ones, `TimeSection::scheme`) solves twice with one factorisation,
+//! `V = (I + γ²Z)(I + γZ)⁻²U` (a
 //! Rosenbrock method's repeated stage), which damps stiff modes alike and
 //! moves soft ones with the exact decay's second-order term, `γ` chosen
 //! for each structure's margin β. The scheme stays first order overall (the
@@ -1347,7 +1348,8 @@ impl ImplicitWork {
     /// ```
     ///
     /// (`γ = 1` for backward Euler; Rosenbrock's second pass solves the same
-    /// from `W₁ = V⁰ + Rδ₁` and adds `(1 − γ)Rδ₂`), `K_L` the links' Hessian (`k (eₐ − e_b)(eₐ − e_b)ᵀ` per link, zero
+    /// from `W₁ = V⁰ + Rδ₁` and adds `(1 − γ)Rδ₂`), `K_L` the links' Hessian
+    /// (`k (eₐ − e_b)(eₐ − e_b)ᵀ` per link, zero
     /// rest length; a wall end holds still). A cell held by many links is
     /// stiffer than one link by as many times, and a clump of cells linked
     /// to each other moves in these rigid modes, which the fluid moves
