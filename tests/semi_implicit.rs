@@ -1308,3 +1308,163 @@ fn links_rosenbrock_is_two_backward_euler_corrections() {
         "the second correction did nothing"
     );
 }
+
+/// A channel's two straight walls are solved together mode by mode
+/// ([`WallPair`]), with their coupling through the fluid. Here with a
+/// mobility known in closed form — a Gaussian kernel, periodic along the
+/// walls, wide enough (σ = 10 µm) to couple walls 20 µm apart, and
+/// anisotropic — the pair's `V` is checked against the dense equation of
+/// both walls' points, `(I + γΔtMH)W = U` (both forms; `H` by central
+/// differences of the walls' forces at their anchors), and its increment
+/// against `−ΔtHV`. Solved wall by wall, without the coupling, `V` is off
+/// by more than 1 %, so the test sees it.
+#[test]
+fn channel_walls_solved_together_meet_their_equation() {
+    use biofilm_ib::model::implicit::{ImplicitWork, Modes, WallPair, Weights, WALL_MODE_MARGIN};
+    use biofilm_ib::numerics::delta::{compute_weights, DeltaKernel, KernelWeights};
+    let sets: Vec<String> = semi(2.5e-5)
+        .into_iter()
+        .chain(["domain.nx=32".into(), "domain.ny=16".into()])
+        .collect();
+    let sc = scenario("fig2-motile-strong", &sets);
+    let m = Model::from_scenario(&sc).unwrap();
+    let grid = m.params.grid;
+    let walls = &m.state.walls[..2];
+    let n = walls[0].len();
+    let period = walls[0].closing.unwrap()[0].abs();
+    let x: Vec<[f64; 2]> = walls.iter().flat_map(|w| w.anchors.clone()).collect();
+    let np = x.len();
+    let nn = 2 * np;
+    // H: each wall's, by central differences at its anchors.
+    let mut h = vec![vec![0.0; nn]; nn];
+    let eps = 1e-7 * UM;
+    for (wi, wall) in walls.iter().enumerate() {
+        let o = wi * n;
+        let (mut fp, mut fm) = (vec![[0.0; 2]; n], vec![[0.0; 2]; n]);
+        for j in 0..2 * n {
+            let mut moved = wall.clone();
+            moved.points = wall.anchors.clone();
+            moved.points[j / 2][j % 2] += eps;
+            moved.elastic_forces(&mut fp);
+            moved.points[j / 2][j % 2] -= 2.0 * eps;
+            moved.elastic_forces(&mut fm);
+            for i in 0..2 * n {
+                h[2 * o + i][2 * o + j] = -(fp[i / 2][i % 2] - fm[i / 2][i % 2]) / (2.0 * eps);
+            }
+        }
+    }
+    let hmax = h.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    let dt = 2.5e-5;
+    let mob = 1.0 / (dt * hmax);
+    let sigma = 10.0 * UM;
+    let kernel = |p: [f64; 2], q: [f64; 2]| {
+        let mut dx = (p[0] - q[0]).rem_euclid(period);
+        if dx > 0.5 * period {
+            dx -= period;
+        }
+        let dy = p[1] - q[1];
+        mob * (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp()
+    };
+    // M = K ⊗ diag(1, 0.6) + (mob/2) I, at the points `pts`.
+    let apply = |pts: &[[f64; 2]], f: &[[f64; 2]], out: &mut [[f64; 2]]| {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = [0.5 * mob * f[i][0], 0.5 * mob * f[i][1]];
+            for (j, fj) in f.iter().enumerate() {
+                let k = kernel(pts[i], pts[j]);
+                o[0] += k * fj[0];
+                o[1] += 0.6 * k * fj[1];
+            }
+        }
+    };
+    let mut dense_m = vec![vec![0.0; nn]; nn];
+    for i in 0..np {
+        for j in 0..np {
+            let k = kernel(x[i], x[j]) + if i == j { 0.5 * mob } else { 0.0 };
+            let ky = 0.6 * kernel(x[i], x[j]) + if i == j { 0.5 * mob } else { 0.0 };
+            dense_m[2 * i][2 * j] = k;
+            dense_m[2 * i + 1][2 * j + 1] = ky;
+        }
+    }
+    let modes =
+        |w: usize| Modes::wall(&walls[w], |f, out| apply(&walls[w].anchors, f, out)).unwrap();
+    let mut rng = Lcg(31);
+    let u: Vec<[f64; 2]> = (0..np).map(|_| [rng.next(), rng.next()]).collect();
+    let uf: Vec<f64> = u.iter().flatten().copied().collect();
+    let mut w = vec![KernelWeights::default(); np];
+    compute_weights(DeltaKernel::Cosine, &grid, &x, &mut w);
+    for scheme in [ImplicitScheme::BackwardEuler, ImplicitScheme::Rosenbrock] {
+        let g = scheme.gamma(WALL_MODE_MARGIN);
+        let a: Vec<Vec<f64>> = (0..nn)
+            .map(|i| {
+                (0..nn)
+                    .map(|j| {
+                        let mh: f64 = (0..nn).map(|k| dense_m[i][k] * h[k][j]).sum();
+                        g * dt * mh + if i == j { 1.0 } else { 0.0 }
+                    })
+                    .collect()
+            })
+            .collect();
+        let w1 = dense_solve(a.clone(), uf.clone());
+        let want = match scheme {
+            ImplicitScheme::BackwardEuler => w1,
+            ImplicitScheme::Rosenbrock => {
+                let w2 = dense_solve(a, w1.clone());
+                (0..nn).map(|i| g * w1[i] + (1.0 - g) * w2[i]).collect()
+            }
+        };
+        let want_e: Vec<f64> = (0..nn)
+            .map(|i| -dt * (0..nn).map(|k| h[i][k] * want[k]).sum::<f64>())
+            .collect();
+        let solve = |together: bool| {
+            let mut work = ImplicitWork::default();
+            work.scheme = scheme;
+            work.want_increment = true;
+            work.wall_modes = vec![Some(modes(0)), Some(modes(1))];
+            if together {
+                let (ma, mb) = (modes(0), modes(1));
+                work.wall_pair = WallPair::new(0, (&walls[0], &walls[1]), (&ma, &mb), |f, out| {
+                    apply(&x, f, out)
+                });
+                assert!(work.wall_pair.is_some(), "the channel's walls make a pair");
+            }
+            work.prepare(
+                &grid,
+                1.0,
+                dt,
+                Weights::Kernel(&w),
+                walls,
+                std::iter::empty(),
+                np,
+            )
+            .unwrap();
+            work.solve(&u);
+            let v: Vec<f64> = work.v.iter().flatten().copied().collect();
+            let e: Vec<f64> = work.increment.iter().flatten().copied().collect();
+            (v, e)
+        };
+        let (got, got_e) = solve(true);
+        let scale = want.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let scale_e = want_e.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(
+            max_difference(&want, &uf) > 0.1 * scale,
+            "{scheme:?}: V ≈ U"
+        );
+        assert!(
+            // H by differences is good to about 1e-8 (measured 4.6e-9).
+            max_difference(&got, &want) <= 1e-7 * scale,
+            "{scheme:?}: V off by {:e} of {scale:e}",
+            max_difference(&got, &want)
+        );
+        assert!(
+            max_difference(&got_e, &want_e) <= 1e-6 * scale_e,
+            "{scheme:?}: increment off by {:e} of {scale_e:e}",
+            max_difference(&got_e, &want_e)
+        );
+        let (alone, _) = solve(false);
+        assert!(
+            max_difference(&alone, &want) > 1e-2 * scale,
+            "{scheme:?}: the coupling does not matter here ({:e})",
+            max_difference(&alone, &want)
+        );
+    }
+}

@@ -209,6 +209,10 @@ pub struct ImplicitWork {
     /// Per wall, its mode-by-mode solve when it is straight, uniform and
     /// closed across the seam ([`Modes::wall`]); `None`: the diagonal drag.
     pub wall_modes: Vec<Option<Modes>>,
+    /// Two consecutive walls with modes of one length (a channel's), solved
+    /// together mode by mode with their measured coupling ([`WallPair`]);
+    /// then their own entries of `wall_modes` give only their Hessians.
+    pub wall_pair: Option<WallPair>,
     /// The mode-by-mode solve of the scenario's rings ([`Modes::ring`]),
     /// for every ring of its point count; `None`: the scalar drag.
     pub ring_modes: Option<Modes>,
@@ -779,6 +783,221 @@ impl Modes {
     }
 }
 
+/// Two straight walls of one length and spacing (a channel's), solved
+/// together mode by mode: `(I + γΔt M̂ Ĥ) V̂ = Û` per mode `m`, with `M̂(θₘ)`
+/// the measured 4×4 symbol of both walls' points (wall A's `x, y`, then wall
+/// B's) and `Ĥ` block-diagonal, each wall's own rest Hessian.
+///
+/// Solved wall by wall ([`Modes::wall`]), each wall's `M̃` is measured with
+/// the other wall absent, but the channel's long normal waves move both
+/// walls as one: in Fig. 2's channel at 256×128, the normal mean mode's
+/// symbol is `[[m, m], [m, m]]` (the fluid's uniform vertical velocity), and
+/// mode 1's has a coupling of 0.61 of its diagonal. Each wall then answers
+/// the other's share as well, and after a sudden change of the flow (a
+/// flagellar flip) the walls ring for about ten steps. Together, `M̃` is
+/// the walls' measured mobility (margin 1, [`WALL_MODE_MARGIN`]), so the
+/// two walls alone settle a stiff mode in one step (docs/NUMERICS.md,
+/// "Tried against row A").
+pub struct WallPair {
+    /// Points per wall.
+    n: usize,
+    /// The pair's first wall (the second is `first + 1`).
+    pub first: usize,
+    /// `β M̂(θₘ)` per mode, 4×4 (cm/s per dyn/cm).
+    mobility: Vec<[[C64; 4]; 4]>,
+    /// `Ĥ₀(θₘ)` per mode, block-diagonal 4×4 (dyn/cm²).
+    hessian: Vec<[[C64; 4]; 4]>,
+    fwd: Plan,
+    inv: Plan,
+    /// Scratch: the transforms of U's (then V's) four components, and E's.
+    buf: [Vec<C64>; 4],
+    ebuf: [Vec<C64>; 4],
+    scratch: Vec<C64>,
+}
+
+impl std::fmt::Debug for WallPair {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WallPair")
+            .field("n", &self.n)
+            .field("first", &self.first)
+            .finish()
+    }
+}
+
+/// `a⁻¹b` for a 4×4 complex `a` (Gaussian elimination, partial pivoting).
+fn solve4(a: &[[C64; 4]; 4], b: [C64; 4]) -> [C64; 4] {
+    let (mut m, mut x) = (*a, b);
+    for c in 0..4 {
+        let p = (c..4)
+            .max_by(|&i, &j| m[i][c].norm().total_cmp(&m[j][c].norm()))
+            .unwrap_or(c);
+        m.swap(c, p);
+        x.swap(c, p);
+        for r in c + 1..4 {
+            let f = m[r][c] / m[c][c];
+            let (top, rest) = m.split_at_mut(r);
+            for (q, t) in rest[0][c..].iter_mut().zip(&top[c][c..]) {
+                *q -= f * t;
+            }
+            let t = x[c];
+            x[r] -= f * t;
+        }
+    }
+    let mut y = [C64::new(0.0, 0.0); 4];
+    for r in (0..4).rev() {
+        let mut s = x[r];
+        for k in r + 1..4 {
+            s -= m[r][k] * y[k];
+        }
+        y[r] = s / m[r][r];
+    }
+    y
+}
+
+impl WallPair {
+    /// Walls `first` and `first + 1` together, when both have modes
+    /// (`modes`, from [`Modes::wall`]) and are of one length and spacing
+    /// (the same closing offset); `probe(f, out)` as for [`Modes::wall`] at
+    /// both walls' anchors (wall A's points, then wall B's), after one
+    /// fluid step from rest. Probes at points 0 and 1 of each wall.
+    pub fn new(
+        first: usize,
+        walls: (&Wall, &Wall),
+        modes: (&Modes, &Modes),
+        mut probe: impl FnMut(&[[f64; 2]], &mut [[f64; 2]]),
+    ) -> Option<WallPair> {
+        let n = walls.0.len();
+        let (ca, cb) = (walls.0.closing?, walls.1.closing?);
+        let same = (ca[0] - cb[0]).hypot(ca[1] - cb[1]) <= 1e-9 * ca[0].hypot(ca[1]);
+        if walls.1.len() != n || modes.0.n != n || modes.1.n != n || !same {
+            return None;
+        }
+        let (fwd, inv, mut scratch) = Modes::plan(n);
+        let zero = C64::new(0.0, 0.0);
+        // The symbol of the response of wall t's component c to a unit
+        // force along d at wall s's point p, averaged over p = 0, 1.
+        let mut sym = vec![[[zero; 4]; 4]; n];
+        let mut f = vec![[0.0; 2]; 2 * n];
+        let mut out = vec![[0.0; 2]; 2 * n];
+        let mut col = vec![zero; n];
+        for src in 0..2 {
+            for p in [0, 1] {
+                for d in 0..2 {
+                    f.iter_mut().for_each(|x| *x = [0.0; 2]);
+                    f[src * n + p][d] = 1.0;
+                    probe(&f, &mut out);
+                    for tgt in 0..2 {
+                        for c in 0..2 {
+                            for (j, x) in col.iter_mut().enumerate() {
+                                *x = C64::new(out[tgt * n + (j + p) % n][c], 0.0);
+                            }
+                            fwd.process_with_scratch(&mut col, &mut scratch);
+                            for (s, x) in sym.iter_mut().zip(&col) {
+                                s[2 * tgt + c][2 * src + d] += 0.5 * x;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Exactly Hermitian per mode, with the margin.
+        let mobility = sym
+            .iter()
+            .map(|s| {
+                std::array::from_fn(|r| {
+                    std::array::from_fn(|c| WALL_MODE_MARGIN * 0.5 * (s[r][c] + s[c][r].conj()))
+                })
+            })
+            .collect();
+        let hessian = (0..n)
+            .map(|m| {
+                let mut h = [[zero; 4]; 4];
+                for r in 0..2 {
+                    for c in 0..2 {
+                        h[r][c] = modes.0.hessian[m][2 * r + c];
+                        h[2 + r][2 + c] = modes.1.hessian[m][2 * r + c];
+                    }
+                }
+                h
+            })
+            .collect();
+        Some(WallPair {
+            n,
+            first,
+            mobility,
+            hessian,
+            fwd,
+            inv,
+            buf: std::array::from_fn(|_| vec![zero; n]),
+            ebuf: std::array::from_fn(|_| vec![zero; n]),
+            scratch,
+        })
+    }
+
+    /// Solves both walls for `V` (`v`, wall A's `n` points then wall B's)
+    /// from `U` (`u`) by `scheme`; with `e`, also the increment `−Δt H₀ V`.
+    fn solve(
+        &mut self,
+        dt: f64,
+        scheme: ImplicitScheme,
+        u: &[[f64; 2]],
+        v: &mut [[f64; 2]],
+        e: Option<&mut [[f64; 2]]>,
+    ) {
+        let n = self.n;
+        let g = scheme.gamma(WALL_MODE_MARGIN);
+        let two = scheme.stages() == 2;
+        for (k, b) in self.buf.iter_mut().enumerate() {
+            let (w, c) = (k / 2, k % 2);
+            for (x, q) in b.iter_mut().zip(&u[w * n..(w + 1) * n]) {
+                *x = C64::new(q[c], 0.0);
+            }
+            self.fwd.process_with_scratch(b, &mut self.scratch);
+        }
+        let one = C64::new(1.0, 0.0);
+        for m in 0..n {
+            let (c, h) = (&self.mobility[m], &self.hessian[m]);
+            // A = I + γΔt Ĉ Ĥ
+            let a: [[C64; 4]; 4] = std::array::from_fn(|r| {
+                std::array::from_fn(|q| {
+                    let s: C64 = (0..4).map(|k| c[r][k] * h[k][q]).sum();
+                    let d = if r == q { one } else { C64::new(0.0, 0.0) };
+                    d + g * dt * s
+                })
+            });
+            let rhs = std::array::from_fn(|k| self.buf[k][m]);
+            let mut y = solve4(&a, rhs);
+            if two {
+                // V = γW₁ + (1 − γ)W₂, W₂ = A⁻¹W₁
+                let w = solve4(&a, y);
+                y = std::array::from_fn(|k| g * y[k] + (1.0 - g) * w[k]);
+            }
+            for k in 0..4 {
+                self.buf[k][m] = y[k];
+                // Ê = −Δt Ĥ V̂
+                self.ebuf[k][m] = -dt * (0..4).map(|q| h[k][q] * y[q]).sum::<C64>();
+            }
+        }
+        let inv_n = 1.0 / n as f64;
+        for (k, b) in self.buf.iter_mut().enumerate() {
+            let (w, c) = (k / 2, k % 2);
+            self.inv.process_with_scratch(b, &mut self.scratch);
+            for (q, x) in v[w * n..(w + 1) * n].iter_mut().zip(b.iter()) {
+                q[c] = x.re * inv_n;
+            }
+        }
+        if let Some(e) = e {
+            for (k, b) in self.ebuf.iter_mut().enumerate() {
+                let (w, c) = (k / 2, k % 2);
+                self.inv.process_with_scratch(b, &mut self.scratch);
+                for (q, x) in e[w * n..(w + 1) * n].iter_mut().zip(b.iter()) {
+                    q[c] = x.re * inv_n;
+                }
+            }
+        }
+    }
+}
+
 /// `(cos φₖ, sin φₖ)` of each point's angle about the centroid: the radial
 /// unit vector `r̂ₖ` (the tangential one is `t̂ₖ = (−sin φₖ, cos φₖ)`),
 /// appended to `out`.
@@ -953,6 +1172,8 @@ enum Kind {
     Chain,
     /// Wall `i`'s modes.
     Wall(usize),
+    /// Both walls of [`ImplicitWork::wall_pair`], one range.
+    WallPair,
     /// The rings' modes (a ring near its rest shape).
     Ring,
     /// The rings' mode-by-mode mobility with the ring's own Hessian, in a
@@ -1046,9 +1267,19 @@ impl ImplicitWork {
         let wall_gamma = self.scheme.gamma(WALL_MODE_MARGIN);
         let ring_gamma = self.scheme.gamma(MODE_MARGIN);
         let mut o = 0;
+        let pair = self.wall_pair.as_ref().and_then(|p| {
+            let fits = |i: usize| walls.get(i).is_some_and(|w| w.len() == p.n);
+            (fits(p.first) && fits(p.first + 1)).then_some(p.first)
+        });
         for (i, wall) in walls.iter().enumerate() {
             let n = wall.len();
-            if self.fixed_walls {
+            if !self.fixed_walls && pair == Some(i) {
+                // Walls i and i + 1 as one range of 2n points.
+                self.zeta.extend(std::iter::repeat_n(0.0, 2 * n));
+                self.ranges.push((o, 2 * n, Kind::WallPair, wall_gamma));
+            } else if !self.fixed_walls && pair.is_some_and(|f| f + 1 == i) {
+                // In the pair's range.
+            } else if self.fixed_walls {
                 self.zeta.extend(std::iter::repeat_n(0.0, n));
                 self.ranges.push((o, n, Kind::Fixed, 1.0));
             } else if self.wall_modes.get(i).is_some_and(|m| m.is_some()) {
@@ -1138,6 +1369,10 @@ impl ImplicitWork {
                 // Held at the anchors (the no-slip walls): no motion, no
                 // increment.
                 v[r].iter_mut().for_each(|x| *x = [0.0; 2]);
+            } else if kind == Kind::WallPair {
+                let wp = self.wall_pair.as_mut().expect("a pair of walls");
+                let e = want.then(|| &mut increment[r.clone()]);
+                wp.solve(self.dt, self.scheme, &u[r.clone()], &mut v[r.clone()], e);
             } else if let Kind::Wall(i) = kind {
                 let wm = self.wall_modes[i].as_mut().expect("a wall with modes");
                 let e = want.then(|| &mut increment[r.clone()]);

@@ -621,6 +621,16 @@ impl Model {
             let modes = implicit::Modes::wall(wall, |f, out| mobility(&kernel, &blob, f, out));
             wall_modes.push(modes);
         }
+        // A channel's two straight walls, solved together with their
+        // coupling (implicit::WallPair).
+        let mut wall_pair = None;
+        if let ([a, b, ..], [Some(ma), Some(mb), ..]) = (relaxed, &wall_modes[..]) {
+            let both: Vec<[f64; 2]> = a.anchors.iter().chain(&b.anchors).copied().collect();
+            weigh(&both, &mut kernel, &mut blob);
+            wall_pair = implicit::WallPair::new(0, (a, b), (ma, mb), |f, out| {
+                mobility(&kernel, &blob, f, out)
+            });
+        }
         weigh(x, &mut kernel, &mut blob);
         let weights = match &p.fixed_delta {
             None => implicit::Weights::Kernel(&kernel),
@@ -632,6 +642,7 @@ impl Model {
         let calibration =
             implicit::calibrate_ring(x, gram, |f, out| mobility(&kernel, &blob, f, out));
         self.work.implicit.wall_modes = wall_modes;
+        self.work.implicit.wall_pair = wall_pair;
         self.work.implicit.rigid = Some(implicit::calibrate_rigid(x, |f, out| {
             mobility(&kernel, &blob, f, out)
         }));
