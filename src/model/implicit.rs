@@ -54,6 +54,8 @@
 //! on a fluid of its own):
 //!
 //! - a straight, uniform, closed wall: mode by mode along it ([`Modes::wall`]);
+//!   a channel's two such walls of one length and spacing together, with
+//!   their coupling through the fluid, 4×4 per mode ([`WallPair`]);
 //! - a ring of the scenario's point count: mode by mode in its radial and
 //!   tangential frames ([`Modes::ring`]); near its rest shape with the rest
 //!   Hessian (one 2×2 solve per Fourier mode), else with its own Hessian in
@@ -813,6 +815,70 @@ pub struct WallPair {
     buf: [Vec<C64>; 4],
     ebuf: [Vec<C64>; 4],
     scratch: Vec<C64>,
+    /// Per mode, `A = I + γΔt Ĉ Ĥ` factored ([`Lu4`]), for `key`.
+    lu: Vec<Lu4>,
+    /// `(Δt, γ)` of `lu`; `None`: not factored yet.
+    key: Option<(f64, f64)>,
+}
+
+/// A 4×4 complex matrix factored by Gaussian elimination with partial
+/// pivoting: the row swapped in at each column, the multipliers below the
+/// diagonal and `U` on and above it, so that a mode's matrix, the same at
+/// every step of one Δt, is factored once.
+#[derive(Clone, Copy)]
+struct Lu4 {
+    piv: [usize; 4],
+    m: [[C64; 4]; 4],
+}
+
+impl Lu4 {
+    fn new(a: &[[C64; 4]; 4]) -> Lu4 {
+        let mut m = *a;
+        let mut piv = [0; 4];
+        for c in 0..4 {
+            let p = (c..4)
+                .max_by(|&i, &j| m[i][c].norm().total_cmp(&m[j][c].norm()))
+                .unwrap_or(c);
+            piv[c] = p;
+            m.swap(c, p);
+            for r in c + 1..4 {
+                let f = m[r][c] / m[c][c];
+                let (top, rest) = m.split_at_mut(r);
+                for (q, t) in rest[0][c + 1..].iter_mut().zip(&top[c][c + 1..]) {
+                    *q -= f * t;
+                }
+                rest[0][c] = f;
+            }
+        }
+        Lu4 { piv, m }
+    }
+
+    fn solve(&self, b: [C64; 4]) -> [C64; 4] {
+        let (m, mut x) = (&self.m, b);
+        // The rows as the factorisation left them (the multipliers moved
+        // with their rows), then each column's updates in order: each entry
+        // gets the same operations as in an elimination of `[A | b]`
+        // (measured: Fig. 2 at 20× to 0.3 s equal, bit for bit, to solving
+        // every step).
+        for (c, &p) in self.piv.iter().enumerate() {
+            x.swap(c, p);
+        }
+        for c in 0..4 {
+            for r in c + 1..4 {
+                let t = x[c];
+                x[r] -= m[r][c] * t;
+            }
+        }
+        let mut y = [C64::new(0.0, 0.0); 4];
+        for r in (0..4).rev() {
+            let mut s = x[r];
+            for k in r + 1..4 {
+                s -= m[r][k] * y[k];
+            }
+            y[r] = s / m[r][r];
+        }
+        y
+    }
 }
 
 impl std::fmt::Debug for WallPair {
@@ -822,36 +888,6 @@ impl std::fmt::Debug for WallPair {
             .field("first", &self.first)
             .finish()
     }
-}
-
-/// `a⁻¹b` for a 4×4 complex `a` (Gaussian elimination, partial pivoting).
-fn solve4(a: &[[C64; 4]; 4], b: [C64; 4]) -> [C64; 4] {
-    let (mut m, mut x) = (*a, b);
-    for c in 0..4 {
-        let p = (c..4)
-            .max_by(|&i, &j| m[i][c].norm().total_cmp(&m[j][c].norm()))
-            .unwrap_or(c);
-        m.swap(c, p);
-        x.swap(c, p);
-        for r in c + 1..4 {
-            let f = m[r][c] / m[c][c];
-            let (top, rest) = m.split_at_mut(r);
-            for (q, t) in rest[0][c..].iter_mut().zip(&top[c][c..]) {
-                *q -= f * t;
-            }
-            let t = x[c];
-            x[r] -= f * t;
-        }
-    }
-    let mut y = [C64::new(0.0, 0.0); 4];
-    for r in (0..4).rev() {
-        let mut s = x[r];
-        for k in r + 1..4 {
-            s -= m[r][k] * y[k];
-        }
-        y[r] = s / m[r][r];
-    }
-    y
 }
 
 impl WallPair {
@@ -931,6 +967,14 @@ impl WallPair {
             buf: std::array::from_fn(|_| vec![zero; n]),
             ebuf: std::array::from_fn(|_| vec![zero; n]),
             scratch,
+            lu: vec![
+                Lu4 {
+                    piv: [0; 4],
+                    m: [[zero; 4]; 4]
+                };
+                n
+            ],
+            key: None,
         })
     }
 
@@ -954,28 +998,40 @@ impl WallPair {
             }
             self.fwd.process_with_scratch(b, &mut self.scratch);
         }
-        let one = C64::new(1.0, 0.0);
+        if self.key != Some((dt, g)) {
+            // A = I + γΔt Ĉ Ĥ per mode, factored once per (Δt, γ).
+            let one = C64::new(1.0, 0.0);
+            for ((lu, c), h) in self.lu.iter_mut().zip(&self.mobility).zip(&self.hessian) {
+                let a: [[C64; 4]; 4] = std::array::from_fn(|r| {
+                    std::array::from_fn(|q| {
+                        let s: C64 = (0..4).map(|k| c[r][k] * h[k][q]).sum();
+                        let d = if r == q { one } else { C64::new(0.0, 0.0) };
+                        d + g * dt * s
+                    })
+                });
+                *lu = Lu4::new(&a);
+            }
+            self.key = Some((dt, g));
+        }
+        let want = e.is_some();
         for m in 0..n {
-            let (c, h) = (&self.mobility[m], &self.hessian[m]);
-            // A = I + γΔt Ĉ Ĥ
-            let a: [[C64; 4]; 4] = std::array::from_fn(|r| {
-                std::array::from_fn(|q| {
-                    let s: C64 = (0..4).map(|k| c[r][k] * h[k][q]).sum();
-                    let d = if r == q { one } else { C64::new(0.0, 0.0) };
-                    d + g * dt * s
-                })
-            });
+            let lu = &self.lu[m];
             let rhs = std::array::from_fn(|k| self.buf[k][m]);
-            let mut y = solve4(&a, rhs);
+            let mut y = lu.solve(rhs);
             if two {
                 // V = γW₁ + (1 − γ)W₂, W₂ = A⁻¹W₁
-                let w = solve4(&a, y);
+                let w = lu.solve(y);
                 y = std::array::from_fn(|k| g * y[k] + (1.0 - g) * w[k]);
             }
             for k in 0..4 {
                 self.buf[k][m] = y[k];
+            }
+            if want {
                 // Ê = −Δt Ĥ V̂
-                self.ebuf[k][m] = -dt * (0..4).map(|q| h[k][q] * y[q]).sum::<C64>();
+                let h = &self.hessian[m];
+                for k in 0..4 {
+                    self.ebuf[k][m] = -dt * (0..4).map(|q| h[k][q] * y[q]).sum::<C64>();
+                }
             }
         }
         let inv_n = 1.0 / n as f64;
