@@ -1174,23 +1174,9 @@ fn strained_ring_dense_solve_in_its_frames_meets_the_global_equation() {
         work.solve(&u);
         let got: Vec<f64> = work.v.iter().flatten().copied().collect();
         let got_e: Vec<f64> = work.increment.iter().flatten().copied().collect();
-        let scale = want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let scale_e = want_e.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        // The solution moved well away from U: B and γΔtH are both felt.
-        assert!(
-            max_difference(&want, &uf) > 0.1 * scale,
-            "{scheme:?}: V ≈ U"
-        );
-        assert!(
-            max_difference(&got, &want) <= 1e-8 * scale,
-            "{scheme:?}: V off by {:e} of {scale:e}",
-            max_difference(&got, &want)
-        );
-        assert!(
-            max_difference(&got_e, &want_e) <= 1e-6 * scale_e,
-            "{scheme:?}: increment off by {:e} of {scale_e:e}",
-            max_difference(&got_e, &want_e)
-        );
+        // B and γΔtH are both felt: V moved well away from U.
+        let wants = (&uf[..], &want[..], &want_e[..]);
+        solve_meets(scheme, wants, (&got, &got_e), (1e-8, 1e-6));
     }
 }
 
@@ -1443,23 +1429,10 @@ fn channel_walls_solved_together_meet_their_equation() {
             (v, e)
         };
         let (got, got_e) = solve(true);
+        // H by differences is good to about 1e-8 (measured 4.6e-9).
+        let wants = (&uf[..], &want[..], &want_e[..]);
+        solve_meets(scheme, wants, (&got, &got_e), (1e-7, 1e-6));
         let scale = want.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let scale_e = want_e.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        assert!(
-            max_difference(&want, &uf) > 0.1 * scale,
-            "{scheme:?}: V ≈ U"
-        );
-        assert!(
-            // H by differences is good to about 1e-8 (measured 4.6e-9).
-            max_difference(&got, &want) <= 1e-7 * scale,
-            "{scheme:?}: V off by {:e} of {scale:e}",
-            max_difference(&got, &want)
-        );
-        assert!(
-            max_difference(&got_e, &want_e) <= 1e-6 * scale_e,
-            "{scheme:?}: increment off by {:e} of {scale_e:e}",
-            max_difference(&got_e, &want_e)
-        );
         let (alone, _) = solve(false);
         assert!(
             max_difference(&alone, &want) > 1e-2 * scale,
@@ -1467,4 +1440,27 @@ fn channel_walls_solved_together_meet_their_equation() {
             max_difference(&alone, &want)
         );
     }
+}
+
+/// A structure's solved `V` and increment (`got`) against the reference
+/// (`wants`: `U`, `V`, `−ΔtHV`), to the relative tolerances `tol`; and `V`
+/// far enough from `U` (a tenth of its size) that the solve did something.
+fn solve_meets(
+    scheme: ImplicitScheme,
+    (u, want, want_e): (&[f64], &[f64], &[f64]),
+    (got, got_e): (&[f64], &[f64]),
+    (tol, tol_e): (f64, f64),
+) {
+    let scale = want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let scale_e = want_e.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    assert!(max_difference(want, u) > 0.1 * scale, "{scheme:?}: V ≈ U");
+    let (dv, de) = (max_difference(got, want), max_difference(got_e, want_e));
+    assert!(
+        dv <= tol * scale,
+        "{scheme:?}: V off by {dv:e} of {scale:e}"
+    );
+    assert!(
+        de <= tol_e * scale_e,
+        "{scheme:?}: increment off by {de:e} of {scale_e:e}"
+    );
 }
