@@ -811,20 +811,24 @@ pub struct WallPair {
     hessian: Vec<[[C64; 4]; 4]>,
     fwd: Plan,
     inv: Plan,
-    /// Scratch: the transforms of U's (then V's) four components, and E's.
-    buf: [Vec<C64>; 4],
-    ebuf: [Vec<C64>; 4],
+    /// Scratch: per wall, the transform of `Uₓ + iU_y`, then of `Vₓ + iV_y`
+    /// and of `Eₓ + iE_y`.
+    buf: [Vec<C64>; 2],
+    vbuf: [Vec<C64>; 2],
+    ebuf: [Vec<C64>; 2],
     scratch: Vec<C64>,
-    /// Per mode, `A = I + γΔt Ĉ Ĥ` factored ([`Lu4`]), for `key`.
-    lu: Vec<Lu4>,
-    /// `(Δt, γ)` of `lu`; `None`: not factored yet.
-    key: Option<(f64, f64)>,
+    /// Per mode `m ≤ n/2`, the step's operators on `Û(θₘ)`: `P`, with
+    /// `V̂ = PÛ` (one stage `A⁻¹`; two `γA⁻¹ + (1 − γ)A⁻²`, `A = I + γΔt M̂
+    /// Ĥ`), and `Q = −Δt Ĥ P`, with `Ê = QÛ`; for `key`.
+    ops: Vec<[[[C64; 4]; 4]; 2]>,
+    /// `(Δt, γ, stages)` of `ops`; `None`: not built yet.
+    key: Option<(f64, f64, usize)>,
 }
 
 /// A 4×4 complex matrix factored by Gaussian elimination with partial
 /// pivoting: the row swapped in at each column, the multipliers below the
-/// diagonal and `U` on and above it, so that a mode's matrix, the same at
-/// every step of one Δt, is factored once.
+/// diagonal and `U` on and above it. [`WallPair`] solves it for the unit
+/// vectors, once per step size, to build its operators.
 #[derive(Clone, Copy)]
 struct Lu4 {
     piv: [usize; 4],
@@ -965,21 +969,61 @@ impl WallPair {
             fwd,
             inv,
             buf: std::array::from_fn(|_| vec![zero; n]),
+            vbuf: std::array::from_fn(|_| vec![zero; n]),
             ebuf: std::array::from_fn(|_| vec![zero; n]),
             scratch,
-            lu: vec![
-                Lu4 {
-                    piv: [0; 4],
-                    m: [[zero; 4]; 4]
-                };
-                n
-            ],
+            ops: vec![[[[zero; 4]; 4]; 2]; n / 2 + 1],
             key: None,
         })
     }
 
+    /// Builds [`WallPair::ops`] for `(Δt, γ)` and `stages`.
+    fn build(&mut self, dt: f64, g: f64, stages: usize) {
+        let (zero, one) = (C64::new(0.0, 0.0), C64::new(1.0, 0.0));
+        let n = self.n;
+        for (m, op) in self.ops.iter_mut().enumerate() {
+            let (c, h) = (&self.mobility[m], &self.hessian[m]);
+            let a: [[C64; 4]; 4] = std::array::from_fn(|r| {
+                std::array::from_fn(|q| {
+                    let s: C64 = (0..4).map(|k| c[r][k] * h[k][q]).sum();
+                    let d = if r == q { one } else { zero };
+                    d + g * dt * s
+                })
+            });
+            let lu = Lu4::new(&a);
+            let mut p = [[zero; 4]; 4];
+            for q in 0..4 {
+                let mut y = lu.solve(std::array::from_fn(|k| if k == q { one } else { zero }));
+                if stages == 2 {
+                    // V = γW₁ + (1 − γ)W₂, W₂ = A⁻¹W₁
+                    let w = lu.solve(y);
+                    y = std::array::from_fn(|k| g * y[k] + (1.0 - g) * w[k]);
+                }
+                for (r, x) in y.iter().enumerate() {
+                    p[r][q] = *x;
+                }
+            }
+            let mut e: [[C64; 4]; 4] = std::array::from_fn(|r| {
+                std::array::from_fn(|q| -dt * (0..4).map(|k| h[r][k] * p[k][q]).sum::<C64>())
+            });
+            if (2 * m) % n == 0 {
+                // θ = 0 and π: a real operator's symbol is real there.
+                for x in p.iter_mut().chain(e.iter_mut()).flatten() {
+                    x.im = 0.0;
+                }
+            }
+            *op = [p, e];
+        }
+        self.key = Some((dt, g, stages));
+    }
+
     /// Solves both walls for `V` (`v`, wall A's `n` points then wall B's)
     /// from `U` (`u`) by `scheme`; with `e`, also the increment `−Δt H₀ V`.
+    ///
+    /// Each wall's `x` and `y` go through one complex transform, of `Uₓ +
+    /// iU_y`, and only the modes `m ≤ n/2` are solved: `U` is real, so
+    /// `Ûₓ(θₘ) = (Ẑ(m) + Ẑ(n − m)*)/2`, `Û_y(θₘ) = (Ẑ(m) − Ẑ(n − m)*)/2i`,
+    /// and mode `n − m` is mode `m`'s conjugate.
     fn solve(
         &mut self,
         dt: f64,
@@ -990,64 +1034,57 @@ impl WallPair {
     ) {
         let n = self.n;
         let g = scheme.gamma(WALL_MODE_MARGIN);
-        let two = scheme.stages() == 2;
-        for (k, b) in self.buf.iter_mut().enumerate() {
-            let (w, c) = (k / 2, k % 2);
+        if self.key != Some((dt, g, scheme.stages())) {
+            self.build(dt, g, scheme.stages());
+        }
+        for (w, b) in self.buf.iter_mut().enumerate() {
             for (x, q) in b.iter_mut().zip(&u[w * n..(w + 1) * n]) {
-                *x = C64::new(q[c], 0.0);
+                *x = C64::new(q[0], q[1]);
             }
             self.fwd.process_with_scratch(b, &mut self.scratch);
         }
-        if self.key != Some((dt, g)) {
-            // A = I + γΔt Ĉ Ĥ per mode, factored once per (Δt, γ).
-            let one = C64::new(1.0, 0.0);
-            for ((lu, c), h) in self.lu.iter_mut().zip(&self.mobility).zip(&self.hessian) {
-                let a: [[C64; 4]; 4] = std::array::from_fn(|r| {
-                    std::array::from_fn(|q| {
-                        let s: C64 = (0..4).map(|k| c[r][k] * h[k][q]).sum();
-                        let d = if r == q { one } else { C64::new(0.0, 0.0) };
-                        d + g * dt * s
-                    })
-                });
-                *lu = Lu4::new(&a);
-            }
-            self.key = Some((dt, g));
-        }
         let want = e.is_some();
-        for m in 0..n {
-            let lu = &self.lu[m];
-            let rhs = std::array::from_fn(|k| self.buf[k][m]);
-            let mut y = lu.solve(rhs);
-            if two {
-                // V = γW₁ + (1 − γ)W₂, W₂ = A⁻¹W₁
-                let w = lu.solve(y);
-                y = std::array::from_fn(|k| g * y[k] + (1.0 - g) * w[k]);
+        let (half, i) = (C64::new(0.5, 0.0), C64::new(0.0, 1.0));
+        let mul = |a: &[[C64; 4]; 4], b: &[C64; 4]| -> [C64; 4] {
+            std::array::from_fn(|r| {
+                a[r][0] * b[0] + a[r][1] * b[1] + a[r][2] * b[2] + a[r][3] * b[3]
+            })
+        };
+        for (m, [p, q]) in self.ops.iter().enumerate() {
+            let mc = (n - m) % n;
+            let mut b = [C64::new(0.0, 0.0); 4];
+            for w in 0..2 {
+                let (z, zc) = (self.buf[w][m], self.buf[w][mc].conj());
+                b[2 * w] = half * (z + zc);
+                b[2 * w + 1] = -i * half * (z - zc);
             }
-            for k in 0..4 {
-                self.buf[k][m] = y[k];
+            let y = mul(p, &b);
+            for w in 0..2 {
+                let (x, z) = (y[2 * w], y[2 * w + 1]);
+                self.vbuf[w][m] = x + i * z;
+                self.vbuf[w][mc] = x.conj() + i * z.conj();
             }
             if want {
-                // Ê = −Δt Ĥ V̂
-                let h = &self.hessian[m];
-                for k in 0..4 {
-                    self.ebuf[k][m] = -dt * (0..4).map(|q| h[k][q] * y[q]).sum::<C64>();
+                let y = mul(q, &b);
+                for w in 0..2 {
+                    let (x, z) = (y[2 * w], y[2 * w + 1]);
+                    self.ebuf[w][m] = x + i * z;
+                    self.ebuf[w][mc] = x.conj() + i * z.conj();
                 }
             }
         }
         let inv_n = 1.0 / n as f64;
-        for (k, b) in self.buf.iter_mut().enumerate() {
-            let (w, c) = (k / 2, k % 2);
+        for (w, b) in self.vbuf.iter_mut().enumerate() {
             self.inv.process_with_scratch(b, &mut self.scratch);
             for (q, x) in v[w * n..(w + 1) * n].iter_mut().zip(b.iter()) {
-                q[c] = x.re * inv_n;
+                *q = [x.re * inv_n, x.im * inv_n];
             }
         }
         if let Some(e) = e {
-            for (k, b) in self.ebuf.iter_mut().enumerate() {
-                let (w, c) = (k / 2, k % 2);
+            for (w, b) in self.ebuf.iter_mut().enumerate() {
                 self.inv.process_with_scratch(b, &mut self.scratch);
                 for (q, x) in e[w * n..(w + 1) * n].iter_mut().zip(b.iter()) {
-                    q[c] = x.re * inv_n;
+                    *q = [x.re * inv_n, x.im * inv_n];
                 }
             }
         }
