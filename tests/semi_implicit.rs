@@ -9,7 +9,7 @@ mod common;
 
 use biofilm_ib::model::implicit::ImplicitScheme;
 use biofilm_ib::model::Model;
-use biofilm_ib::numerics::chain::{ChainMatrix, DenseSpd};
+use biofilm_ib::numerics::chain::{ChainMatrix, DenseBatch, DenseSpd, LANES};
 use biofilm_ib::numerics::units::UM;
 use biofilm_ib::scenario::Scenario;
 use biofilm_ib::studies::integrators as si;
@@ -164,6 +164,77 @@ fn dense_cholesky_matches_a_dense_solve() {
     d.add(1, 1, 1.0);
     d.add(2, 2, 1.0);
     assert!(d.factor().is_err());
+}
+
+/// The rings' dense matrices, solved [`LANES`] to a batch side by side:
+/// every lane's factor and solution are [`DenseSpd`]'s bit for bit, for
+/// full and part-full batches, and sizes off the four running sums; a lane
+/// that is not positive definite is named.
+#[test]
+fn dense_batch_is_dense_spd_lane_by_lane() {
+    let mut rng = Lcg(23);
+    let mut batch = DenseBatch::default();
+    for n in [1, 2, 3, 5, 7, 24, 33] {
+        for used in 1..=LANES {
+            batch.reset(n);
+            let mut singles = Vec::new();
+            let mut rhs = vec![[0.0; LANES]; n];
+            for l in 0..used {
+                let mut d = DenseSpd::default();
+                d.reset(n);
+                for i in 0..n {
+                    for j in 0..i {
+                        d.add(i, j, rng.next());
+                    }
+                }
+                for i in 0..n {
+                    d.add(i, i, n as f64 + 0.1 + rng.next().abs());
+                }
+                assert!(batch.fits(n));
+                assert_eq!(batch.push(&d), l);
+                let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+                for (r, v) in rhs.iter_mut().zip(&b) {
+                    r[l] = *v;
+                }
+                d.factor().expect("SPD");
+                let mut x = b;
+                d.solve(&mut x);
+                singles.push(x);
+            }
+            assert_eq!(batch.len(), used);
+            assert_eq!(batch.fits(n), used < LANES);
+            batch.factor().expect("SPD");
+            batch.solve(&mut rhs);
+            for (l, x) in singles.iter().enumerate() {
+                for (i, (r, v)) in rhs.iter().zip(x).enumerate() {
+                    assert_eq!(
+                        r[l].to_bits(),
+                        v.to_bits(),
+                        "n={n}, lane {l} of {used}, entry {i}"
+                    );
+                }
+            }
+            // Lanes without a matrix hold the identity: their solution is
+            // their right-hand side, here zero.
+            for r in &rhs {
+                assert!(r[used..].iter().all(|v| *v == 0.0));
+            }
+        }
+    }
+    // The third matrix is indefinite in its second column.
+    batch.reset(3);
+    for l in 0..3 {
+        let mut d = DenseSpd::default();
+        d.reset(3);
+        for i in 0..3 {
+            d.add(i, i, 1.0);
+        }
+        if l == 2 {
+            d.add(1, 0, 2.0);
+        }
+        batch.push(&d);
+    }
+    assert_eq!(batch.factor().map_err(|(l, e)| (l, e.0)), Err((2, 1)));
 }
 
 /// A matrix that is not positive definite is refused, not solved.

@@ -92,7 +92,7 @@
 // The linear algebra reads as its formulas, with indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::numerics::chain::{dot4, ChainMatrix, DenseSpd, NotPositive};
+use crate::numerics::chain::{dot4, ChainMatrix, DenseBatch, Lane, NotPositive, LANES};
 use crate::numerics::delta::{BlobWeights, KernelWeights};
 use crate::numerics::grid::Grid;
 use serde::{Deserialize, Serialize};
@@ -228,9 +228,14 @@ pub struct ImplicitWork {
     rigid_work: RigidWork,
     /// The blocks of the rings' inverse mobility ([`Modes::inverse_blocks`]).
     pub ring_inverse: Vec<[f64; 4]>,
-    /// The factored dense matrices of the rings away from rest.
-    dense: Vec<DenseSpd>,
-    denses: usize,
+    /// The factored dense matrices of the rings away from rest, [`LANES`]
+    /// to a batch (`batches[..nbatches]`), and each lane's first point.
+    batches: Vec<DenseBatch>,
+    batch_points: Vec<[usize; LANES]>,
+    nbatches: usize,
+    /// Scratch of a batch, lane by lane: a product's input in the frames,
+    /// the right-hand sides, and `V − U` (the increment's).
+    batch_scratch: [Vec<[f64; LANES]>; 3],
     /// Per ring, the area it is to have after the step,
     /// `Aⁿ + ΔtΦ(Xⁿ; V)` ([`ImplicitWork::ring_areas`]) (cm²).
     area_target: Vec<f64>,
@@ -1270,8 +1275,9 @@ enum Kind {
     /// The rings' modes (a ring near its rest shape).
     Ring,
     /// The rings' mode-by-mode mobility with the ring's own Hessian, in a
-    /// dense matrix (`dense[i]`; a ring away from its rest shape).
-    RingDense(usize),
+    /// dense matrix (a ring away from its rest shape): lane `l` of batch `b`,
+    /// `RingDense(b, l)`.
+    RingDense(usize, usize),
     /// Held where it is (a no-slip wall: `V = 0`).
     Fixed,
 }
@@ -1355,7 +1361,7 @@ impl ImplicitWork {
         self.zeta.clear();
         self.ranges.clear();
         self.chains = 0;
-        self.denses = 0;
+        self.nbatches = 0;
         let scale = rho / dt;
         let wall_gamma = self.scheme.gamma(WALL_MODE_MARGIN);
         let ring_gamma = self.scheme.gamma(MODE_MARGIN);
@@ -1404,31 +1410,34 @@ impl ImplicitWork {
                 let f0 = self.frames.len();
                 push_radial_frames(&ring.points, &mut self.frames);
                 let frames = &self.frames[f0..];
-                let i = self.denses;
-                if self.dense.len() <= i {
-                    self.dense.push(DenseSpd::default());
+                // Into the last batch if it has room, else a new one.
+                let b = self.nbatches;
+                if b == 0 || !self.batches[b - 1].fits(2 * n) {
+                    if self.batches.len() <= b {
+                        self.batches.push(DenseBatch::default());
+                        self.batch_points.push([0; LANES]);
+                    }
+                    self.batches[b].reset(2 * n);
+                    self.nbatches += 1;
                 }
-                self.denses += 1;
-                let d = &mut self.dense[i];
-                d.reset(2 * n);
+                let b = self.nbatches - 1;
+                let (l, mut lane) = self.batches[b].next_lane();
                 let blocks = &self.ring_inverse[..n];
-                let a = d.entries_mut();
-                for (j, rows) in a.chunks_exact_mut(4 * n).enumerate() {
-                    let (r0, r1) = rows.split_at_mut(2 * n);
+                for j in 0..n {
                     // B(j − k) for k = 0, 1, …
                     let bs = blocks[..=j]
                         .iter()
                         .rev()
                         .chain(blocks[j + 1..].iter().rev());
-                    for ((b, e0), e1) in bs.zip(r0.chunks_exact_mut(2)).zip(r1.chunks_exact_mut(2))
-                    {
-                        e0.copy_from_slice(&b[..2]);
-                        e1.copy_from_slice(&b[2..]);
+                    for (k, e) in bs.enumerate() {
+                        for (r, c) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                            lane.set(2 * j + r, 2 * k + c, e[2 * r + c]);
+                        }
                     }
                 }
-                ring_hessian(d, ring, ring_gamma * dt, Some(frames));
-                d.factor().map_err(|_| Singular { first_point: o })?;
-                self.ranges.push((o, n, Kind::RingDense(i), ring_gamma));
+                ring_hessian(&mut lane, ring, ring_gamma * dt, Some(frames));
+                self.batch_points[b][l] = o;
+                self.ranges.push((o, n, Kind::RingDense(b, l), ring_gamma));
             } else {
                 self.frames.extend(std::iter::repeat_n([1.0, 0.0], n));
                 self.start(n, 2, true, scale, ring_mobility, o, ring_gamma);
@@ -1438,6 +1447,14 @@ impl ImplicitWork {
             o += n;
         }
         debug_assert_eq!(o, np);
+        for (batch, points) in self.batches[..self.nbatches]
+            .iter_mut()
+            .zip(&self.batch_points)
+        {
+            batch.factor().map_err(|(l, _)| Singular {
+                first_point: points[l],
+            })?;
+        }
         self.dt = dt;
         Ok(())
     }
@@ -1470,45 +1487,8 @@ impl ImplicitWork {
                 let wm = self.wall_modes[i].as_mut().expect("a wall with modes");
                 let e = want.then(|| &mut increment[r.clone()]);
                 wm.solve(self.dt, self.scheme, &u[r.clone()], &mut v[r.clone()], e);
-            } else if let Kind::RingDense(i) = kind {
-                // rhs = B RᵀU; W₁ = R A⁻¹ rhs (A = B + γΔtRᵀHR, in the
-                // points' frames); with two stages W₂ = R A⁻¹ B RᵀW₁ and
-                // V = γW₁ + (1 − γ)W₂.
-                let [lu, lv, le] = &mut self.local;
-                let frames = &self.frames[r.clone()];
-                let stage = (frames, &self.ring_inverse[..], &self.dense[i]);
-                lv.resize(n, [0.0; 2]);
-                dense_solve(stage, &u[r.clone()], (le, lv), &mut self.rhs);
-                for k in 0..n {
-                    v[o + k] = [self.rhs[2 * k], self.rhs[2 * k + 1]];
-                }
-                // −ΔtHW₁ = B(W₁ − U)/γ, −ΔtHW₂ = B(W₂ − W₁)/γ, so
-                // −ΔtHV = B[(W₁ − U) + (V − W₁)/γ] (B(V − U) for one stage).
-                if want {
-                    lu.clear();
-                    lu.extend((o..o + n).map(|k| [v[k][0] - u[k][0], v[k][1] - u[k][1]]));
-                }
-                if two {
-                    dense_solve(stage, &v[r.clone()], (le, lv), &mut self.rhs);
-                    for k in 0..n {
-                        for c in 0..2 {
-                            let w1 = v[o + k][c];
-                            v[o + k][c] = g * w1 + (1.0 - g) * self.rhs[2 * k + c];
-                            if want {
-                                lu[k][c] += (v[o + k][c] - w1) / g;
-                            }
-                        }
-                    }
-                }
-                if want {
-                    circulant_mul(
-                        frames,
-                        &self.ring_inverse,
-                        lu,
-                        le,
-                        &mut increment[r.clone()],
-                    );
-                }
+            } else if let Kind::RingDense(..) = kind {
+                // Solved batch by batch below.
             } else if kind == Kind::Ring {
                 // Into each point's radial–tangential frame and back.
                 let modes = self.ring_modes.as_mut().expect("ring modes");
@@ -1554,6 +1534,63 @@ impl ImplicitWork {
                             increment[k][c] = g * increment[k][c] + (1.0 - g) * e2;
                             v[k][c] = g * v[k][c] + (1.0 - g) * w2[c];
                         }
+                    }
+                }
+            }
+        }
+        self.solve_dense(u);
+    }
+
+    /// [`ImplicitWork::solve`] for the rings in dense batches: `rhs = B RᵀU`;
+    /// `W₁ = R A⁻¹ rhs` (`A = B + γΔtRᵀHR`, in the points' frames); with two
+    /// stages `W₂ = R A⁻¹ B RᵀW₁` and `V = γW₁ + (1 − γ)W₂`.
+    fn solve_dense(&mut self, u: &[[f64; 2]]) {
+        let want = self.want_increment;
+        let two = self.scheme.stages() == 2;
+        let g = self.scheme.gamma(MODE_MARGIN);
+        let (v, increment) = (&mut self.v, &mut self.increment);
+        let [local, rhs, diff] = &mut self.batch_scratch;
+        let (frames, blocks) = (&self.frames[..], &self.ring_inverse[..]);
+        for (batch, points) in self.batches[..self.nbatches].iter().zip(&self.batch_points) {
+            let n = batch.n() / 2;
+            let points = &points[..batch.len()];
+            dense_stage(batch, points, (frames, blocks), u, local, rhs);
+            for (l, &o) in points.iter().enumerate() {
+                for k in 0..n {
+                    v[o + k] = [rhs[2 * k][l], rhs[2 * k + 1][l]];
+                }
+            }
+            if two {
+                dense_stage(batch, points, (frames, blocks), v, local, rhs);
+            }
+            // −ΔtHW₁ = B(W₁ − U)/γ, −ΔtHW₂ = B(W₂ − W₁)/γ, so
+            // −ΔtHV = B[(W₁ − U) + (V − W₁)/γ] (B(V − U) for one stage).
+            diff.clear();
+            diff.resize(2 * n, [0.0; LANES]);
+            for (l, &o) in points.iter().enumerate() {
+                for k in 0..n {
+                    for c in 0..2 {
+                        let w1 = v[o + k][c];
+                        if want {
+                            diff[2 * k + c][l] = w1 - u[o + k][c];
+                        }
+                        if two {
+                            v[o + k][c] = g * w1 + (1.0 - g) * rhs[2 * k + c][l];
+                            if want {
+                                diff[2 * k + c][l] += (v[o + k][c] - w1) / g;
+                            }
+                        }
+                    }
+                }
+            }
+            if want {
+                let d = &diff[..];
+                let x = |l: usize, k: usize| [d[2 * k][l], d[2 * k + 1][l]];
+                b_in_frames(points, n, (frames, blocks), x, local, rhs);
+                for (l, &o) in points.iter().enumerate() {
+                    for k in 0..n {
+                        let y = [rhs[2 * k][l], rhs[2 * k + 1][l]];
+                        increment[o + k] = out_of_frame(y, frames[o + k]);
                     }
                 }
             }
@@ -1928,9 +1965,9 @@ impl Symmetric for ChainMatrix {
     }
 }
 
-impl Symmetric for DenseSpd {
+impl Symmetric for Lane<'_> {
     fn add(&mut self, i: usize, j: usize, v: f64) {
-        DenseSpd::add(self, i, j, v);
+        Lane::add(self, i, j, v);
     }
 }
 
@@ -1997,28 +2034,76 @@ fn drag_solve(m: &mut ChainMatrix, zeta: &[f64], x: &[[f64; 2]], rhs: &mut Vec<f
     m.solve(rhs);
 }
 
-/// One stage of a ring solved by its dense matrix (factored `B + γΔtRᵀHR`
-/// in the points' `frames`, `B` the modes' inverse mobility): `rhs ← R A⁻¹
-/// B Rᵀx`, interleaved; `local` and `bx` are scratch.
-fn dense_solve(
-    (frames, blocks, matrix): (&[[f64; 2]], &[[f64; 4]], &DenseSpd),
+/// One stage of a batch of rings solved by their dense matrices (factored
+/// `B + γΔtRᵀHR` in the points' frames, `B` the modes' inverse mobility):
+/// for each lane's ring (first point `points[l]`), `rhs ← R A⁻¹ B Rᵀx`,
+/// lane by lane, interleaved (`rhs[2k + c][l]`); `local` is scratch.
+fn dense_stage(
+    batch: &DenseBatch,
+    points: &[usize],
+    (frames, blocks): (&[[f64; 2]], &[[f64; 4]]),
     x: &[[f64; 2]],
-    (local, bx): (&mut Vec<[f64; 2]>, &mut Vec<[f64; 2]>),
-    rhs: &mut Vec<f64>,
+    local: &mut Vec<[f64; LANES]>,
+    rhs: &mut Vec<[f64; LANES]>,
+) {
+    let n = batch.n() / 2;
+    b_in_frames(
+        points,
+        n,
+        (frames, blocks),
+        |l, k| x[points[l] + k],
+        local,
+        rhs,
+    );
+    batch.solve(rhs);
+    for (l, &o) in points.iter().enumerate() {
+        for (k, f) in frames[o..o + n].iter().enumerate() {
+            let y = out_of_frame([rhs[2 * k][l], rhs[2 * k + 1][l]], *f);
+            rhs[2 * k][l] = y[0];
+            rhs[2 * k + 1][l] = y[1];
+        }
+    }
+}
+
+/// `out ← B Rᵀx` for each lane's ring of `n` points (first point
+/// `points[l]`), lane by lane, interleaved (`out[2k + c][l]`): `x(l, k)` is
+/// lane `l`'s vector at point `k` (along x and y), `R` its points' `frames`,
+/// `B` the circulant `blocks` (`B(j − k)`); lanes past `points` get zero.
+/// Each lane gets the operations of one ring's product in the same order.
+fn b_in_frames(
+    points: &[usize],
+    n: usize,
+    (frames, blocks): (&[[f64; 2]], &[[f64; 4]]),
+    x: impl Fn(usize, usize) -> [f64; 2],
+    local: &mut Vec<[f64; LANES]>,
+    out: &mut Vec<[f64; LANES]>,
 ) {
     local.clear();
-    local.extend(x.iter().zip(frames).map(|(q, f)| into_frame(*q, *f)));
-    bx.resize(frames.len(), [0.0; 2]);
-    circulant_local(blocks, local, bx);
-    rhs.clear();
-    for b in bx.iter() {
-        rhs.push(b[0]);
-        rhs.push(b[1]);
+    local.resize(2 * n, [0.0; LANES]);
+    for (l, &o) in points.iter().enumerate() {
+        for k in 0..n {
+            let q = into_frame(x(l, k), frames[o + k]);
+            local[2 * k][l] = q[0];
+            local[2 * k + 1][l] = q[1];
+        }
     }
-    matrix.solve(rhs);
-    for (y, f) in rhs.chunks_exact_mut(2).zip(frames) {
-        let g = out_of_frame([y[0], y[1]], *f);
-        y.copy_from_slice(&g);
+    out.clear();
+    out.resize(2 * n, [0.0; LANES]);
+    for j in 0..n {
+        let mut z = [[0.0; LANES]; 2];
+        // B(j − k) for k = 0, 1, …: blocks j, j − 1, …, 0, n − 1, …, j + 1.
+        let bs = blocks[..=j]
+            .iter()
+            .rev()
+            .chain(blocks[j + 1..n].iter().rev());
+        for (b, y) in bs.zip(local.chunks_exact(2)) {
+            for l in 0..LANES {
+                z[0][l] += b[0] * y[0][l] + b[1] * y[1][l];
+                z[1][l] += b[2] * y[0][l] + b[3] * y[1][l];
+            }
+        }
+        out[2 * j] = z[0];
+        out[2 * j + 1] = z[1];
     }
 }
 
@@ -2030,41 +2115,6 @@ fn into_frame(q: [f64; 2], f: [f64; 2]) -> [f64; 2] {
 /// `Rq`.
 fn out_of_frame(q: [f64; 2], f: [f64; 2]) -> [f64; 2] {
     [q[0] * f[0] - q[1] * f[1], q[0] * f[1] + q[1] * f[0]]
-}
-
-/// `out_j = Σ_k B(j − k) y_k`: the circulant blocks `B` applied to `y`.
-fn circulant_local(blocks: &[[f64; 4]], y: &[[f64; 2]], out: &mut [[f64; 2]]) {
-    let n = y.len();
-    for (j, o) in out[..n].iter_mut().enumerate() {
-        let mut z = [0.0; 2];
-        // B(j − k) for k = 0, 1, …: blocks j, j − 1, …, 0, n − 1, …, j + 1.
-        let bs = blocks[..=j]
-            .iter()
-            .rev()
-            .chain(blocks[j + 1..n].iter().rev());
-        for (b, y) in bs.zip(y) {
-            z[0] += b[0] * y[0] + b[1] * y[1];
-            z[1] += b[2] * y[0] + b[3] * y[1];
-        }
-        *o = z;
-    }
-}
-
-/// `out_j = Σ_k R_j B(j − k) R_kᵀ x_k`: the circulant blocks `B` of a
-/// ring's frames (`frames[j] = (cos φ_j, sin φ_j)`) applied to `x`.
-fn circulant_mul(
-    frames: &[[f64; 2]],
-    blocks: &[[f64; 4]],
-    x: &[[f64; 2]],
-    local: &mut Vec<[f64; 2]>,
-    out: &mut [[f64; 2]],
-) {
-    local.clear();
-    local.extend(x.iter().zip(frames).map(|(q, f)| into_frame(*q, *f)));
-    circulant_local(blocks, local, out);
-    for (o, f) in out.iter_mut().zip(frames) {
-        *o = out_of_frame(*o, *f);
-    }
 }
 
 /// Adds `k [ttᵀ + max(0, 1 − L₀/ℓ)(I − ttᵀ)]` (the spring's Hessian,

@@ -300,6 +300,183 @@ impl DenseSpd {
     }
 }
 
+/// Matrices a [`DenseBatch`] holds side by side.
+pub const LANES: usize = 4;
+
+/// Up to [`LANES`] dense SPD matrices of one size `n`, stored entry by entry
+/// side by side (`a[i·n + j][l]` is matrix `l`'s `Aᵢⱼ`), so that one pass of
+/// [`DenseSpd::factor`]'s and [`DenseSpd::solve`]'s loops does the same
+/// operation for every lane at once (it vectorises across the lanes). Each
+/// lane gets exactly [`DenseSpd`]'s operations in the same order, so its
+/// factor and solution are those of [`DenseSpd`] bit for bit
+/// (`dense_batch_is_dense_spd_lane_by_lane`); a lane without a matrix holds
+/// the identity.
+#[derive(Clone, Debug, Default)]
+pub struct DenseBatch {
+    n: usize,
+    used: usize,
+    a: Vec<[f64; LANES]>,
+}
+
+impl DenseBatch {
+    /// Empties the batch for matrices of size `n` (every lane the identity).
+    pub fn reset(&mut self, n: usize) {
+        self.n = n;
+        self.used = 0;
+        self.a.clear();
+        self.a.resize(n * n, [0.0; LANES]);
+        for i in 0..n {
+            self.a[i * n + i] = [1.0; LANES];
+        }
+    }
+
+    /// The matrices' size.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Lanes in use.
+    pub fn len(&self) -> usize {
+        self.used
+    }
+
+    /// No lane in use.
+    pub fn is_empty(&self) -> bool {
+        self.used == 0
+    }
+
+    /// Whether another matrix of size `n` fits.
+    pub fn fits(&self, n: usize) -> bool {
+        self.n == n && self.used < LANES
+    }
+
+    /// Takes the next lane, to fill through [`Lane`] before factoring; it
+    /// holds the identity, as every lane does after [`DenseBatch::reset`].
+    pub fn next_lane(&mut self) -> (usize, Lane<'_>) {
+        let (n, l) = (self.n, self.used);
+        assert!(l < LANES, "a full batch");
+        self.used += 1;
+        let a = &mut self.a[..n * n];
+        (l, Lane { n, l, a })
+    }
+
+    /// Copies `m` (of this batch's size, not factored) into the next lane
+    /// and returns the lane.
+    pub fn push(&mut self, m: &DenseSpd) -> usize {
+        assert_eq!(m.n, self.n, "a matrix of another size");
+        let (l, mut lane) = self.next_lane();
+        for i in 0..m.n {
+            for j in 0..m.n {
+                lane.set(i, j, m.a[i * m.n + j]);
+            }
+        }
+        l
+    }
+
+    /// [`DenseSpd::factor`] of every lane; `Err((lane, NotPositive))` names
+    /// the first lane whose matrix is not positive definite.
+    pub fn factor(&mut self) -> Result<(), (usize, NotPositive)> {
+        let n = self.n;
+        for j in 0..n {
+            let (head, rest) = self.a[..n * n].split_at_mut((j + 1) * n);
+            let rj = &mut head[j * n..];
+            let s = dot4_lanes(&rj[..j], &rj[..j]);
+            let mut inv = [0.0; LANES];
+            for l in 0..LANES {
+                let d = rj[j][l] - s[l];
+                if d.is_nan() || d <= 0.0 {
+                    return Err((l, NotPositive(j)));
+                }
+                let d = d.sqrt();
+                rj[j][l] = d;
+                inv[l] = 1.0 / d;
+            }
+            let rj = &rj[..j];
+            for row in rest.chunks_exact_mut(n) {
+                let s = dot4_lanes(&row[..j], rj);
+                for l in 0..LANES {
+                    row[j][l] = (row[j][l] - s[l]) * inv[l];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// [`DenseSpd::solve`] of every lane, in place: `b[i][l]` is lane `l`'s
+    /// `bᵢ`.
+    pub fn solve(&self, b: &mut [[f64; LANES]]) {
+        let n = self.n;
+        if n == 0 {
+            return;
+        }
+        for (i, row) in self.a.chunks_exact(n).enumerate().take(n) {
+            let s = dot4_lanes(&row[..i], &b[..i]);
+            for l in 0..LANES {
+                b[i][l] = (b[i][l] - s[l]) / row[i][l];
+            }
+        }
+        for (i, row) in self.a.chunks_exact(n).enumerate().take(n).rev() {
+            let mut x = [0.0; LANES];
+            for l in 0..LANES {
+                x[l] = b[i][l] / row[i][l];
+            }
+            b[i] = x;
+            for (y, r) in b[..i].iter_mut().zip(&row[..i]) {
+                for l in 0..LANES {
+                    y[l] -= r[l] * x[l];
+                }
+            }
+        }
+    }
+}
+
+/// One lane of a [`DenseBatch`] ([`DenseBatch::next_lane`]), to fill.
+pub struct Lane<'a> {
+    n: usize,
+    l: usize,
+    a: &'a mut [[f64; LANES]],
+}
+
+impl Lane<'_> {
+    /// `Aᵢⱼ = v` alone (the caller keeps the matrix symmetric).
+    #[inline]
+    pub fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.a[i * self.n + j][self.l] = v;
+    }
+
+    /// `A[i][j] += v` and `A[j][i] += v` (once for `i == j`), as
+    /// [`DenseSpd::add`].
+    #[inline]
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        let (n, l) = (self.n, self.l);
+        self.a[i * n + j][l] += v;
+        if i != j {
+            self.a[j * n + i][l] += v;
+        }
+    }
+}
+
+/// [`dot4`] of each lane.
+#[inline]
+fn dot4_lanes(a: &[[f64; LANES]], b: &[[f64; LANES]]) -> [f64; LANES] {
+    let mut s = [[0.0; LANES]; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let mut tail = [0.0; LANES];
+    for (x, y) in a4.remainder().iter().zip(b4.remainder()) {
+        for l in 0..LANES {
+            tail[l] += x[l] * y[l];
+        }
+    }
+    for (x, y) in a4.zip(b4) {
+        for c in 0..4 {
+            for l in 0..LANES {
+                s[c][l] += x[c][l] * y[c][l];
+            }
+        }
+    }
+    std::array::from_fn(|l| (s[0][l] + s[1][l]) + (s[2][l] + s[3][l]) + tail[l])
+}
+
 /// `Σ aₖbₖ` in four running sums (so that it vectorises).
 pub fn dot4(a: &[f64], b: &[f64]) -> f64 {
     let mut s = [0.0; 4];
