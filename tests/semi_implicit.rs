@@ -168,30 +168,65 @@ fn dense_cholesky_matches_a_dense_solve() {
 
 /// The rings' dense matrices, solved [`LANES`] to a batch side by side:
 /// every lane's factor and solution are [`DenseSpd`]'s bit for bit, for
-/// full and part-full batches, and sizes off the four running sums; a lane
-/// that is not positive definite is named.
+/// full and part-full batches, lanes copied in or added to a shared base,
+/// and sizes off the four running sums; a lane that is not positive
+/// definite is named.
 #[test]
 fn dense_batch_is_dense_spd_lane_by_lane() {
     let mut rng = Lcg(23);
     let mut batch = DenseBatch::default();
     for n in [1, 2, 3, 5, 7, 24, 33] {
+        // A base the lanes share (as the rings' inverse mobility), SPD.
+        let mut base = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..i {
+                let v = 0.5 * rng.next();
+                base[i * n + j] = v;
+                base[j * n + i] = v;
+            }
+            base[i * n + i] = n as f64;
+        }
         for used in 1..=LANES {
-            batch.reset(n);
+            // Through `push` from an identity batch, or through lanes that
+            // start as the base and are added to (as the rings' Hessians).
+            let shared = used % 2 == 0;
+            if shared {
+                batch.reset_to(n, &base);
+            } else {
+                batch.reset(n);
+            }
             let mut singles = Vec::new();
             let mut rhs = vec![[0.0; LANES]; n];
             for l in 0..used {
                 let mut d = DenseSpd::default();
                 d.reset(n);
-                for i in 0..n {
-                    for j in 0..i {
-                        d.add(i, j, rng.next());
-                    }
-                }
-                for i in 0..n {
-                    d.add(i, i, n as f64 + 0.1 + rng.next().abs());
+                if shared {
+                    d.entries_mut().copy_from_slice(&base);
                 }
                 assert!(batch.fits(n));
-                assert_eq!(batch.push(&d), l);
+                let mut adds = Vec::new();
+                for i in 0..n {
+                    for j in 0..i {
+                        adds.push((i, j, rng.next()));
+                    }
+                    adds.push((
+                        i,
+                        i,
+                        0.1 + rng.next().abs() + if shared { 0.0 } else { n as f64 },
+                    ));
+                }
+                for &(i, j, v) in &adds {
+                    d.add(i, j, v);
+                }
+                if shared {
+                    let (lane, mut m) = batch.next_lane();
+                    assert_eq!(lane, l);
+                    for &(i, j, v) in &adds {
+                        m.add(i, j, v);
+                    }
+                } else {
+                    assert_eq!(batch.push(&d), l);
+                }
                 let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
                 for (r, v) in rhs.iter_mut().zip(&b) {
                     r[l] = *v;
@@ -214,8 +249,8 @@ fn dense_batch_is_dense_spd_lane_by_lane() {
                     );
                 }
             }
-            // Lanes without a matrix hold the identity: their solution is
-            // their right-hand side, here zero.
+            // Lanes without a matrix hold the identity or the base: their
+            // solution for a zero right-hand side is zero.
             for r in &rhs {
                 assert!(r[used..].iter().all(|v| *v == 0.0));
             }

@@ -233,6 +233,9 @@ pub struct ImplicitWork {
     batches: Vec<DenseBatch>,
     batch_points: Vec<[usize; LANES]>,
     nbatches: usize,
+    /// `B`, the rings' modes' inverse mobility, dense (row-major `2N × 2N`),
+    /// built from `ring_inverse` at the step's first dense ring.
+    ring_b: Vec<f64>,
     /// Scratch of a batch, lane by lane: a product's input in the frames,
     /// the right-hand sides, and `V − U` (the increment's).
     batch_scratch: [Vec<[f64; LANES]>; 3],
@@ -1362,6 +1365,7 @@ impl ImplicitWork {
         self.ranges.clear();
         self.chains = 0;
         self.nbatches = 0;
+        self.ring_b.clear();
         let scale = rho / dt;
         let wall_gamma = self.scheme.gamma(WALL_MODE_MARGIN);
         let ring_gamma = self.scheme.gamma(MODE_MARGIN);
@@ -1410,31 +1414,22 @@ impl ImplicitWork {
                 let f0 = self.frames.len();
                 push_radial_frames(&ring.points, &mut self.frames);
                 let frames = &self.frames[f0..];
-                // Into the last batch if it has room, else a new one.
+                if self.ring_b.len() != 4 * n * n {
+                    dense_inverse_mobility(&self.ring_inverse[..n], &mut self.ring_b);
+                }
+                // Into the last batch if it has room, else a new one; its
+                // lanes start as B.
                 let b = self.nbatches;
                 if b == 0 || !self.batches[b - 1].fits(2 * n) {
                     if self.batches.len() <= b {
                         self.batches.push(DenseBatch::default());
                         self.batch_points.push([0; LANES]);
                     }
-                    self.batches[b].reset(2 * n);
+                    self.batches[b].reset_to(2 * n, &self.ring_b);
                     self.nbatches += 1;
                 }
                 let b = self.nbatches - 1;
                 let (l, mut lane) = self.batches[b].next_lane();
-                let blocks = &self.ring_inverse[..n];
-                for j in 0..n {
-                    // B(j − k) for k = 0, 1, …
-                    let bs = blocks[..=j]
-                        .iter()
-                        .rev()
-                        .chain(blocks[j + 1..].iter().rev());
-                    for (k, e) in bs.enumerate() {
-                        for (r, c) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                            lane.set(2 * j + r, 2 * k + c, e[2 * r + c]);
-                        }
-                    }
-                }
                 ring_hessian(&mut lane, ring, ring_gamma * dt, Some(frames));
                 self.batch_points[b][l] = o;
                 self.ranges.push((o, n, Kind::RingDense(b, l), ring_gamma));
@@ -2032,6 +2027,26 @@ fn drag_solve(m: &mut ChainMatrix, zeta: &[f64], x: &[[f64; 2]], rhs: &mut Vec<f
         rhs.push(z * q[1]);
     }
     m.solve(rhs);
+}
+
+/// The circulant `blocks` (`B(j − k)`, 2×2 row-major, `N` of them) as a
+/// dense row-major `2N × 2N` matrix, into `out`.
+fn dense_inverse_mobility(blocks: &[[f64; 4]], out: &mut Vec<f64>) {
+    let n = blocks.len();
+    out.clear();
+    out.resize(4 * n * n, 0.0);
+    for (j, rows) in out.chunks_exact_mut(4 * n).enumerate() {
+        let (r0, r1) = rows.split_at_mut(2 * n);
+        // B(j − k) for k = 0, 1, …
+        let bs = blocks[..=j]
+            .iter()
+            .rev()
+            .chain(blocks[j + 1..].iter().rev());
+        for ((b, e0), e1) in bs.zip(r0.chunks_exact_mut(2)).zip(r1.chunks_exact_mut(2)) {
+            e0.copy_from_slice(&b[..2]);
+            e1.copy_from_slice(&b[2..]);
+        }
+    }
 }
 
 /// One stage of a batch of rings solved by their dense matrices (factored

@@ -310,7 +310,8 @@ pub const LANES: usize = 4;
 /// lane gets exactly [`DenseSpd`]'s operations in the same order, so its
 /// factor and solution are those of [`DenseSpd`] bit for bit
 /// (`dense_batch_is_dense_spd_lane_by_lane`); a lane without a matrix holds
-/// the identity.
+/// the identity, or the base matrix the lanes share
+/// ([`DenseBatch::reset_to`]), and solves to zero for a zero right-hand side.
 #[derive(Clone, Debug, Default)]
 pub struct DenseBatch {
     n: usize,
@@ -328,6 +329,16 @@ impl DenseBatch {
         for i in 0..n {
             self.a[i * n + i] = [1.0; LANES];
         }
+    }
+
+    /// Empties the batch for matrices of size `n`, every lane holding
+    /// `base` (row-major `n × n`, symmetric positive definite), the part
+    /// the matrices share.
+    pub fn reset_to(&mut self, n: usize, base: &[f64]) {
+        self.n = n;
+        self.used = 0;
+        self.a.clear();
+        self.a.extend(base[..n * n].iter().map(|&v| [v; LANES]));
     }
 
     /// The matrices' size.
@@ -351,7 +362,8 @@ impl DenseBatch {
     }
 
     /// Takes the next lane, to fill through [`Lane`] before factoring; it
-    /// holds the identity, as every lane does after [`DenseBatch::reset`].
+    /// holds what every lane does after [`DenseBatch::reset`] (the identity)
+    /// or [`DenseBatch::reset_to`] (the base).
     pub fn next_lane(&mut self) -> (usize, Lane<'_>) {
         let (n, l) = (self.n, self.used);
         assert!(l < LANES, "a full batch");
