@@ -169,8 +169,8 @@ fn dense_cholesky_matches_a_dense_solve() {
 /// The rings' dense matrices, solved [`LANES`] to a batch side by side:
 /// every lane's factor and solution are [`DenseSpd`]'s bit for bit, for
 /// full and part-full batches, lanes copied in or added to a shared base,
-/// and sizes off the four running sums; a lane that is not positive
-/// definite is named.
+/// and sizes off the four running sums; of two lanes that are not positive
+/// definite, the lower is named.
 #[test]
 fn dense_batch_is_dense_spd_lane_by_lane() {
     let mut rng = Lcg(23);
@@ -256,20 +256,23 @@ fn dense_batch_is_dense_spd_lane_by_lane() {
             }
         }
     }
-    // The third matrix is indefinite in its second column.
+    // Lane 1 is indefinite in its third column, lane 3 in its second: the
+    // lowest lane is named (the rings' order), with its own column.
     batch.reset(3);
-    for l in 0..3 {
+    for l in 0..4 {
         let mut d = DenseSpd::default();
         d.reset(3);
         for i in 0..3 {
             d.add(i, i, 1.0);
         }
-        if l == 2 {
-            d.add(1, 0, 2.0);
+        match l {
+            1 => d.add(2, 1, 2.0),
+            3 => d.add(1, 0, 2.0),
+            _ => {}
         }
         batch.push(&d);
     }
-    assert_eq!(batch.factor().map_err(|(l, e)| (l, e.0)), Err((2, 1)));
+    assert_eq!(batch.factor().map_err(|(l, e)| (l, e.0)), Err((1, 2)));
 }
 
 /// A matrix that is not positive definite is refused, not solved.
@@ -1256,7 +1259,7 @@ fn strained_ring_dense_solve_in_its_frames_meets_the_global_equation() {
         let want = match scheme {
             ImplicitScheme::BackwardEuler => w1,
             ImplicitScheme::Rosenbrock => {
-                let w2 = dense_solve(a, mul(&bg, &w1));
+                let w2 = dense_solve(a.clone(), mul(&bg, &w1));
                 (0..nn).map(|i| g * w1[i] + (1.0 - g) * w2[i]).collect()
             }
         };
@@ -1283,6 +1286,53 @@ fn strained_ring_dense_solve_in_its_frames_meets_the_global_equation() {
         // B and γΔtH are both felt: V moved well away from U.
         let wants = (&uf[..], &want[..], &want_e[..]);
         solve_meets(scheme, wants, (&got, &got_e), (1e-8, 1e-6));
+
+        // Six copies side by side, each with its own U: two batches, one
+        // full and one half full; each ring meets its own equation.
+        let copies: Vec<_> = (0..6)
+            .map(|i| {
+                let mut r = ring.clone();
+                r.translate([12.0 * UM * i as f64, 0.0]);
+                r
+            })
+            .collect();
+        let us: Vec<[f64; 2]> = (0..6 * n).map(|_| [rng.next(), rng.next()]).collect();
+        let xs6: Vec<[f64; 2]> = copies.iter().flat_map(|r| r.points.clone()).collect();
+        let mut w6 = vec![KernelWeights::default(); 6 * n];
+        compute_weights(DeltaKernel::Cosine, &grid, &xs6, &mut w6);
+        work.prepare(
+            &grid,
+            1.0,
+            dt,
+            Weights::Kernel(&w6),
+            &[],
+            copies.iter(),
+            6 * n,
+        )
+        .unwrap();
+        work.solve(&us);
+        let (v6, e6) = (work.v.clone(), work.increment.clone());
+        for r in 0..6 {
+            let ur: Vec<f64> = us[r * n..(r + 1) * n].iter().flatten().copied().collect();
+            let w1 = dense_solve(a.clone(), mul(&bg, &ur));
+            let want = match scheme {
+                ImplicitScheme::BackwardEuler => w1,
+                ImplicitScheme::Rosenbrock => {
+                    let w2 = dense_solve(a.clone(), mul(&bg, &w1));
+                    (0..nn).map(|i| g * w1[i] + (1.0 - g) * w2[i]).collect()
+                }
+            };
+            let want_e: Vec<f64> = mul(&h, &want).iter().map(|x| -dt * x).collect();
+            let got: Vec<f64> = v6[r * n..(r + 1) * n].iter().flatten().copied().collect();
+            let got_e: Vec<f64> = e6[r * n..(r + 1) * n].iter().flatten().copied().collect();
+            let wants = (&ur[..], &want[..], &want_e[..]);
+            solve_meets(scheme, wants, (&got, &got_e), (1e-8, 1e-6));
+        }
+        // Without the increment: the same V, bit for bit, and no increment.
+        work.want_increment = false;
+        work.solve(&us);
+        assert_eq!(work.v, v6, "{scheme:?}: V changed without the increment");
+        assert!(work.increment.iter().flatten().all(|x| *x == 0.0));
     }
 }
 
@@ -1404,8 +1454,9 @@ fn links_rosenbrock_is_two_backward_euler_corrections() {
 /// A channel's two straight walls are solved together mode by mode
 /// ([`WallPair`]), with their coupling through the fluid. Here with a
 /// mobility known in closed form — a Gaussian kernel, periodic along the
-/// walls, wide enough (σ = 10 µm) to couple walls 20 µm apart, and
-/// anisotropic — the pair's `V` is checked against the dense equation of
+/// walls, wide enough (σ = 10 µm) to couple walls 20 µm apart,
+/// anisotropic, and with an x–y coupling across the walls — the pair's `V`
+/// is checked against the dense equation of
 /// both walls' points, `(I + γΔtMH)W = U` (both forms; `H` by central
 /// differences of the walls' forces at their anchors), and its increment
 /// against `−ΔtHV`. Solved wall by wall, without the coupling, `V` is off
@@ -1457,14 +1508,22 @@ fn channel_walls_solved_together_meet_their_equation() {
         let dy = p[1] - q[1];
         mob * (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp()
     };
-    // M = K ⊗ diag(1, 0.6) + (mob/2) I, at the points `pts`.
+    // x along one wall moves y along the other, and back, as a Stokeslet's
+    // `dx dy / r²` does: symmetric, zero within a wall, and imaginary in
+    // the pair's symbol, so that the modes' conjugate halves are tested.
+    let cross = |p: [f64; 2], q: [f64; 2]| {
+        let s = (2.0 * std::f64::consts::PI * (p[0] - q[0]) / period).sin();
+        kernel(p, q) * s * (p[1] - q[1]) / sigma
+    };
+    // M = K ⊗ diag(1, 0.6) + cross ⊗ [[0, 1], [1, 0]] + (mob/2) I, at the
+    // points `pts`.
     let apply = |pts: &[[f64; 2]], f: &[[f64; 2]], out: &mut [[f64; 2]]| {
         for (i, o) in out.iter_mut().enumerate() {
             *o = [0.5 * mob * f[i][0], 0.5 * mob * f[i][1]];
             for (j, fj) in f.iter().enumerate() {
-                let k = kernel(pts[i], pts[j]);
-                o[0] += k * fj[0];
-                o[1] += 0.6 * k * fj[1];
+                let (k, c) = (kernel(pts[i], pts[j]), cross(pts[i], pts[j]));
+                o[0] += k * fj[0] + c * fj[1];
+                o[1] += c * fj[0] + 0.6 * k * fj[1];
             }
         }
     };
@@ -1475,8 +1534,18 @@ fn channel_walls_solved_together_meet_their_equation() {
             let ky = 0.6 * kernel(x[i], x[j]) + if i == j { 0.5 * mob } else { 0.0 };
             dense_m[2 * i][2 * j] = k;
             dense_m[2 * i + 1][2 * j + 1] = ky;
+            dense_m[2 * i][2 * j + 1] = cross(x[i], x[j]);
+            dense_m[2 * i + 1][2 * j] = cross(x[i], x[j]);
         }
     }
+    let biggest_cross = (0..np)
+        .flat_map(|i| (0..np).map(move |j| (i, j)))
+        .fold(0.0f64, |a, (i, j)| a.max(cross(x[i], x[j]).abs()));
+    assert!(
+        biggest_cross > 0.05 * mob,
+        "the walls' x–y coupling is {:e} of the diagonal's scale",
+        biggest_cross / mob
+    );
     let modes =
         |w: usize| Modes::wall(&walls[w], |f, out| apply(&walls[w].anchors, f, out)).unwrap();
     let mut rng = Lcg(31);
@@ -1544,6 +1613,38 @@ fn channel_walls_solved_together_meet_their_equation() {
             max_difference(&alone, &want) > 1e-2 * scale,
             "{scheme:?}: the coupling does not matter here ({:e})",
             max_difference(&alone, &want)
+        );
+    }
+    // The pair's operators are kept per (Δt, γ, stages): one work solved
+    // with backward Euler, then Rosenbrock at half the step, then backward
+    // Euler again, gives each time what a fresh work gives, bit for bit.
+    let pair_solve = |work: &mut ImplicitWork, scheme, dt| {
+        work.scheme = scheme;
+        work.want_increment = true;
+        if work.wall_pair.is_none() {
+            work.wall_modes = vec![Some(modes(0)), Some(modes(1))];
+            let (ma, mb) = (modes(0), modes(1));
+            work.wall_pair = WallPair::new(0, (&walls[0], &walls[1]), (&ma, &mb), |f, out| {
+                apply(&x, f, out)
+            });
+        }
+        let none = std::iter::empty();
+        work.prepare(&grid, 1.0, dt, Weights::Kernel(&w), walls, none, np)
+            .unwrap();
+        work.solve(&u);
+        (work.v.clone(), work.increment.clone())
+    };
+    let mut kept = ImplicitWork::default();
+    for (scheme, dt) in [
+        (ImplicitScheme::BackwardEuler, dt),
+        (ImplicitScheme::Rosenbrock, 0.5 * dt),
+        (ImplicitScheme::BackwardEuler, dt),
+    ] {
+        let fresh = pair_solve(&mut ImplicitWork::default(), scheme, dt);
+        assert_eq!(
+            pair_solve(&mut kept, scheme, dt),
+            fresh,
+            "{scheme:?} at {dt:e} s"
         );
     }
 }

@@ -234,10 +234,11 @@ pub struct ImplicitWork {
     batch_points: Vec<[usize; LANES]>,
     nbatches: usize,
     /// `B`, the rings' modes' inverse mobility, dense (row-major `2N × 2N`),
-    /// built from `ring_inverse` at the step's first dense ring.
+    /// built from `ring_inverse` at each step's first dense ring (576
+    /// copies for N = 12; `ring_inverse` is public and may be replaced).
     ring_b: Vec<f64>,
     /// Scratch of a batch, lane by lane: a product's input in the frames,
-    /// the right-hand sides, and `V − U` (the increment's).
+    /// the right-hand sides, and the increment's `(W₁ − U) + (V − W₁)/γ`.
     batch_scratch: [Vec<[f64; LANES]>; 3],
     /// Per ring, the area it is to have after the step,
     /// `Aⁿ + ΔtΦ(Xⁿ; V)` ([`ImplicitWork::ring_areas`]) (cm²).
@@ -836,7 +837,7 @@ pub struct WallPair {
 /// A 4×4 complex matrix factored by Gaussian elimination with partial
 /// pivoting: the row swapped in at each column, the multipliers below the
 /// diagonal and `U` on and above it. [`WallPair`] solves it for the unit
-/// vectors, once per step size, to build its operators.
+/// vectors, once per `(Δt, γ, stages)`, to build its operators.
 #[derive(Clone, Copy)]
 struct Lu4 {
     piv: [usize; 4],
@@ -1396,6 +1397,7 @@ impl ImplicitWork {
             o += n;
         }
         let ring_mobility = self.ring;
+        let mut first_fail = None;
         self.frames.clear();
         self.frames.resize(o, [1.0, 0.0]);
         for ring in rings {
@@ -1437,7 +1439,10 @@ impl ImplicitWork {
                 self.frames.extend(std::iter::repeat_n([1.0, 0.0], n));
                 self.start(n, 2, true, scale, ring_mobility, o, ring_gamma);
                 ring_hessian(self.current(), ring, ring_gamma * dt, None);
-                self.finish(o)?;
+                if let Err(e) = self.finish(o) {
+                    // The first ring's that fails, dense or banded.
+                    first_fail.get_or_insert(e.first_point);
+                }
             }
             o += n;
         }
@@ -1446,9 +1451,13 @@ impl ImplicitWork {
             .iter_mut()
             .zip(&self.batch_points)
         {
-            batch.factor().map_err(|(l, _)| Singular {
-                first_point: points[l],
-            })?;
+            if let Err((l, _)) = batch.factor() {
+                let p = first_fail.get_or_insert(points[l]);
+                *p = (*p).min(points[l]);
+            }
+        }
+        if let Some(first_point) = first_fail {
+            return Err(Singular { first_point });
         }
         self.dt = dt;
         Ok(())

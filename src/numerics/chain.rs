@@ -386,18 +386,21 @@ impl DenseBatch {
     }
 
     /// [`DenseSpd::factor`] of every lane; `Err((lane, NotPositive))` names
-    /// the first lane whose matrix is not positive definite.
+    /// the lowest lane whose matrix is not positive definite (a lane that
+    /// fails is carried on with a unit pivot, so that the others finish).
     pub fn factor(&mut self) -> Result<(), (usize, NotPositive)> {
         let n = self.n;
+        let mut failed = [None; LANES];
         for j in 0..n {
             let (head, rest) = self.a[..n * n].split_at_mut((j + 1) * n);
             let rj = &mut head[j * n..];
             let s = dot4_lanes(&rj[..j], &rj[..j]);
             let mut inv = [0.0; LANES];
             for l in 0..LANES {
-                let d = rj[j][l] - s[l];
+                let mut d = rj[j][l] - s[l];
                 if d.is_nan() || d <= 0.0 {
-                    return Err((l, NotPositive(j)));
+                    failed[l].get_or_insert(j);
+                    d = 1.0;
                 }
                 let d = d.sqrt();
                 rj[j][l] = d;
@@ -411,7 +414,14 @@ impl DenseBatch {
                 }
             }
         }
-        Ok(())
+        match failed
+            .iter()
+            .enumerate()
+            .find_map(|(l, f)| f.map(|j| (l, j)))
+        {
+            Some((l, j)) => Err((l, NotPositive(j))),
+            None => Ok(()),
+        }
     }
 
     /// [`DenseSpd::solve`] of every lane, in place: `b[i][l]` is lane `l`'s
