@@ -1255,15 +1255,20 @@ fn strained_ring_dense_solve_in_its_frames_meets_the_global_equation() {
         let a: Vec<Vec<f64>> = (0..nn)
             .map(|i| (0..nn).map(|j| bg[i][j] + g * dt * h[i][j]).collect())
             .collect();
-        let w1 = dense_solve(a.clone(), mul(&bg, &uf));
-        let want = match scheme {
-            ImplicitScheme::BackwardEuler => w1,
-            ImplicitScheme::Rosenbrock => {
-                let w2 = dense_solve(a.clone(), mul(&bg, &w1));
-                (0..nn).map(|i| g * w1[i] + (1.0 - g) * w2[i]).collect()
-            }
+        // V and −ΔtHV of the global equation for a ring's U.
+        let reference = |u: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            let w1 = dense_solve(a.clone(), mul(&bg, u));
+            let want: Vec<f64> = match scheme {
+                ImplicitScheme::BackwardEuler => w1,
+                ImplicitScheme::Rosenbrock => {
+                    let w2 = dense_solve(a.clone(), mul(&bg, &w1));
+                    (0..nn).map(|i| g * w1[i] + (1.0 - g) * w2[i]).collect()
+                }
+            };
+            let want_e = mul(&h, &want).iter().map(|x| -dt * x).collect();
+            (want, want_e)
         };
-        let want_e: Vec<f64> = mul(&h, &want).iter().map(|x| -dt * x).collect();
+        let (want, want_e) = reference(&uf);
         let mut work = ImplicitWork::default();
         work.scheme = scheme;
         work.want_increment = true;
@@ -1314,15 +1319,7 @@ fn strained_ring_dense_solve_in_its_frames_meets_the_global_equation() {
         let (v6, e6) = (work.v.clone(), work.increment.clone());
         for r in 0..6 {
             let ur: Vec<f64> = us[r * n..(r + 1) * n].iter().flatten().copied().collect();
-            let w1 = dense_solve(a.clone(), mul(&bg, &ur));
-            let want = match scheme {
-                ImplicitScheme::BackwardEuler => w1,
-                ImplicitScheme::Rosenbrock => {
-                    let w2 = dense_solve(a.clone(), mul(&bg, &w1));
-                    (0..nn).map(|i| g * w1[i] + (1.0 - g) * w2[i]).collect()
-                }
-            };
-            let want_e: Vec<f64> = mul(&h, &want).iter().map(|x| -dt * x).collect();
+            let (want, want_e) = reference(&ur);
             let got: Vec<f64> = v6[r * n..(r + 1) * n].iter().flatten().copied().collect();
             let got_e: Vec<f64> = e6[r * n..(r + 1) * n].iter().flatten().copied().collect();
             let wants = (&ur[..], &want[..], &want_e[..]);
