@@ -168,8 +168,8 @@ fn dense_cholesky_matches_a_dense_solve() {
 
 /// The rings' dense matrices, solved [`LANES`] to a batch side by side:
 /// every lane's factor and solution are [`DenseSpd`]'s bit for bit, for
-/// full and part-full batches, lanes copied in or added to a shared base,
-/// and sizes off the four running sums; of two lanes that are not positive
+/// full and part-full batches, lanes added to a shared base or to the
+/// identity, and sizes off the four running sums; of two lanes that are not positive
 /// definite, the lower is named.
 #[test]
 fn dense_batch_is_dense_spd_lane_by_lane() {
@@ -186,23 +186,22 @@ fn dense_batch_is_dense_spd_lane_by_lane() {
             }
             base[i * n + i] = n as f64;
         }
+        let identity: Vec<f64> = (0..n * n)
+            .map(|k| if k % (n + 1) == 0 { 1.0 } else { 0.0 })
+            .collect();
         for used in 1..=LANES {
-            // Through `push` from an identity batch, or through lanes that
-            // start as the base and are added to (as the rings' Hessians).
+            // Lanes that start as the base and are added to (as the rings'
+            // Hessians), or that start as the identity and get a whole
+            // matrix added.
             let shared = used % 2 == 0;
-            if shared {
-                batch.reset_to(n, &base);
-            } else {
-                batch.reset(n);
-            }
+            let start = if shared { &base } else { &identity };
+            batch.reset_to(n, start);
             let mut singles = Vec::new();
             let mut rhs = vec![[0.0; LANES]; n];
             for l in 0..used {
                 let mut d = DenseSpd::default();
                 d.reset(n);
-                if shared {
-                    d.entries_mut().copy_from_slice(&base);
-                }
+                d.entries_mut().copy_from_slice(start);
                 assert!(batch.fits(n));
                 let mut adds = Vec::new();
                 for i in 0..n {
@@ -218,14 +217,10 @@ fn dense_batch_is_dense_spd_lane_by_lane() {
                 for &(i, j, v) in &adds {
                     d.add(i, j, v);
                 }
-                if shared {
-                    let (lane, mut m) = batch.next_lane();
-                    assert_eq!(lane, l);
-                    for &(i, j, v) in &adds {
-                        m.add(i, j, v);
-                    }
-                } else {
-                    assert_eq!(batch.push(&d), l);
+                let (lane, mut m) = batch.next_lane();
+                assert_eq!(lane, l);
+                for &(i, j, v) in &adds {
+                    m.add(i, j, v);
                 }
                 let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
                 for (r, v) in rhs.iter_mut().zip(&b) {
@@ -258,19 +253,15 @@ fn dense_batch_is_dense_spd_lane_by_lane() {
     }
     // Lane 1 is indefinite in its third column, lane 3 in its second: the
     // lowest lane is named (the rings' order), with its own column.
-    batch.reset(3);
+    let identity = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+    batch.reset_to(3, &identity);
     for l in 0..4 {
-        let mut d = DenseSpd::default();
-        d.reset(3);
-        for i in 0..3 {
-            d.add(i, i, 1.0);
-        }
+        let (_, mut m) = batch.next_lane();
         match l {
-            1 => d.add(2, 1, 2.0),
-            3 => d.add(1, 0, 2.0),
+            1 => m.add(2, 1, 2.0),
+            3 => m.add(1, 0, 2.0),
             _ => {}
         }
-        batch.push(&d);
     }
     assert_eq!(batch.factor().map_err(|(l, e)| (l, e.0)), Err((1, 2)));
 }

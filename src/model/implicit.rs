@@ -814,9 +814,9 @@ pub struct WallPair {
     n: usize,
     /// The pair's first wall (the second is `first + 1`).
     pub first: usize,
-    /// `β M̂(θₘ)` per mode, 4×4 (cm/s per dyn/cm).
+    /// `β M̂(θₘ)` per mode `m ≤ n/2`, 4×4 (cm/s per dyn/cm).
     mobility: Vec<[[C64; 4]; 4]>,
-    /// `Ĥ₀(θₘ)` per mode, block-diagonal 4×4 (dyn/cm²).
+    /// `Ĥ₀(θₘ)` per mode `m ≤ n/2`, block-diagonal 4×4 (dyn/cm²).
     hessian: Vec<[[C64; 4]; 4]>,
     fwd: Plan,
     inv: Plan,
@@ -949,8 +949,10 @@ impl WallPair {
                 }
             }
         }
-        // Exactly Hermitian per mode, with the margin.
-        let mobility = sym
+        // Exactly Hermitian per mode, with the margin; the modes m ≤ n/2
+        // (the others are their conjugates).
+        let half = n / 2 + 1;
+        let mobility = sym[..half]
             .iter()
             .map(|s| {
                 std::array::from_fn(|r| {
@@ -958,7 +960,7 @@ impl WallPair {
                 })
             })
             .collect();
-        let hessian = (0..n)
+        let hessian = (0..half)
             .map(|m| {
                 let mut h = [[zero; 4]; 4];
                 for r in 0..2 {
@@ -981,7 +983,7 @@ impl WallPair {
             vbuf: std::array::from_fn(|_| vec![zero; n]),
             ebuf: std::array::from_fn(|_| vec![zero; n]),
             scratch,
-            ops: vec![[[[zero; 4]; 4]; 2]; n / 2 + 1],
+            ops: vec![[[[zero; 4]; 4]; 2]; half],
             key: None,
         })
     }
@@ -1279,9 +1281,9 @@ enum Kind {
     /// The rings' modes (a ring near its rest shape).
     Ring,
     /// The rings' mode-by-mode mobility with the ring's own Hessian, in a
-    /// dense matrix (a ring away from its rest shape): lane `l` of batch `b`,
-    /// `RingDense(b, l)`.
-    RingDense(usize, usize),
+    /// dense matrix (a ring away from its rest shape), in a lane of one of
+    /// the `batches` (`batch_points` says which).
+    RingDense,
     /// Held where it is (a no-slip wall: `V = 0`).
     Fixed,
 }
@@ -1434,7 +1436,7 @@ impl ImplicitWork {
                 let (l, mut lane) = self.batches[b].next_lane();
                 ring_hessian(&mut lane, ring, ring_gamma * dt, Some(frames));
                 self.batch_points[b][l] = o;
-                self.ranges.push((o, n, Kind::RingDense(b, l), ring_gamma));
+                self.ranges.push((o, n, Kind::RingDense, ring_gamma));
             } else {
                 self.frames.extend(std::iter::repeat_n([1.0, 0.0], n));
                 self.start(n, 2, true, scale, ring_mobility, o, ring_gamma);
@@ -1491,7 +1493,7 @@ impl ImplicitWork {
                 let wm = self.wall_modes[i].as_mut().expect("a wall with modes");
                 let e = want.then(|| &mut increment[r.clone()]);
                 wm.solve(self.dt, self.scheme, &u[r.clone()], &mut v[r.clone()], e);
-            } else if let Kind::RingDense(..) = kind {
+            } else if kind == Kind::RingDense {
                 // Solved batch by batch below.
             } else if kind == Kind::Ring {
                 // Into each point's radial–tangential frame and back.

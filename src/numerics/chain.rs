@@ -310,8 +310,8 @@ pub const LANES: usize = 4;
 /// lane gets exactly [`DenseSpd`]'s operations in the same order, so its
 /// factor and solution are those of [`DenseSpd`] bit for bit
 /// (`dense_batch_is_dense_spd_lane_by_lane`); a lane without a matrix holds
-/// the identity, or the base matrix the lanes share
-/// ([`DenseBatch::reset_to`]), and solves to zero for a zero right-hand side.
+/// the base matrix the lanes share ([`DenseBatch::reset_to`]), and solves to
+/// zero for a zero right-hand side.
 #[derive(Clone, Debug, Default)]
 pub struct DenseBatch {
     n: usize,
@@ -320,17 +320,6 @@ pub struct DenseBatch {
 }
 
 impl DenseBatch {
-    /// Empties the batch for matrices of size `n` (every lane the identity).
-    pub fn reset(&mut self, n: usize) {
-        self.n = n;
-        self.used = 0;
-        self.a.clear();
-        self.a.resize(n * n, [0.0; LANES]);
-        for i in 0..n {
-            self.a[i * n + i] = [1.0; LANES];
-        }
-    }
-
     /// Empties the batch for matrices of size `n`, every lane holding
     /// `base` (row-major `n × n`, symmetric positive definite), the part
     /// the matrices share.
@@ -362,27 +351,13 @@ impl DenseBatch {
     }
 
     /// Takes the next lane, to fill through [`Lane`] before factoring; it
-    /// holds what every lane does after [`DenseBatch::reset`] (the identity)
-    /// or [`DenseBatch::reset_to`] (the base).
+    /// holds the base, as every lane does after [`DenseBatch::reset_to`].
     pub fn next_lane(&mut self) -> (usize, Lane<'_>) {
         let (n, l) = (self.n, self.used);
         assert!(l < LANES, "a full batch");
         self.used += 1;
         let a = &mut self.a[..n * n];
         (l, Lane { n, l, a })
-    }
-
-    /// Copies `m` (of this batch's size, not factored) into the next lane
-    /// and returns the lane.
-    pub fn push(&mut self, m: &DenseSpd) -> usize {
-        assert_eq!(m.n, self.n, "a matrix of another size");
-        let (l, mut lane) = self.next_lane();
-        for i in 0..m.n {
-            for j in 0..m.n {
-                lane.set(i, j, m.a[i * m.n + j]);
-            }
-        }
-        l
     }
 
     /// [`DenseSpd::factor`] of every lane; `Err((lane, NotPositive))` names
@@ -460,12 +435,6 @@ pub struct Lane<'a> {
 }
 
 impl Lane<'_> {
-    /// `Aᵢⱼ = v` alone (the caller keeps the matrix symmetric).
-    #[inline]
-    pub fn set(&mut self, i: usize, j: usize, v: f64) {
-        self.a[i * self.n + j][self.l] = v;
-    }
-
     /// `A[i][j] += v` and `A[j][i] += v` (once for `i == j`), as
     /// [`DenseSpd::add`].
     #[inline]
