@@ -260,9 +260,10 @@ enum Command {
         /// from 256×128 on runs on two threads (the same numbers).
         #[arg(long, default_value_t = 2)]
         threads: usize,
-        /// Do not run the study a second time with the paper's grid-kernel
-        /// spreading (`fluid.delta_spreading = "grid-kernel"`, into
-        /// DIR/grid-kernel/) for the comparison section.
+        /// Do not run the study a second time with the paper's method
+        /// (`fluid.delta_spreading = "grid-kernel"` and one link per IB
+        /// point, `links.*_site_spacing_um = 0`, into DIR/grid-kernel/) for
+        /// the comparison section.
         #[arg(long)]
         no_compare: bool,
     },
@@ -1412,13 +1413,18 @@ fn convergence(
         Ok(s) => s,
         Err(code) => return Ok(code),
     };
-    // The paper's grid-kernel spreading beside it, unless the study already
+    // The paper's method beside it — its grid-kernel spreading and one link
+    // per IB point, both of which change with h — unless the study already
     // chose the spreading itself.
-    const PAPER: &str = "fluid.delta_spreading=\"grid-kernel\"";
+    const PAPER: [&str; 3] = [
+        "fluid.delta_spreading=\"grid-kernel\"",
+        "links.ring_site_spacing_um=0.0",
+        "links.wall_site_spacing_um=0.0",
+    ];
     let compare = compare && !opts.sets.iter().any(|s| s.contains("delta_spreading"));
     let other = if compare {
         let mut o = opts.clone();
-        o.sets.push(PAPER.into());
+        o.sets.extend(PAPER.iter().map(|s| s.to_string()));
         match run(&o, &out.join("grid-kernel"))? {
             Ok(s) => Some(s),
             Err(code) => return Ok(code),
@@ -1445,8 +1451,8 @@ fn convergence(
         text.push_str(&biofilm_ib::studies::convergence::comparison_markdown(
             &study,
             other,
-            "the paper's grid-kernel spreading",
-            PAPER,
+            "the paper's method",
+            &PAPER.join(" --set "),
         ));
     }
     println!("{text}");

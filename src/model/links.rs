@@ -15,6 +15,18 @@
 //!   that carry no link yet (at most one link per IB point, wall points
 //!   included); at most one new link per pair per update.
 //!
+//! **Link sites, fixed in µm.** The paper's "at most one link … from any
+//! given immersed boundary point" makes the number of links a ring or a
+//! stretch of wall can hold grow with its points, i.e. as 1/h: 12 per cell
+//! at 128×64, 24 at 256×128. So a linked point also blocks the neighbours
+//! of its body closer than a site spacing (`links.ring_site_spacing_um`,
+//! `links.wall_site_spacing_um`: the paper's point spacings at 128×64,
+//! 2π·0.5/12 ≈ 0.26 µm on a ring and 80/256 = 0.3125 µm on a wall), rounded
+//! to whole point spacings: `k = round(s/Δs) − 1` neighbours each side.
+//! At 128×64 `k = 0` and the rule is the paper's; at 256×128 a linked ring
+//! point blocks one neighbour each side, so a cell still holds at most 12
+//! links. A spacing of 0 gives one link per IB point on every grid.
+//!
 //! **Decision:** a link is formed only if that closest free pair is no farther
 //! apart than the breaking distance. The paper notes that "the initial length
 //! of most links is less than this breaking distance"; a link born longer
@@ -99,6 +111,12 @@ pub struct LinkParams {
     /// A new link forms only if its length is at most this fraction of the
     /// break distance (1: up to the break distance, the paper's rule).
     pub form_fraction: f64,
+    /// Least spacing of two linked points on one ring (cm), as arc length
+    /// of the cell's reference circle: a linked point blocks its neighbours
+    /// closer than this; 0: one link per IB point, whatever their spacing.
+    pub ring_site: f64,
+    /// The same along a wall (cm).
+    pub wall_site: f64,
     /// N_cc: most links between two cells.
     pub max_cc: u32,
     /// N_cw: most links between a cell and a wall.
@@ -128,8 +146,12 @@ pub struct LinkWorkspace {
     pub bins: Vec<Vec<u32>>,
     /// Candidate pairs (cell indices, i < j).
     pub pairs: Vec<(u32, u32)>,
-    /// Whether each IB point (flat order: walls, then cells) carries a link.
+    /// Whether each IB point (flat order: walls, then cells) carries a link
+    /// or lies within a link site's spacing of one.
     used: Vec<bool>,
+    /// Neighbours a linked point blocks on each side, per wall, then per cell.
+    wall_k: Vec<u32>,
+    cell_k: Vec<u32>,
     /// First flat index of each wall's points, then of each cell's.
     wall_off: Vec<usize>,
     cell_off: Vec<usize>,
@@ -188,15 +210,6 @@ fn bin(grid: &Grid, p: [f64; 2], nbx: usize, nby: usize) -> (usize, usize) {
 }
 
 impl LinkWorkspace {
-    fn index(&self, cells: &[Cell], t: Target) -> usize {
-        match t {
-            Target::Wall { wall, point } => self.wall_off[wall as usize] + point as usize,
-            Target::Cell { cell, point } => {
-                self.cell_off[self.cell_at(cells, cell)] + point as usize
-            }
-        }
-    }
-
     /// Rebuilds the flat offsets of walls and cells.
     fn offsets(&mut self, cells: &[Cell], walls: &[Wall]) {
         self.wall_off.clear();
@@ -229,8 +242,9 @@ impl LinkWorkspace {
         }
     }
 
-    /// Rebuilds the offsets and the used-point flags from the links.
-    fn mark(&mut self, cells: &[Cell], walls: &[Wall], links: &[Link]) {
+    /// Rebuilds the offsets, each body's blocked neighbours and the
+    /// used-point flags from the links.
+    fn mark(&mut self, p: &LinkParams, cells: &[Cell], walls: &[Wall], links: &[Link]) {
         self.offsets(cells, walls);
         let o = self.cell_off.last().zip(cells.last()).map_or_else(
             || walls.iter().map(Wall::len).sum(),
@@ -238,12 +252,75 @@ impl LinkWorkspace {
         );
         self.used.clear();
         self.used.resize(o, false);
+        self.wall_k.clear();
+        self.wall_k.extend(walls.iter().map(|w| {
+            let n = w.rest_length.len().max(1) as f64;
+            blocked_neighbours(p.wall_site, w.rest_length.iter().sum::<f64>() / n)
+        }));
+        self.cell_k.clear();
+        self.cell_k.extend(cells.iter().map(|c| {
+            let ds = std::f64::consts::TAU * p.cell_radius / c.ring.len().max(1) as f64;
+            blocked_neighbours(p.ring_site, ds)
+        }));
         for l in links {
-            let a = self.index(cells, l.first());
-            let b = self.index(cells, l.target);
-            self.used[a] = true;
-            self.used[b] = true;
+            self.occupy(cells, walls, l.first());
+            self.occupy(cells, walls, l.target);
         }
+    }
+
+    /// Marks the point `t` and the neighbours its link site blocks as used
+    /// (after [`LinkWorkspace::mark`] on the same cells and walls).
+    fn occupy(&mut self, cells: &[Cell], walls: &[Wall], t: Target) {
+        let (off, n, k, closed, m) = match t {
+            Target::Wall { wall, point } => {
+                let w = wall as usize;
+                let wl = &walls[w];
+                (
+                    self.wall_off[w],
+                    wl.len(),
+                    self.wall_k[w] as usize,
+                    wl.closing.is_some(),
+                    point as usize,
+                )
+            }
+            Target::Cell { cell, point } => {
+                let i = self.cell_at(cells, cell);
+                (
+                    self.cell_off[i],
+                    cells[i].ring.len(),
+                    self.cell_k[i] as usize,
+                    true,
+                    point as usize,
+                )
+            }
+        };
+        self.used[off + m] = true;
+        for j in 1..=k.min(n.saturating_sub(1) / 2) {
+            if closed {
+                self.used[off + (m + j) % n] = true;
+                self.used[off + (m + n - j) % n] = true;
+            } else {
+                if m + j < n {
+                    self.used[off + m + j] = true;
+                }
+                if m >= j {
+                    self.used[off + m - j] = true;
+                }
+            }
+        }
+    }
+}
+
+/// Neighbours on each side that a linked point blocks on a body whose
+/// points are `ds` apart, for link sites `site` apart (same units):
+/// `round(site/ds) − 1`, so that the linked points of one body are the
+/// nearest whole number of point spacings to `site` apart; 0 for
+/// `site = 0` (one link per IB point).
+fn blocked_neighbours(site: f64, ds: f64) -> u32 {
+    if site > 0.0 && ds > 0.0 {
+        ((site / ds).round() as u32).saturating_sub(1)
+    } else {
+        0
     }
 }
 
@@ -410,13 +487,16 @@ pub fn update(
     }
     // Keep the list in a canonical order (swap_remove reorders it).
     links.sort_unstable_by_key(|l| (l.cell, l.point));
-    ws.mark(cells, walls, links);
+    ws.mark(p, cells, walls, links);
 
     // Form cell–cell links.
     if p.cell_cell && p.cc_form > 0.0 && p.max_cc > 0 {
         let widest = cells.iter().map(reach).fold(0.0, f64::max);
         candidate_pairs(grid, cells, p.cc_form + 2.0 * widest, ws);
-        for &(i, j) in &ws.pairs {
+        // taken out while links form (and put back), so the loop can mark
+        // the workspace's used points
+        let pairs = std::mem::take(&mut ws.pairs);
+        for &(i, j) in &pairs {
             let (i, j) = (i as usize, j as usize);
             let (a, b) = (cells[i].id, cells[j].id);
             let extra = reach(&cells[i]) + reach(&cells[j]);
@@ -446,13 +526,14 @@ pub fn update(
             if let Some((_, pi, qi)) =
                 best.filter(|b| b.0 <= (p.form_fraction * (p.cc_break + extra)).powi(2))
             {
-                ws.used[oa + pi as usize] = true;
-                ws.used[ob + qi as usize] = true;
-                links.push(Link {
+                let l = Link {
                     cell: a,
                     point: pi,
                     target: Target::Cell { cell: b, point: qi },
-                });
+                };
+                ws.occupy(cells, walls, l.first());
+                ws.occupy(cells, walls, l.target);
+                links.push(l);
                 counts.formed += 1;
                 events.push(Event {
                     step,
@@ -463,6 +544,7 @@ pub fn update(
                 });
             }
         }
+        ws.pairs = pairs;
     }
 
     // Form cell–wall links.
@@ -534,16 +616,17 @@ pub fn update(
                 if let Some((_, pi, qi)) =
                     best.filter(|b| b.0 <= (p.form_fraction * (p.cw_break + extra)).powi(2))
                 {
-                    ws.used[oa + pi as usize] = true;
-                    ws.used[ow + qi as usize] = true;
-                    links.push(Link {
+                    let l = Link {
                         cell: id,
                         point: pi,
                         target: Target::Wall {
                             wall: wt,
                             point: qi,
                         },
-                    });
+                    };
+                    ws.occupy(cells, walls, l.first());
+                    ws.occupy(cells, walls, l.target);
+                    links.push(l);
                     counts.formed += 1;
                     events.push(Event {
                         step,

@@ -303,6 +303,14 @@ pub enum Spreading {
 /// on its grid.
 pub const DELTA_WIDTH_UM: f64 = 2.5;
 
+/// Default spacing (µm) of link sites on a ring: the paper's 12 points on
+/// a ring of radius 0.5 µm, so its 128×64 runs are unchanged.
+pub const RING_SITE_SPACING_UM: f64 = 0.26;
+
+/// Default spacing (µm) of link sites along a wall: the paper's 256 points
+/// on an 80 µm wall.
+pub const WALL_SITE_SPACING_UM: f64 = 0.3125;
+
 /// Adhesion links (SPEC §5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -328,6 +336,16 @@ pub struct LinksSection {
     /// fraction of the break distance (CC_B or CW_B) apart; 1 lets a link be
     /// born at its breaking length (the paper's rule read literally).
     pub form_max_length_fraction: f64,
+    /// Least arc length between two linked points of one ring (µm): a
+    /// linked point blocks the ring's points closer than this, rounded to
+    /// whole point spacings, so a cell holds as many links on every grid
+    /// (the paper's 12-point ring spacing at 128×64, 2π·0.5/12 µm; 0: one
+    /// link per IB point, the paper's rule read literally, whose number of
+    /// sites grows as the grid is refined).
+    pub ring_site_spacing_um: f64,
+    /// The same along a wall (µm; the paper's 256-point spacing of its
+    /// 80 µm walls at 128×64).
+    pub wall_site_spacing_um: f64,
     /// N_cc: most links between two cells.
     pub max_cell_cell: u32,
     /// N_cw: most links between a cell and a wall.
@@ -346,6 +364,8 @@ impl Default for LinksSection {
             cell_wall_form_um: 3.6,
             cell_wall_break_um: 3.1,
             form_max_length_fraction: 1.0,
+            ring_site_spacing_um: RING_SITE_SPACING_UM,
+            wall_site_spacing_um: WALL_SITE_SPACING_UM,
             max_cell_cell: 3,
             max_cell_wall: 3,
         }
@@ -1148,6 +1168,8 @@ impl LinksSection {
         non_negative("links.cell_cell_break_um", l.cell_cell_break_um)?;
         non_negative("links.cell_wall_form_um", l.cell_wall_form_um)?;
         non_negative("links.cell_wall_break_um", l.cell_wall_break_um)?;
+        non_negative("links.ring_site_spacing_um", l.ring_site_spacing_um)?;
+        non_negative("links.wall_site_spacing_um", l.wall_site_spacing_um)?;
         if !(l.form_max_length_fraction > 0.0 && l.form_max_length_fraction <= 1.0) {
             return Err(invalid(
                 "links.form_max_length_fraction",

@@ -1086,7 +1086,7 @@ fn differences(study: &Study, t1: &Table1, t2: &Table2, paper_layout: bool) -> S
 }
 
 /// A section comparing `study` with `other`, the same study run another
-/// way (`what`, e.g. the paper's grid-kernel spreading): per row of the
+/// way (`what`, e.g. the paper's method, set by `sets`): per row of the
 /// coarse grids, the mean L1 velocity error over the comparison times
 /// (Table I) and the centroid error (Table II), both beside the paper's.
 pub fn comparison_markdown(study: &Study, other: &Study, what: &str, sets: &str) -> String {

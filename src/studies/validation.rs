@@ -1324,7 +1324,59 @@ fn case_links() -> Vec<CaseRow> {
         format!("{per_pair} / {per_point}"),
         per_pair == 3 && per_point == 1,
     ));
+    // Link sites under refinement (docs/NUMERICS.md): the paper's one link
+    // per IB point lets a finer ring hold more links.
+    let grids = [32usize, 64, 128];
+    let sites: Vec<usize> = grids.iter().map(|&n| crowded_links(n, false)).collect();
+    let points: Vec<usize> = grids.iter().map(|&n| crowded_links(n, true)).collect();
+    rows.push(row(
+        "A cell with six neighbours 1.2 µm away (20 updates): links it holds, link sites 0.26 µm apart (the default) / one link per IB point",
+        "20 µm box, 32² → 64² → 128² (12, 24, 48 ring points)".into(),
+        "sites: 12 at 32², 8–12 finer; one per point: 12 at 32², more finer".into(),
+        format!(
+            "{} / {}",
+            sites.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(" → "),
+            points.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(" → ")
+        ),
+        sites[0] == 12
+            && sites[1..].iter().all(|n| (8..=12).contains(n))
+            && points[0] == 12
+            && points[1..].iter().all(|&n| n > 12),
+    ));
     rows
+}
+
+/// Links held by a cell with six neighbours 1.2 µm away in a quiet 20 µm
+/// box of `n`² nodes after 20 link updates, with the default link sites or
+/// (`per_point`) one link per IB point.
+pub fn crowded_links(n: usize, per_point: bool) -> usize {
+    let mut cells = vec!["{center_um=[10.0, 10.0]}".to_string()];
+    for k in 0..6 {
+        let t = std::f64::consts::TAU * k as f64 / 6.0 + 0.1;
+        cells.push(format!(
+            "{{center_um=[{}, {}]}}",
+            10.0 + 1.2 * t.cos(),
+            10.0 + 1.2 * t.sin()
+        ));
+    }
+    let mut sets = vec![
+        "domain.length_x_um=20.0".to_string(),
+        "domain.length_y_um=20.0".into(),
+        format!("domain.nx={n}"),
+        format!("domain.ny={n}"),
+        "motility.swimming=false".into(),
+        format!("initial_cells=[{}]", cells.join(", ")),
+    ];
+    if per_point {
+        sets.push("links.ring_site_spacing_um=0.0".into());
+    }
+    let mut m = Model::from_scenario(&Scenario::from_toml("", "link sites", &sets).expect("valid"))
+        .expect("valid");
+    for _ in 0..20 {
+        m.update_links();
+    }
+    let id = m.state.cells[0].id;
+    m.state.links.iter().filter(|l| l.touches_cell(id)).count()
 }
 
 /// The validation case "substrate".

@@ -1,0 +1,174 @@
+//! Link sites fixed in µm (issue 16's audit of h): the paper allows one
+//! link per IB point, so a ring of 24 points (256×128) could hold twice
+//! the links of the paper's 12-point ring (128×64). With the default site
+//! spacings a linked point blocks its neighbours closer than the paper's
+//! point spacing, so a cell holds at most 12 links on every grid, and on
+//! the paper's grid the rule is the paper's, link for link.
+use biofilm_ib::model::links::{Link, Target};
+use biofilm_ib::model::Model;
+use biofilm_ib::scenario::Scenario;
+
+/// A quiet periodic 20 µm box (no walls, flow or swimming), `n`×`n` nodes,
+/// a cell at its centre and six around it 1.2 µm away (each pair may link
+/// N_cc = 3 times, so the centre wants 18 links).
+fn crowd(n: usize, extra: &[&str]) -> Model {
+    let mut centres = vec![[10.0, 10.0]];
+    for k in 0..6 {
+        let t = std::f64::consts::TAU * k as f64 / 6.0 + 0.1;
+        centres.push([10.0 + 1.2 * t.cos(), 10.0 + 1.2 * t.sin()]);
+    }
+    let cells: Vec<String> = centres
+        .iter()
+        .map(|c| format!("{{center_um=[{}, {}]}}", c[0], c[1]))
+        .collect();
+    let mut sets = vec![
+        "domain.length_x_um=20.0".to_string(),
+        "domain.length_y_um=20.0".into(),
+        format!("domain.nx={n}"),
+        format!("domain.ny={n}"),
+        "motility.swimming=false".into(),
+        format!("initial_cells=[{}]", cells.join(", ")),
+    ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let mut m = Model::from_scenario(&Scenario::from_toml("", "test", &sets).unwrap()).unwrap();
+    for _ in 0..20 {
+        m.update_links();
+    }
+    m
+}
+
+/// The ring points of cell `id` that carry a link, sorted.
+fn linked_points(links: &[Link], id: u64) -> Vec<u32> {
+    let mut p: Vec<u32> = links
+        .iter()
+        .flat_map(|l| {
+            let a = (l.cell == id).then_some(l.point);
+            let b = match l.target {
+                Target::Cell { cell, point } if cell == id => Some(point),
+                _ => None,
+            };
+            a.into_iter().chain(b)
+        })
+        .collect();
+    p.sort_unstable();
+    p
+}
+
+/// The least cyclic index distance between two of `points` on a ring of `n`.
+fn least_gap(points: &[u32], n: u32) -> u32 {
+    let mut g = n;
+    for (k, &a) in points.iter().enumerate() {
+        let b = points[(k + 1) % points.len()];
+        g = g.min((b + n - a) % n);
+    }
+    g
+}
+
+#[test]
+fn a_crowded_cell_holds_the_same_links_on_the_paper_grid_under_either_rule() {
+    let sites = crowd(32, &[]);
+    let points = crowd(32, &["links.ring_site_spacing_um=0.0"]);
+    assert_eq!(sites.state.cells[0].ring.len(), 12, "the paper's ring");
+    assert_eq!(
+        sites.state.links, points.state.links,
+        "at 128×64's spacing a site is a point"
+    );
+    // the crowd fills the ring: every point of the centre carries a link
+    assert_eq!(linked_points(&sites.state.links, 0).len(), 12);
+}
+
+#[test]
+fn a_crowded_cell_holds_at_most_the_paper_s_twelve_links_on_a_finer_grid() {
+    let sites = crowd(64, &[]);
+    assert_eq!(sites.state.cells[0].ring.len(), 24);
+    let held = linked_points(&sites.state.links, 0);
+    // sites are every other point; greedy formation may leave single gaps
+    assert!(
+        (8..=12).contains(&held.len()),
+        "centre holds {} links at 24 points",
+        held.len()
+    );
+    assert!(
+        least_gap(&held, 24) >= 2,
+        "no two neighbours linked: {held:?}"
+    );
+    for c in &sites.state.cells {
+        let p = linked_points(&sites.state.links, c.id);
+        if p.len() > 1 {
+            assert!(least_gap(&p, 24) >= 2, "cell {}: {p:?}", c.id);
+        }
+    }
+    // One link per IB point, read literally, lets the finer ring hold more
+    // than the paper's ring can: the grid dependence the sites remove.
+    let points = crowd(64, &["links.ring_site_spacing_um=0.0"]);
+    let held = linked_points(&points.state.links, 0).len();
+    assert!(held > 12, "one per point: centre holds {held} links");
+}
+
+/// Wall indices of the links to wall 0 in a channel at `nx`×`nx/2` with
+/// three cells side by side 1.2 µm above the lower wall's anchors.
+fn wall_points(nx: usize, extra: &[&str]) -> (Vec<u32>, usize) {
+    let mut sets = vec![
+        format!("domain.nx={nx}"),
+        format!("domain.ny={}", nx / 2),
+        "motility.swimming=false".to_string(),
+        "links.cell_cell=false".into(),
+        "initial_cells=[{center_um=[39.0, 11.2]}, {center_um=[40.2, 11.2]}, {center_um=[41.4, 11.2]}]"
+            .into(),
+    ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let mut m = Model::from_scenario(&Scenario::load("channel-flow", &sets).unwrap()).unwrap();
+    for _ in 0..6 {
+        m.update_links();
+    }
+    let lower = m
+        .state
+        .walls
+        .iter()
+        .position(|w| w.anchors.iter().all(|a| a[1] < 20e-4))
+        .expect("a lower wall") as u32;
+    let mut p: Vec<u32> = m
+        .state
+        .links
+        .iter()
+        .filter_map(|l| match l.target {
+            Target::Wall { wall, point } if wall == lower => Some(point),
+            _ => None,
+        })
+        .collect();
+    p.sort_unstable();
+    (p, m.state.walls[lower as usize].len())
+}
+
+fn least_step(p: &[u32]) -> u32 {
+    p.windows(2).map(|w| w[1] - w[0]).min().unwrap_or(u32::MAX)
+}
+
+#[test]
+fn wall_links_keep_the_paper_s_site_spacing_on_a_finer_grid() {
+    let (coarse, n) = wall_points(128, &[]);
+    let (literal, _) = wall_points(128, &["links.wall_site_spacing_um=0.0"]);
+    assert_eq!(n, 256);
+    assert_eq!(coarse.len(), 9, "N_cw = 3 links for each of three cells");
+    assert_eq!(coarse, literal, "at 128×64 a wall site is a point");
+    let (fine, n) = wall_points(256, &[]);
+    assert_eq!(n, 512);
+    assert_eq!(fine.len(), 9);
+    assert!(least_step(&fine) >= 2, "sites 2 points apart: {fine:?}");
+    let (literal, _) = wall_points(256, &["links.wall_site_spacing_um=0.0"]);
+    assert_eq!(literal.len(), 9);
+    assert!(
+        least_step(&literal) < 2,
+        "one link per point takes neighbouring wall points: {literal:?}"
+    );
+}
+
+#[test]
+fn a_negative_site_spacing_is_refused_naming_the_key() {
+    for key in ["links.ring_site_spacing_um", "links.wall_site_spacing_um"] {
+        let err = Scenario::from_toml("", "test", &[format!("{key}=-0.1")])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(key) && err.contains("-0.1"), "{err}");
+    }
+}
