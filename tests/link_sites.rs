@@ -2,10 +2,11 @@
 //! link per IB point, so a ring of 24 points (256×128) could hold twice
 //! the links of the paper's 12-point ring (128×64). With the default site
 //! spacings a linked point blocks its neighbours closer than the paper's
-//! point spacing, so a cell holds at most 12 links on every grid, and on
-//! the paper's grid the rule is the paper's, link for link.
+//! point spacing, so a cell holds at most 12 links at 12, 24 or 48 ring
+//! points, on walls and across their periodic seam, and through a division;
+//! on the paper's grid the rule is the paper's, link for link.
 use biofilm_ib::model::links::{Link, Target};
-use biofilm_ib::model::Model;
+use biofilm_ib::model::{EventKind, Model};
 use biofilm_ib::scenario::Scenario;
 
 /// A quiet periodic 20 µm box (no walls, flow or swimming), `n`×`n` nodes,
@@ -82,9 +83,10 @@ fn a_crowded_cell_holds_at_most_the_paper_s_twelve_links_on_a_finer_grid() {
     let sites = crowd(64, &[]);
     assert_eq!(sites.state.cells[0].ring.len(), 24);
     let held = linked_points(&sites.state.links, 0);
-    // sites are every other point; greedy formation may leave single gaps
+    // sites are every other point (k = 1): at most 12, and more than the 8
+    // that blocking two neighbours each side (k = 2) would allow
     assert!(
-        (8..=12).contains(&held.len()),
+        (9..=12).contains(&held.len()),
         "centre holds {} links at 24 points",
         held.len()
     );
@@ -105,16 +107,30 @@ fn a_crowded_cell_holds_at_most_the_paper_s_twelve_links_on_a_finer_grid() {
     assert!(held > 12, "one per point: centre holds {held} links");
 }
 
-/// Wall indices of the links to wall 0 in a channel at `nx`×`nx/2` with
-/// three cells side by side 1.2 µm above the lower wall's anchors.
-fn wall_points(nx: usize, extra: &[&str]) -> (Vec<u32>, usize) {
+#[test]
+fn a_crowded_cell_keeps_four_point_sites_at_48_points() {
+    let sites = crowd(128, &[]);
+    assert_eq!(sites.state.cells[0].ring.len(), 48);
+    let held = linked_points(&sites.state.links, 0);
+    // k = 3: linked points at least 4 apart, and more links than the 9
+    // that k = 4 would allow
+    assert!(least_gap(&held, 48) >= 4, "{held:?}");
+    assert!((10..=12).contains(&held.len()), "{held:?}");
+}
+
+/// Wall indices of the links to the lower wall in a channel at
+/// `nx`×`nx/2`, cells side by side 1.2 µm above its anchors at `xs` (µm).
+fn wall_points_at(nx: usize, xs: &[f64], extra: &[&str]) -> (Vec<u32>, usize) {
+    let cells: Vec<String> = xs
+        .iter()
+        .map(|x| format!("{{center_um=[{x}, 11.2]}}"))
+        .collect();
     let mut sets = vec![
         format!("domain.nx={nx}"),
         format!("domain.ny={}", nx / 2),
         "motility.swimming=false".to_string(),
         "links.cell_cell=false".into(),
-        "initial_cells=[{center_um=[39.0, 11.2]}, {center_um=[40.2, 11.2]}, {center_um=[41.4, 11.2]}]"
-            .into(),
+        format!("initial_cells=[{}]", cells.join(", ")),
     ];
     sets.extend(extra.iter().map(|s| s.to_string()));
     let mut m = Model::from_scenario(&Scenario::load("channel-flow", &sets).unwrap()).unwrap();
@@ -138,6 +154,11 @@ fn wall_points(nx: usize, extra: &[&str]) -> (Vec<u32>, usize) {
         .collect();
     p.sort_unstable();
     (p, m.state.walls[lower as usize].len())
+}
+
+/// Three cells side by side mid-channel.
+fn wall_points(nx: usize, extra: &[&str]) -> (Vec<u32>, usize) {
+    wall_points_at(nx, &[39.0, 40.2, 41.4], extra)
 }
 
 fn least_step(p: &[u32]) -> u32 {
@@ -164,6 +185,23 @@ fn wall_links_keep_the_paper_s_site_spacing_on_a_finer_grid() {
 }
 
 #[test]
+fn wall_sites_wrap_across_the_periodic_seam() {
+    // a cell on the seam x = 0 (the walls close across it): one link per
+    // point takes the wall's last point and its first, neighbours across
+    // the seam; the sites keep them two apart there too
+    let (p, n) = wall_points_at(256, &[0.05], &[]);
+    assert_eq!(n, 512);
+    assert_eq!(p.len(), 3);
+    assert!(
+        p.first().is_some_and(|&a| a < 4) && p.last().is_some_and(|&b| b > 507),
+        "links on both sides of the seam: {p:?}"
+    );
+    assert!(least_gap(&p, 512) >= 2, "sites two points apart: {p:?}");
+    let (literal, _) = wall_points_at(256, &[0.05], &["links.wall_site_spacing_um=0.0"]);
+    assert_eq!(least_gap(&literal, 512), 1, "{literal:?}");
+}
+
+#[test]
 fn a_negative_site_spacing_is_refused_naming_the_key() {
     for key in ["links.ring_site_spacing_um", "links.wall_site_spacing_um"] {
         let err = Scenario::from_toml("", "test", &[format!("{key}=-0.1")])
@@ -171,4 +209,62 @@ fn a_negative_site_spacing_is_refused_naming_the_key() {
             .to_string();
         assert!(err.contains(key) && err.contains("-0.1"), "{err}");
     }
+}
+
+/// The growth-single-cell preset at 128×64 (24-point rings; Δt = 0.5 µs for
+/// their bending), its cell by the wall with three non-growing neighbours
+/// 1.2 µm away; after four link updates the cell is brought to its division
+/// threshold. Returns the linked points of each daughter.
+fn daughters_linked_points(extra: &[&str]) -> Vec<Vec<u32>> {
+    let mut sets: Vec<String> = vec![
+        "domain.nx=128".into(),
+        "domain.ny=64".into(),
+        "time.dt_s=5e-7".into(),
+        "growth.clock.relax_s=0.00125".into(),
+        "growth.clock.source_interval_s=0.000125".into(),
+        "initial_cells=[{center_um=[20.0, 6.5]}, {center_um=[18.8, 6.5], grows=false}, \
+         {center_um=[21.2, 6.5], grows=false}, {center_um=[20.0, 7.7], grows=false}]"
+            .into(),
+    ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let mut m =
+        Model::from_scenario(&Scenario::load("growth-single-cell", &sets).unwrap()).unwrap();
+    for _ in 0..1001 {
+        m.step().unwrap();
+    }
+    let parent = m.state.cells[0].id;
+    assert!(
+        linked_points(&m.state.links, parent).len() >= 10,
+        "the parent is crowded before it divides"
+    );
+    m.state.cells[0].growth.biomass = m.state.cells[0].growth.threshold;
+    for _ in 0..3000 {
+        m.step().unwrap();
+        if m.events.iter().any(|e| e.kind == EventKind::Divided) {
+            break;
+        }
+    }
+    let daughters: Vec<u64> = m
+        .state
+        .cells
+        .iter()
+        .map(|c| c.id)
+        .filter(|&id| id > 3)
+        .collect();
+    assert_eq!(daughters.len(), 2, "the cell divided");
+    daughters
+        .iter()
+        .map(|&id| linked_points(&m.state.links, id))
+        .collect()
+}
+
+#[test]
+fn a_dividing_cell_s_daughters_keep_the_sites_of_the_links_they_inherit() {
+    for p in daughters_linked_points(&[]) {
+        assert!(p.len() >= 5, "{p:?}");
+        assert!(least_gap(&p, 24) >= 2, "daughter's linked points: {p:?}");
+    }
+    // one link per point: the inherited links crowd onto neighbouring points
+    let literal = daughters_linked_points(&["links.ring_site_spacing_um=0.0"]);
+    assert!(literal.iter().any(|p| least_gap(p, 24) == 1), "{literal:?}");
 }

@@ -149,6 +149,9 @@ pub struct GrowthParams {
     pub source_every: u64,
     /// Cells no longer tied to a wall are counted detached and removed.
     pub detach: bool,
+    /// Link sites on a ring (cm), as [`crate::model::links::LinkParams::ring_site`]:
+    /// the daughters' inherited links keep them apart as a link update would.
+    pub ring_site: f64,
 }
 
 impl GrowthParams {
@@ -450,19 +453,38 @@ pub fn divide(
             });
         }
         // the parent's links go to the daughter on their side, at its
-        // nearest free point
+        // nearest free point: outside the sites of the links it already
+        // took, or (if they cover the ring) the nearest without a link
+        let sites = crate::model::links::blocked_neighbours(
+            p.ring_site,
+            std::f64::consts::TAU * 0.5 * p.rod_width / n as f64,
+        ) as usize;
         let mut used: Vec<Vec<bool>> = vec![vec![false; n]; 2];
-        let pick = |x: [f64; 2], d: &Cell, used: &mut Vec<bool>| -> u32 {
-            let mut best = (f64::INFINITY, 0usize);
-            for (m, q) in d.ring.points.iter().enumerate() {
-                let v = grid.min_image(x, *q);
-                let dd = v[0] * v[0] + v[1] * v[1];
-                if !used[m] && dd < best.0 {
-                    best = (dd, m);
+        let mut linked: Vec<Vec<bool>> = vec![vec![false; n]; 2];
+        let pick = |x: [f64; 2], d: &Cell, used: &mut Vec<bool>, linked: &mut Vec<bool>| -> u32 {
+            let nearest = |taken: &[bool]| {
+                let mut best = (f64::INFINITY, 0usize);
+                for (m, q) in d.ring.points.iter().enumerate() {
+                    let v = grid.min_image(x, *q);
+                    let dd = v[0] * v[0] + v[1] * v[1];
+                    if !taken[m] && dd < best.0 {
+                        best = (dd, m);
+                    }
                 }
+                best
+            };
+            let mut best = nearest(used);
+            if !best.0.is_finite() {
+                best = nearest(linked);
             }
-            used[best.1] = true;
-            best.1 as u32
+            let m = best.1;
+            linked[m] = true;
+            used[m] = true;
+            for j in 1..=sites.min(n / 2) {
+                used[(m + j) % n] = true;
+                used[(m + n - j) % n] = true;
+            }
+            m as u32
         };
         let side_of = |x: [f64; 2]| -> usize {
             let v = grid.min_image(c, x);
@@ -472,7 +494,7 @@ pub fn divide(
             if l.cell == parent.id {
                 let x = parent.ring.points[l.point as usize];
                 let s = side_of(x);
-                l.point = pick(x, &daughters[s], &mut used[s]);
+                l.point = pick(x, &daughters[s], &mut used[s], &mut linked[s]);
                 l.cell = ids[s];
             }
             if let Target::Cell { cell, point } = l.target {
@@ -481,7 +503,7 @@ pub fn divide(
                     let s = side_of(x);
                     l.target = Target::Cell {
                         cell: ids[s],
-                        point: pick(x, &daughters[s], &mut used[s]),
+                        point: pick(x, &daughters[s], &mut used[s], &mut linked[s]),
                     };
                 }
             }
@@ -705,6 +727,7 @@ mod tests {
             substrate_relax: 0.0,
             source_every: 1,
             detach: false,
+            ring_site: 0.0,
         };
         assert_eq!(p.rate(0.5), 1.0);
         assert_eq!(p.rate(-1.0), 0.0);

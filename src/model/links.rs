@@ -295,11 +295,13 @@ impl LinkWorkspace {
             }
         };
         self.used[off + m] = true;
-        for j in 1..=k.min(n.saturating_sub(1) / 2) {
-            if closed {
+        if closed {
+            for j in 1..=k.min(n / 2) {
                 self.used[off + (m + j) % n] = true;
                 self.used[off + (m + n - j) % n] = true;
-            } else {
+            }
+        } else {
+            for j in 1..=k.min(n) {
                 if m + j < n {
                     self.used[off + m + j] = true;
                 }
@@ -316,7 +318,7 @@ impl LinkWorkspace {
 /// `round(site/ds) − 1`, so that the linked points of one body are the
 /// nearest whole number of point spacings to `site` apart; 0 for
 /// `site = 0` (one link per IB point).
-fn blocked_neighbours(site: f64, ds: f64) -> u32 {
+pub fn blocked_neighbours(site: f64, ds: f64) -> u32 {
     if site > 0.0 && ds > 0.0 {
         ((site / ds).round() as u32).saturating_sub(1)
     } else {

@@ -87,6 +87,7 @@ impl Model {
                 substrate_relax: g.clock.substrate_relax_s,
                 source_every: steps_every(g.clock.source_interval_s, dt),
                 detach: g.detach,
+                ring_site: sc.links.ring_site_spacing_um * UM,
             }
         });
         let params = Params {

@@ -338,13 +338,15 @@ pub struct LinksSection {
     pub form_max_length_fraction: f64,
     /// Least arc length between two linked points of one ring (µm): a
     /// linked point blocks the ring's points closer than this, rounded to
-    /// whole point spacings, so a cell holds as many links on every grid
-    /// (the paper's 12-point ring spacing at 128×64, 2π·0.5/12 µm; 0: one
+    /// whole point spacings of the reference circle (2πR/N, R =
+    /// `cells.radius_um`), so a cell holds as many links on the paper's
+    /// grids, 12 at 12, 24 or 48 points (the default is the paper's
+    /// 12-point ring spacing at 128×64, 2π·0.5/12 µm; 0: one
     /// link per IB point, the paper's rule read literally, whose number of
     /// sites grows as the grid is refined).
     pub ring_site_spacing_um: f64,
-    /// The same along a wall (µm; the paper's 256-point spacing of its
-    /// 80 µm walls at 128×64).
+    /// The same along a wall, against its mean segment rest length (µm;
+    /// the paper's 256-point spacing of its 80 µm walls at 128×64).
     pub wall_site_spacing_um: f64,
     /// N_cc: most links between two cells.
     pub max_cell_cell: u32,
