@@ -9,33 +9,10 @@ use biofilm_ib::model::links::{Link, Target};
 use biofilm_ib::model::{EventKind, Model};
 use biofilm_ib::scenario::Scenario;
 
-/// A quiet periodic 20 µm box (no walls, flow or swimming), `n`×`n` nodes,
-/// a cell at its centre and six around it 1.2 µm away (each pair may link
-/// N_cc = 3 times, so the centre wants 18 links).
+/// The validation case's crowd: a cell with six neighbours 1.2 µm away in
+/// a quiet 20 µm box of `n`² nodes, after 20 link updates.
 fn crowd(n: usize, extra: &[&str]) -> Model {
-    let mut centres = vec![[10.0, 10.0]];
-    for k in 0..6 {
-        let t = std::f64::consts::TAU * k as f64 / 6.0 + 0.1;
-        centres.push([10.0 + 1.2 * t.cos(), 10.0 + 1.2 * t.sin()]);
-    }
-    let cells: Vec<String> = centres
-        .iter()
-        .map(|c| format!("{{center_um=[{}, {}]}}", c[0], c[1]))
-        .collect();
-    let mut sets = vec![
-        "domain.length_x_um=20.0".to_string(),
-        "domain.length_y_um=20.0".into(),
-        format!("domain.nx={n}"),
-        format!("domain.ny={n}"),
-        "motility.swimming=false".into(),
-        format!("initial_cells=[{}]", cells.join(", ")),
-    ];
-    sets.extend(extra.iter().map(|s| s.to_string()));
-    let mut m = Model::from_scenario(&Scenario::from_toml("", "test", &sets).unwrap()).unwrap();
-    for _ in 0..20 {
-        m.update_links();
-    }
-    m
+    biofilm_ib::studies::validation::crowded_cell(n, extra)
 }
 
 /// The ring points of cell `id` that carry a link, sorted.

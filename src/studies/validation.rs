@@ -1346,10 +1346,25 @@ fn case_links() -> Vec<CaseRow> {
     rows
 }
 
-/// Links held by a cell with six neighbours 1.2 µm away in a quiet 20 µm
-/// box of `n`² nodes after 20 link updates, with the default link sites or
+/// Links held by a cell with six neighbours 1.2 µm away after 20 link
+/// updates ([`crowded_cell`]), with the default link sites or
 /// (`per_point`) one link per IB point.
 pub fn crowded_links(n: usize, per_point: bool) -> usize {
+    let extra: &[&str] = if per_point {
+        &["links.ring_site_spacing_um=0.0"]
+    } else {
+        &[]
+    };
+    let m = crowded_cell(n, extra);
+    let id = m.state.cells[0].id;
+    m.state.links.iter().filter(|l| l.touches_cell(id)).count()
+}
+
+/// A quiet periodic 20 µm box of `n`² nodes (no walls, flow or swimming)
+/// with a cell at its centre and six around it 1.2 µm away (each pair may
+/// link N_cc = 3 times, so the centre wants 18 links), `extra` keys set,
+/// after 20 link updates.
+pub fn crowded_cell(n: usize, extra: &[&str]) -> Model {
     let mut cells = vec!["{center_um=[10.0, 10.0]}".to_string()];
     for k in 0..6 {
         let t = std::f64::consts::TAU * k as f64 / 6.0 + 0.1;
@@ -1367,16 +1382,13 @@ pub fn crowded_links(n: usize, per_point: bool) -> usize {
         "motility.swimming=false".into(),
         format!("initial_cells=[{}]", cells.join(", ")),
     ];
-    if per_point {
-        sets.push("links.ring_site_spacing_um=0.0".into());
-    }
+    sets.extend(extra.iter().map(|s| s.to_string()));
     let mut m = Model::from_scenario(&Scenario::from_toml("", "link sites", &sets).expect("valid"))
         .expect("valid");
     for _ in 0..20 {
         m.update_links();
     }
-    let id = m.state.cells[0].id;
-    m.state.links.iter().filter(|l| l.touches_cell(id)).count()
+    m
 }
 
 /// The validation case "substrate".
