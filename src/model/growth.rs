@@ -479,11 +479,7 @@ pub fn divide(
             }
             let m = best.1;
             linked[m] = true;
-            used[m] = true;
-            for j in 1..=sites.min(n / 2) {
-                used[(m + j) % n] = true;
-                used[(m + n - j) % n] = true;
-            }
+            crate::model::links::occupy_ring(used, m, sites);
             m as u32
         };
         let side_of = |x: [f64; 2]| -> usize {

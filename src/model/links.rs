@@ -294,13 +294,10 @@ impl LinkWorkspace {
                 )
             }
         };
-        self.used[off + m] = true;
         if closed {
-            for j in 1..=k.min(n / 2) {
-                self.used[off + (m + j) % n] = true;
-                self.used[off + (m + n - j) % n] = true;
-            }
+            occupy_ring(&mut self.used[off..off + n], m, k);
         } else {
+            self.used[off + m] = true;
             for j in 1..=k.min(n) {
                 if m + j < n {
                     self.used[off + m + j] = true;
@@ -310,6 +307,17 @@ impl LinkWorkspace {
                 }
             }
         }
+    }
+}
+
+/// Marks point `m` of a closed body (its flags `used`, one per point) and
+/// the `k` neighbours on each side its link site blocks.
+pub fn occupy_ring(used: &mut [bool], m: usize, k: usize) {
+    let n = used.len();
+    used[m] = true;
+    for j in 1..=k.min(n / 2) {
+        used[(m + j) % n] = true;
+        used[(m + n - j) % n] = true;
     }
 }
 
