@@ -243,3 +243,68 @@ fn links_form_only_below_the_formation_fraction_of_their_break_length() {
         .to_string();
     assert!(err.contains("links.form_max_length_fraction"), "{err}");
 }
+
+/// The angle (degrees) between a link end's outward direction on its ring
+/// and the direction from that ring's centroid to `toward`.
+fn end_angle(m: &Model, cell: u64, point: u32, toward: [f64; 2]) -> f64 {
+    let c = m.state.cells.iter().find(|c| c.id == cell).unwrap();
+    let o = c.ring.centroid();
+    let x = c.ring.points[point as usize];
+    let (u, v) = (
+        [x[0] - o[0], x[1] - o[1]],
+        [toward[0] - o[0], toward[1] - o[1]],
+    );
+    let cos = (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]));
+    cos.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+#[test]
+fn links_start_only_from_points_facing_the_other_body() {
+    // Two 12-point cells 2.2 µm apart, allowed 12 links: read literally, the
+    // rule fills both rings, the last links running from the far sides
+    // (every point pair it takes is within CC_B = 2.6 µm).
+    let centres = [[10.0, 10.0], [12.2, 10.0]];
+    let many = "links.max_cell_cell=12";
+    let ends = |m: &Model| -> Vec<f64> {
+        let c = |id: u64| {
+            m.state
+                .cells
+                .iter()
+                .find(|c| c.id == id)
+                .unwrap()
+                .ring
+                .centroid()
+        };
+        let mut out = Vec::new();
+        for l in &m.state.links {
+            let Target::Cell { cell, point } = l.target else {
+                panic!("cell-cell only")
+            };
+            out.push(end_angle(m, l.cell, l.point, c(cell)));
+            out.push(end_angle(m, cell, point, c(l.cell)));
+        }
+        out
+    };
+    let mut literal = box_with(&centres, &[many]);
+    let mut facing = box_with(&centres, &[many, "links.form_max_angle_deg=75"]);
+    for _ in 0..14 {
+        update(&mut literal);
+        update(&mut facing);
+    }
+    let (lit, fac) = (ends(&literal), ends(&facing));
+    assert!(
+        lit.iter().any(|&a| a > 90.0),
+        "read literally, some link starts on the far side: {lit:?}"
+    );
+    // within 75°: the points at 0°, ±30° and ±60° of each ring, five links
+    assert_eq!(facing.state.links.len(), 5, "{fac:?}");
+    assert!(fac.iter().all(|&a| a <= 75.0), "{fac:?}");
+    // out-of-range angles are refused with the key named
+    for bad in ["0.0", "181.0"] {
+        let err = Scenario::from_toml("", "test", &[format!("links.form_max_angle_deg={bad}")])
+            .and_then(|s| s.validate())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("links.form_max_angle_deg"), "{err}");
+    }
+}

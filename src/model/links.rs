@@ -34,6 +34,12 @@
 //! again at every update (measured: ~30 spurious breaks per ms in the Fig. 2
 //! layout), which would hide the breaks that loads cause.
 //!
+//! **Facing ends (a selectable reading, off in the presets).** With
+//! `links.form_max_angle_deg` below 180 a link's ring end must face the other
+//! body: the angle between `X − c` and the direction from the centroid `c` to
+//! the other centroid (or the wall point) is at most θ. Measured on Fig. 2
+//! at 90°, 45° and 30°: no fewer strong-link breaks (docs/REPRODUCTION_NOTES.md).
+//!
 //! Candidate cell pairs come from a uniform bin grid of centroids with bins
 //! at least CC_F wide, so an update costs O(cells). Pairs, cells and walls
 //! are visited in identity order, so the result does not depend on the
@@ -111,6 +117,12 @@ pub struct LinkParams {
     /// A new link forms only if its length is at most this fraction of the
     /// break distance (1: up to the break distance, the paper's rule).
     pub form_fraction: f64,
+    /// A new link's end on a ring must face the other body: the angle
+    /// between the point's outward direction `X − c` (c the centroid) and
+    /// the direction from c to the other cell's centroid (cell–cell) or to
+    /// the wall point (cell–wall) is at most θ; this field is cos θ
+    /// (−1: any free point, the paper's rule).
+    pub form_cos: f64,
     /// Least spacing of two linked points on one ring (cm), as arc length
     /// of the cell's reference circle: a linked point blocks its neighbours
     /// closer than this; 0: one link per IB point, whatever their spacing.
@@ -532,7 +544,19 @@ pub fn update(
                 .iter()
                 .enumerate()
                 .map(|(q, x)| (q, *x));
-            let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ob, &ws.used);
+            let (ca, cb) = (cells[i].ring.centroid(), cells[j].ring.centroid());
+            let facing = |xa: [f64; 2], xb: [f64; 2]| {
+                faces(grid, ca, xa, cb, p.form_cos) && faces(grid, cb, xb, ca, p.form_cos)
+            };
+            let best = closest_free_pair(
+                grid,
+                &cells[i].ring.points,
+                oa,
+                others,
+                ob,
+                &ws.used,
+                facing,
+            );
             if let Some((_, pi, qi)) =
                 best.filter(|b| b.0 <= (p.form_fraction * (p.cc_break + extra)).powi(2))
             {
@@ -622,7 +646,16 @@ pub fn update(
                     .near
                     .iter()
                     .map(|&q| (q as usize, wall.points[q as usize]));
-                let best = closest_free_pair(grid, &cells[i].ring.points, oa, others, ow, &ws.used);
+                let facing = |xa: [f64; 2], xw: [f64; 2]| faces(grid, c, xa, xw, p.form_cos);
+                let best = closest_free_pair(
+                    grid,
+                    &cells[i].ring.points,
+                    oa,
+                    others,
+                    ow,
+                    &ws.used,
+                    facing,
+                );
                 if let Some((_, pi, qi)) =
                     best.filter(|b| b.0 <= (p.form_fraction * (p.cw_break + extra)).powi(2))
                 {
@@ -674,9 +707,29 @@ fn reach_of(cells: &[Cell], id: u64) -> f64 {
     cell_index(cells, id).map_or(0.0, |k| reach(&cells[k]))
 }
 
+/// Whether point `x` of a body with centroid `c` faces `toward`: the angle
+/// between `x − c` and `toward − c` (minimum image) has cosine at least
+/// `cos` (−1 accepts every point).
+fn faces(grid: &Grid, c: [f64; 2], x: [f64; 2], toward: [f64; 2], cos: f64) -> bool {
+    if cos <= -1.0 {
+        return true;
+    }
+    let u = grid.min_image(c, x);
+    let v = grid.min_image(c, toward);
+    let (uu, vv) = (u[0] * u[0] + u[1] * u[1], v[0] * v[0] + v[1] * v[1]);
+    let uv = u[0] * v[0] + u[1] * v[1];
+    // uv ≥ cos·|u||v|, without the square roots' sign trouble
+    if cos >= 0.0 {
+        uv >= 0.0 && uv * uv >= cos * cos * uu * vv
+    } else {
+        uv >= 0.0 || uv * uv <= cos * cos * uu * vv
+    }
+}
+
 /// The closest pair of points carrying no link, one from `a` (flat offset
-/// `oa`), one from `b` (index and position, flat offset `ob`), as
-/// `(squared distance, index in a, index in b)`; ties go to the first found.
+/// `oa`), one from `b` (index and position, flat offset `ob`), among the
+/// pairs `ok` accepts, as `(squared distance, index in a, index in b)`;
+/// ties go to the first found.
 fn closest_free_pair(
     grid: &Grid,
     a: &[[f64; 2]],
@@ -684,6 +737,7 @@ fn closest_free_pair(
     b: impl Iterator<Item = (usize, [f64; 2])> + Clone,
     ob: usize,
     used: &[bool],
+    ok: impl Fn([f64; 2], [f64; 2]) -> bool,
 ) -> Option<(f64, u32, u32)> {
     let mut best: Option<(f64, u32, u32)> = None;
     for (pi, xa) in a.iter().enumerate() {
@@ -692,7 +746,7 @@ fn closest_free_pair(
         }
         for (qi, xb) in b.clone() {
             let d = dist2(grid, *xa, xb);
-            if !used[ob + qi] && best.is_none_or(|b| d < b.0) {
+            if !used[ob + qi] && best.is_none_or(|b| d < b.0) && ok(*xa, xb) {
                 best = Some((d, pi as u32, qi as u32));
             }
         }

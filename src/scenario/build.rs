@@ -162,6 +162,11 @@ impl Model {
                 cw_form: sc.links.cell_wall_form_um * UM,
                 cw_break: sc.links.cell_wall_break_um * UM,
                 form_fraction: sc.links.form_max_length_fraction,
+                form_cos: if sc.links.form_max_angle_deg >= 180.0 {
+                    -1.0
+                } else {
+                    sc.links.form_max_angle_deg.to_radians().cos()
+                },
                 ring_site: sc.links.ring_site_spacing_um * UM,
                 wall_site: sc.links.wall_site_spacing_um * UM,
                 max_cc: sc.links.max_cell_cell,

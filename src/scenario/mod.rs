@@ -336,6 +336,12 @@ pub struct LinksSection {
     /// fraction of the break distance (CC_B or CW_B) apart; 1 lets a link be
     /// born at its breaking length (the paper's rule read literally).
     pub form_max_length_fraction: f64,
+    /// A link's end on a ring must face the other body: the angle between
+    /// the point's outward direction from its centroid and the direction to
+    /// the other cell's centroid (or to the wall point) is at most this
+    /// (degrees); 180 lets a link start from any free point (the paper's
+    /// rule read literally).
+    pub form_max_angle_deg: f64,
     /// Least arc length between two linked points of one ring (µm): a
     /// linked point blocks the ring's points closer than this, rounded to
     /// whole point spacings of the reference circle (2πR/N, R =
@@ -366,6 +372,7 @@ impl Default for LinksSection {
             cell_wall_form_um: 3.6,
             cell_wall_break_um: 3.1,
             form_max_length_fraction: 1.0,
+            form_max_angle_deg: 180.0,
             ring_site_spacing_um: RING_SITE_SPACING_UM,
             wall_site_spacing_um: WALL_SITE_SPACING_UM,
             max_cell_cell: 3,
@@ -1177,6 +1184,13 @@ impl LinksSection {
                 "links.form_max_length_fraction",
                 l.form_max_length_fraction,
                 "must be in (0, 1]: a link longer than its break distance would break at once",
+            ));
+        }
+        if !(l.form_max_angle_deg > 0.0 && l.form_max_angle_deg <= 180.0) {
+            return Err(invalid(
+                "links.form_max_angle_deg",
+                l.form_max_angle_deg,
+                "must be in (0, 180] degrees: 180 accepts every free point, 0 none",
             ));
         }
         Ok(())
