@@ -308,3 +308,49 @@ fn links_start_only_from_points_facing_the_other_body() {
         assert!(err.contains("links.form_max_angle_deg"), "{err}");
     }
 }
+
+#[test]
+fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
+    // A cell 2 µm above the lower wall (y = 10 µm), allowed 12 wall links:
+    // read literally, its upper points link too (its top point is 2.5 µm
+    // from the wall point below it, inside CW_B = 3.1 µm).
+    let chan = |extra: &[&str]| {
+        let mut sets = vec![
+            "motility.swimming=false".to_string(),
+            "links.cell_cell=false".into(),
+            "links.max_cell_wall=12".into(),
+            "initial_cells=[{center_um=[40.0, 12.0]}]".into(),
+        ];
+        sets.extend(extra.iter().map(|s| s.to_string()));
+        Model::from_scenario(&Scenario::load("channel-flow", &sets).unwrap()).unwrap()
+    };
+    let ends = |m: &Model| -> Vec<f64> {
+        m.state
+            .links
+            .iter()
+            .map(|l| {
+                let Target::Wall { wall, point } = l.target else {
+                    panic!("cell-wall only")
+                };
+                let w = m.state.walls[wall as usize].points[point as usize];
+                end_angle(m, l.cell, l.point, w)
+            })
+            .collect()
+    };
+    let mut literal = chan(&[]);
+    let mut facing = chan(&["links.form_max_angle_deg=75"]);
+    for _ in 0..14 {
+        update(&mut literal);
+        update(&mut facing);
+    }
+    let (lit, fac) = (ends(&literal), ends(&facing));
+    assert!(
+        lit.iter().any(|&a| a > 90.0),
+        "read literally, an upper point links to the wall: {lit:?}"
+    );
+    assert!(
+        !fac.is_empty() && fac.len() < lit.len(),
+        "{fac:?} against {lit:?}"
+    );
+    assert!(fac.iter().all(|&a| a <= 75.0), "{fac:?}");
+}
