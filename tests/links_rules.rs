@@ -258,6 +258,23 @@ fn end_angle(m: &Model, cell: u64, point: u32, toward: [f64; 2]) -> f64 {
     cos.clamp(-1.0, 1.0).acos().to_degrees()
 }
 
+/// The link ends' angles (`ends`) after 14 updates of the model `make`
+/// builds with the setting `many`: read literally, and with
+/// `links.form_max_angle_deg = 75`.
+fn literal_and_facing(
+    make: impl Fn(&[&str]) -> Model,
+    many: &str,
+    ends: impl Fn(&Model) -> Vec<f64>,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut literal = make(&[many]);
+    let mut facing = make(&[many, "links.form_max_angle_deg=75"]);
+    for _ in 0..14 {
+        update(&mut literal);
+        update(&mut facing);
+    }
+    (ends(&literal), ends(&facing))
+}
+
 #[test]
 fn links_start_only_from_points_facing_the_other_body() {
     // Two 12-point cells 2.2 µm apart, allowed 12 links: read literally, the
@@ -285,19 +302,14 @@ fn links_start_only_from_points_facing_the_other_body() {
         }
         out
     };
-    let mut literal = box_with(&centres, &[many]);
-    let mut facing = box_with(&centres, &[many, "links.form_max_angle_deg=75"]);
-    for _ in 0..14 {
-        update(&mut literal);
-        update(&mut facing);
-    }
-    let (lit, fac) = (ends(&literal), ends(&facing));
+    let (lit, fac) = literal_and_facing(|extra| box_with(&centres, extra), many, ends);
     assert!(
         lit.iter().any(|&a| a > 90.0),
         "read literally, some link starts on the far side: {lit:?}"
     );
     // within 75°: the points at 0°, ±30° and ±60° of each ring, five links
-    assert_eq!(facing.state.links.len(), 5, "{fac:?}");
+    // of two ends each
+    assert_eq!(fac.len(), 10, "{fac:?}");
     assert!(fac.iter().all(|&a| a <= 75.0), "{fac:?}");
     // out-of-range angles are refused with the key named
     for bad in ["0.0", "181.0"] {
@@ -318,7 +330,6 @@ fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
         let mut sets = vec![
             "motility.swimming=false".to_string(),
             "links.cell_cell=false".into(),
-            "links.max_cell_wall=12".into(),
             "initial_cells=[{center_um=[40.0, 12.0]}]".into(),
         ];
         sets.extend(extra.iter().map(|s| s.to_string()));
@@ -337,13 +348,7 @@ fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
             })
             .collect()
     };
-    let mut literal = chan(&[]);
-    let mut facing = chan(&["links.form_max_angle_deg=75"]);
-    for _ in 0..14 {
-        update(&mut literal);
-        update(&mut facing);
-    }
-    let (lit, fac) = (ends(&literal), ends(&facing));
+    let (lit, fac) = literal_and_facing(chan, "links.max_cell_wall=12", ends);
     assert!(
         lit.iter().any(|&a| a > 90.0),
         "read literally, an upper point links to the wall: {lit:?}"
