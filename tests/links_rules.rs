@@ -258,30 +258,34 @@ fn end_angle(m: &Model, cell: u64, point: u32, toward: [f64; 2]) -> f64 {
     cos.clamp(-1.0, 1.0).acos().to_degrees()
 }
 
-/// The link ends' angles (`ends`) after 14 updates of the model `make`
-/// builds with the setting `many`: read literally, and with
-/// `links.form_max_angle_deg = 75`.
-fn literal_and_facing(
+/// The link ends' angles (`ends`) after 14 link updates of the model
+/// `make` builds with `sets`.
+fn ends_after_updates(
     make: impl Fn(&[&str]) -> Model,
-    many: &str,
+    sets: &[&str],
     ends: impl Fn(&Model) -> Vec<f64>,
-) -> (Vec<f64>, Vec<f64>) {
-    let mut literal = make(&[many]);
-    let mut facing = make(&[many, "links.form_max_angle_deg=75"]);
+) -> Vec<f64> {
+    let mut m = make(sets);
     for _ in 0..14 {
-        update(&mut literal);
-        update(&mut facing);
+        update(&mut m);
     }
-    (ends(&literal), ends(&facing))
+    ends(&m)
 }
 
 #[test]
 fn links_start_only_from_points_facing_the_other_body() {
-    // Two 12-point cells 2.2 µm apart, allowed 12 links: read literally, the
-    // rule fills both rings, the last links running from the far sides
-    // (every point pair it takes is within CC_B = 2.6 µm).
-    let centres = [[10.0, 10.0], [12.2, 10.0]];
-    let many = "links.max_cell_cell=12";
+    // Two 12-point cells 1.6 µm apart, the second turned by 15° so that the
+    // two rings are not mirror images, allowed 12 links. Read literally, the
+    // rule fills both rings: the last links join points 120–180° off the
+    // line of centres (every pair it takes is within CC_B = 2.6 µm).
+    let make = |extra: &[&str]| {
+        let mut sets = vec![
+            "initial_cells=[{center_um=[10.0, 10.0]}, {center_um=[11.6, 10.0], angle_deg=15.0}]",
+            "links.max_cell_cell=12",
+        ];
+        sets.extend_from_slice(extra);
+        box_with(&[], &sets)
+    };
     let ends = |m: &Model| -> Vec<f64> {
         let c = |id: u64| {
             m.state
@@ -302,15 +306,23 @@ fn links_start_only_from_points_facing_the_other_body() {
         }
         out
     };
-    let (lit, fac) = literal_and_facing(|extra| box_with(&centres, extra), many, ends);
+    let lit = ends_after_updates(make, &[], ends);
+    assert_eq!(lit.len(), 24, "read literally, 12 links: {lit:?}");
     assert!(
-        lit.iter().any(|&a| a > 90.0),
-        "read literally, some link starts on the far side: {lit:?}"
+        lit.iter().any(|&a| a > 150.0),
+        "read literally, links start on the far sides: {lit:?}"
     );
-    // within 75°: the points at 0°, ±30° and ±60° of each ring, five links
-    // of two ends each
-    assert_eq!(fac.len(), 10, "{fac:?}");
-    assert!(fac.iter().all(|&a| a <= 75.0), "{fac:?}");
+    // Within 70°: the first ring's points at 0°, 30°, 60° and the second's
+    // at 15°, 45° (its 75° point is out), four links of two ends each; a rule
+    // that checked one end only would also take the 75° point, one that lost
+    // the sign of the cosine the far sides.
+    let fac = ends_after_updates(make, &["links.form_max_angle_deg=70"], ends);
+    assert_eq!(fac.len(), 8, "{fac:?}");
+    assert!(fac.iter().all(|&a| a <= 70.0), "{fac:?}");
+    // Within 120° (a negative cosine): seven links, none beyond 105°.
+    let wide = ends_after_updates(make, &["links.form_max_angle_deg=120"], ends);
+    assert_eq!(wide.len(), 14, "{wide:?}");
+    assert!(wide.iter().all(|&a| a <= 120.0), "{wide:?}");
     // out-of-range angles are refused with the key named
     for bad in ["0.0", "181.0"] {
         let err = Scenario::from_toml("", "test", &[format!("links.form_max_angle_deg={bad}")])
@@ -323,9 +335,11 @@ fn links_start_only_from_points_facing_the_other_body() {
 
 #[test]
 fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
-    // A cell 2 µm above the lower wall (y = 10 µm), allowed 12 wall links:
-    // read literally, its upper points link too (its top point is 2.5 µm
-    // from the wall point below it, inside CW_B = 3.1 µm).
+    // A cell 2 µm above the lower wall (y = 10 µm), allowed 12 wall links.
+    // The angle is taken against the direction to the end's own wall point,
+    // so a point above the cell's equator may link to a wall point far
+    // along the wall. Read literally, some ends sit more than 90° off that
+    // direction (the 60° and 120° points to wall points beside the cell).
     let chan = |extra: &[&str]| {
         let mut sets = vec![
             "motility.swimming=false".to_string(),
@@ -348,7 +362,9 @@ fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
             })
             .collect()
     };
-    let (lit, fac) = literal_and_facing(chan, "links.max_cell_wall=12", ends);
+    let many = "links.max_cell_wall=12";
+    let lit = ends_after_updates(chan, &[many], ends);
+    let fac = ends_after_updates(chan, &[many, "links.form_max_angle_deg=70"], ends);
     assert!(
         lit.iter().any(|&a| a > 90.0),
         "read literally, an upper point links to the wall: {lit:?}"
@@ -357,5 +373,5 @@ fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
         !fac.is_empty() && fac.len() < lit.len(),
         "{fac:?} against {lit:?}"
     );
-    assert!(fac.iter().all(|&a| a <= 75.0), "{fac:?}");
+    assert!(fac.iter().all(|&a| a <= 70.0), "{fac:?}");
 }

@@ -38,7 +38,8 @@
 //! `links.form_max_angle_deg` below 180 a link's ring end must face the other
 //! body: the angle between `X − c` and the direction from the centroid `c` to
 //! the other centroid (or the wall point) is at most θ. Measured on Fig. 2
-//! at 90°, 45° and 30°: no fewer strong-link breaks (docs/REPRODUCTION_NOTES.md).
+//! at 90°, 45° and 30°: no significant fall in the strong-link breaks
+//! (docs/REPRODUCTION_NOTES.md).
 //!
 //! Candidate cell pairs come from a uniform bin grid of centroids with bins
 //! at least CC_F wide, so an update costs O(cells). Pairs, cells and walls
