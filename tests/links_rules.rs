@@ -339,7 +339,7 @@ fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
     // The angle is taken against the direction to the end's own wall point,
     // so a point above the cell's equator may link to a wall point far
     // along the wall. Read literally, some ends sit more than 90° off that
-    // direction (the 60° and 120° points to wall points beside the cell).
+    // direction.
     let chan = |extra: &[&str]| {
         let mut sets = vec![
             "motility.swimming=false".to_string(),
@@ -367,7 +367,7 @@ fn wall_links_start_only_from_ring_points_facing_their_wall_point() {
     let fac = ends_after_updates(chan, &[many, "links.form_max_angle_deg=70"], ends);
     assert!(
         lit.iter().any(|&a| a > 90.0),
-        "read literally, an upper point links to the wall: {lit:?}"
+        "read literally, some end sits beyond 90° of its wall point: {lit:?}"
     );
     assert!(
         !fac.is_empty() && fac.len() < lit.len(),

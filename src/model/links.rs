@@ -718,13 +718,8 @@ fn faces(grid: &Grid, c: [f64; 2], x: [f64; 2], toward: [f64; 2], cos: f64) -> b
     let u = grid.min_image(c, x);
     let v = grid.min_image(c, toward);
     let (uu, vv) = (u[0] * u[0] + u[1] * u[1], v[0] * v[0] + v[1] * v[1]);
-    let uv = u[0] * v[0] + u[1] * v[1];
-    // uv ≥ cos·|u||v|, without the square roots' sign trouble
-    if cos >= 0.0 {
-        uv >= 0.0 && uv * uv >= cos * cos * uu * vv
-    } else {
-        uv >= 0.0 || uv * uv <= cos * cos * uu * vv
-    }
+    // u·v ≥ cos θ |u||v|
+    u[0] * v[0] + u[1] * v[1] >= cos * (uu * vv).sqrt()
 }
 
 /// The closest pair of points carrying no link, one from `a` (flat offset
