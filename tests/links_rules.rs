@@ -319,7 +319,7 @@ fn links_start_only_from_points_facing_the_other_body() {
     let fac = ends_after_updates(make, &["links.form_max_angle_deg=70"], ends);
     assert_eq!(fac.len(), 8, "{fac:?}");
     assert!(fac.iter().all(|&a| a <= 70.0), "{fac:?}");
-    // Within 120° (a negative cosine): seven links, none beyond 105°.
+    // Within 120° (a negative cosine): seven links, every end within 120°.
     let wide = ends_after_updates(make, &["links.form_max_angle_deg=120"], ends);
     assert_eq!(wide.len(), 14, "{wide:?}");
     assert!(wide.iter().all(|&a| a <= 120.0), "{wide:?}");
